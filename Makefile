@@ -1,0 +1,32 @@
+# Two commands on a fresh machine: `make demo` (main job) and `make test` (test suite).
+# Each creates .venv and installs what it needs first.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install demo test lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/softprio run paper-static --method qp --out runs/demo/paper-static-qp
+	$(BIN)/softprio run paper-static --method fixed --out runs/demo/paper-static-fixed
+	$(BIN)/softprio run paper-static-improved --method qp --out runs/demo/paper-static-improved-qp
+	@echo "figures and summaries in runs/demo/"
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/pytest -q
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

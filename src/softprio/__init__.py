@@ -1,0 +1,39 @@
+"""softprio — real-time tuning of soft task priorities with quadratic programming.
+
+The method of Zhu et al., "Real-time tuning soft task priorities with quadratic
+programming": sub-task controllers give joint accelerations (or velocities), the command
+is their weighted sum, and the weights are re-computed every tick by a small QP from global
+objectives and constraints.
+"""
+
+from softprio.controller import SoftPriorityController, TickOutput
+from softprio.errors import (
+    MeasurementError,
+    ScenarioError,
+    SoftprioError,
+    SolverError,
+    StartStateError,
+    UnknownFrameError,
+    UnknownRobotError,
+)
+from softprio.limits import LimitSettings
+from softprio.robot import Robot, available_robots
+from softprio.scene import Scene
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "LimitSettings",
+    "MeasurementError",
+    "Robot",
+    "Scene",
+    "ScenarioError",
+    "SoftPriorityController",
+    "SoftprioError",
+    "SolverError",
+    "StartStateError",
+    "TickOutput",
+    "UnknownFrameError",
+    "UnknownRobotError",
+    "available_robots",
+]

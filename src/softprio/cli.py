@@ -1,0 +1,104 @@
+"""The ``softprio`` command line: list, show and run scenarios."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from softprio.errors import SoftprioError
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from softprio.scenario import builtin_names, load_scenario
+
+    for name in builtin_names():
+        print(f"{name:28s} {load_scenario(name).description}")
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from softprio.scenario import dump, load_scenario
+
+    print(dump(load_scenario(args.scenario, args.set)), end="")
+    return 0
+
+
+def _headline(summary: dict) -> str:
+    parts = [f"{summary['scenario']} [{summary['method']}, {summary['level']}]"]
+    if summary["min_margin_m"] is not None:
+        parts.append(f"min clearance margin {summary['min_margin_m'] * 1000:+.1f} mm")
+    for name, o in summary["objectives"].items():
+        parts.append(f"{name} final {o['final_error']:.4f}")
+    ttc = summary["time_to_converge_s"]
+    parts.append("converged at %.2f s" % ttc if ttc is not None else "not converged")
+    qp = summary["qp"]
+    if qp["relaxed_ticks"] or qp["fallback_ticks"]:
+        parts.append(f"relaxed {qp['relaxed_ticks']}, fallback {qp['fallback_ticks']} ticks")
+    parts.append(f"tick median {summary['timing_us']['tick']['median']:.0f} µs")
+    return "; ".join(parts)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from softprio.runs import run_episode, write_run
+    from softprio.scenario import load_scenario
+
+    overrides = list(args.set)
+    if args.method is not None:
+        overrides.append(f"tuner.method={args.method}")
+    if args.duration is not None:
+        overrides.append(f"control.duration={args.duration}")
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    scenario = load_scenario(args.scenario, overrides)
+    result = run_episode(scenario, progress=not args.quiet)
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{scenario.tuner.method}"
+    write_run(result, scenario, out, figures=not args.no_figures)
+    print(_headline(result.summary))
+    print(f"wrote {out}/ (run.npz, summary.json, scenario.yaml{'' if args.no_figures else ', alpha.png, objectives.png'})")
+    if args.json:
+        print(json.dumps(result.summary, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    parser = argparse.ArgumentParser(
+        prog="softprio", description="Real-time tuning of soft task priorities with QP."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_cmd_scenarios)
+
+    show = sub.add_parser("show", help="print a scenario with every default filled in")
+    show.add_argument("scenario", help="built-in name or YAML file")
+    show.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    show.set_defaults(func=_cmd_show)
+
+    run = sub.add_parser("run", help="run a scenario and write run file, summary and figures")
+    run.add_argument("scenario", help="built-in name or YAML file")
+    run.add_argument("--method", choices=["qp", "fixed"], help="weight tuner (default: the file's)")
+    run.add_argument("--out", help="output folder (default runs/NAME-METHOD)")
+    run.add_argument("--duration", type=float, help="episode length [s]")
+    run.add_argument("--seed", type=int)
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario field, e.g. --set tuner.smoothing=0.5 --set tasks.0.kp=30")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--json", action="store_true", help="also print summary.json")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; softprio errors become one line on stderr and exit code 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (SoftprioError, ValueError) as exc:
+        print(f"softprio: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Every exception softprio raises on purpose, each saying what is wrong and what to do."""
+
+from __future__ import annotations
+
+
+class SoftprioError(Exception):
+    """Base class of softprio's errors; the CLI prints these as one line."""
+
+
+class UnknownRobotError(SoftprioError):
+    """The robot name is not in example-robot-data, or the URDF/mesh path does not exist."""
+
+
+class UnknownFrameError(SoftprioError):
+    """A task, objective or constraint names a frame the robot model does not have."""
+
+
+class ScenarioError(SoftprioError):
+    """A scenario file or override is malformed; the message names the bad field."""
+
+
+class MeasurementError(SoftprioError):
+    """A measured joint state is not finite; no safe command can be computed from it."""
+
+
+class SolverError(SoftprioError):
+    """The QP backend is unknown, not installed, or failed even on the relaxed problem."""
+
+
+class StartStateError(SoftprioError):
+    """The start state already violates a hard constraint (e.g. starts inside a safety sphere)."""

@@ -1,0 +1,16 @@
+"""Global objectives and constraints (paper eq. 10-11)."""
+
+from softprio.objectives.axis_alignment import AxisAlignment
+from softprio.objectives.base import Constraint, Evaluation, GlobalFunction, Objective
+from softprio.objectives.clearance import Clearance
+from softprio.objectives.target_distance import TargetDistance
+
+__all__ = [
+    "AxisAlignment",
+    "Clearance",
+    "Constraint",
+    "Evaluation",
+    "GlobalFunction",
+    "Objective",
+    "TargetDistance",
+]

@@ -1,0 +1,37 @@
+"""Alignment of a frame axis with a world direction (the paper's eq. 17)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softprio.linalg import cross
+from softprio.objectives.base import Evaluation, GlobalFunction
+from softprio.robot import Robot
+from softprio.scene import Scene
+from softprio.tasks.axis_alignment import axis_index, unit
+
+
+class AxisAlignment(GlobalFunction):
+    """g = aᵀ n_d (dimensionless), a the frame's unit axis in world; minimum −1 at a = −n_d.
+
+    ∂g/∂q = (a × n_d)ᵀ J_ω, which vanishes at the optimum like a squared error.
+    """
+
+    kind = "axis_alignment"
+
+    def __init__(self, frame: str, axis: str, direction: np.ndarray | list[float], name: str | None = None) -> None:
+        self.frame = frame
+        self.axis = axis_index(axis, "axis_alignment")
+        self.direction = unit(direction, "axis_alignment")
+        self.name = name or f"alignment_{frame}_{axis}"
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        self._k = robot.track(self.frame)
+
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        a = robot.rotation[self._k, :, self.axis]
+        grad = cross(a, self.direction) @ robot.jacobian[self._k, 3:]
+        return Evaluation(float(a @ self.direction), grad, 0.0)
+
+    def error(self, robot: Robot, scene: Scene) -> float:
+        return 1.0 + float(robot.rotation[self._k, :, self.axis] @ self.direction)

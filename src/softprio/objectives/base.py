@@ -1,0 +1,75 @@
+"""Global functions g(q, t) of the paper's eq. 10-11, usable as objectives or constraints.
+
+Each returns its value, ∂g/∂q (nv,) and ∂g/∂t at the robot's current kinematics and the
+measured scene. :meth:`GlobalFunction.error` is the non-negative quantity reported in runs
+(distance [m] for positions, g + 1 for axis alignment) whatever form g takes.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Literal, NamedTuple
+
+import numpy as np
+
+from softprio.robot import Robot
+from softprio.scene import Scene
+
+
+class Evaluation(NamedTuple):
+    """g, ∂g/∂q (nv,) and ∂g/∂t of a global function at one tick."""
+
+    value: float
+    gradient: np.ndarray
+    rate: float
+
+
+class GlobalFunction(ABC):
+    """A scalar function of the configuration and of time (through the scene)."""
+
+    name: str
+    #: Short type tag used in run files (``target_distance``, ``axis_alignment``, ...).
+    kind: str = "function"
+
+    def bind(self, robot: Robot, scene: Scene) -> None:  # noqa: B027 - optional hook
+        """Resolve frame and object names once, before the first tick."""
+
+    @abstractmethod
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        """g, ∂g/∂q, ∂g/∂t at the current kinematics."""
+
+    @abstractmethod
+    def error(self, robot: Robot, scene: Scene) -> float:
+        """The reported error (≥ 0, 0 when the function is at its goal)."""
+
+
+@dataclass
+class Objective:
+    """An objective term ε·g of eq. 10 (``weight`` is ε)."""
+
+    function: GlobalFunction
+    weight: float = 1.0
+
+
+@dataclass
+class Constraint:
+    """A constraint g ≤ b (``inequality``) or g = b (``equality``) enforced through
+    ġ ≤ −k (g − b) (eq. 11), with ``gain`` k [1/s]."""
+
+    function: GlobalFunction
+    bound: float
+    gain: float
+    kind: Literal["inequality", "equality"] = "inequality"
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("inequality", "equality"):
+            raise ValueError(f"constraint {self.function.name!r}: kind must be inequality or equality")
+        if not self.gain > 0:
+            raise ValueError(f"constraint {self.function.name!r}: gain must be > 0, got {self.gain}")
+
+    def margin(self, value: float) -> float:
+        """b − g for an inequality (negative when violated); −|g − b| for an equality."""
+        if self.kind == "inequality":
+            return self.bound - value
+        return -abs(value - self.bound)

@@ -1,0 +1,205 @@
+"""Robot model (Pinocchio) and the one kinematics pass per control tick.
+
+Frames: every quantity is expressed in the model's world frame (for example-robot-data
+arms, the world frame coincides with ``base_link``). Jacobians are LOCAL_WORLD_ALIGNED:
+origin at the frame, axes of the world. Units: m, rad, s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from softprio.errors import UnknownFrameError, UnknownRobotError
+
+#: Default joint acceleration limit [rad/s²]. The UR5 URDF has none; 10 rad/s² is below
+#: the UR e-Series' documented maximum joint acceleration and well above what the paper's
+#: scenes need, so it bounds only aggressive commands.
+DEFAULT_ACCELERATION_LIMIT = 10.0
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Box limits of the joints, one entry per velocity coordinate.
+
+    Attributes:
+        q_min, q_max: position limits [rad] (or [m] for prismatic joints).
+        v_max: symmetric velocity limit [rad/s].
+        a_max: symmetric acceleration limit [rad/s²].
+        tau_max: symmetric effort limit [N·m].
+    """
+
+    q_min: np.ndarray
+    q_max: np.ndarray
+    v_max: np.ndarray
+    a_max: np.ndarray
+    tau_max: np.ndarray
+
+
+def available_robots() -> list[str]:
+    """Names accepted by :meth:`Robot.from_name` (example-robot-data's registry)."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    return sorted(ROBOTS)
+
+
+class Robot:
+    """A fixed-base robot with a cached kinematics pass.
+
+    Call :meth:`update` once per tick; then read placements, Jacobians and drift terms of
+    the *tracked* frames from the arrays below (index ``k`` returned by :meth:`track`):
+
+    - ``position[k]`` (3,) frame origin in world [m]
+    - ``rotation[k]`` (3, 3) frame orientation in world
+    - ``jacobian[k]`` (6, nv) LOCAL_WORLD_ALIGNED Jacobian, rows (linear; angular)
+    - ``velocity[k]`` (6,) frame velocity (linear [m/s]; angular [rad/s])
+    - ``drift[k]`` (6,) J̇q̇: classical acceleration at zero joint acceleration
+      (linear [m/s²]; angular [rad/s²])
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        name: str,
+        acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+        visual_model: pin.GeometryModel | None = None,
+        collision_model: pin.GeometryModel | None = None,
+        urdf_path: str | None = None,
+    ) -> None:
+        if model.nq != model.nv:
+            raise UnknownRobotError(
+                f"robot {name!r} has nq={model.nq} != nv={model.nv}: softprio supports "
+                "fixed-base robots with revolute/prismatic joints only"
+            )
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.visual_model = visual_model
+        self.collision_model = collision_model
+        self.urdf_path = urdf_path
+        a_max = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), (model.nv,)).copy()
+        if np.any(~np.isfinite(a_max)) or np.any(a_max <= 0):
+            raise ValueError(f"acceleration limits must be finite and > 0, got {a_max}")
+        self.limits = JointLimits(
+            q_min=model.lowerPositionLimit.copy(),
+            q_max=model.upperPositionLimit.copy(),
+            v_max=model.velocityLimit.copy(),
+            a_max=a_max,
+            tau_max=model.effortLimit.copy(),
+        )
+        self._tracked: dict[str, int] = {}
+        self._frame_ids: list[int] = []
+        self._zero = np.zeros(model.nv)
+        self.q = pin.neutral(model)
+        self.v = np.zeros(model.nv)
+        self._alloc()
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_name(
+        cls, name: str, acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT
+    ) -> Robot:
+        """Load a fixed-base robot of example-robot-data by name (``ur5``, ``panda``, ...)."""
+        from example_robot_data.robots_loader import ROBOTS, load
+
+        if name not in ROBOTS:
+            close = [r for r in ROBOTS if name.lower()[:2] in r][:6]
+            hint = f" (did you mean one of {close}?)" if close else ""
+            raise UnknownRobotError(f"unknown robot {name!r}{hint}; see softprio.available_robots()")
+        wrapper = load(name)
+        return cls(
+            wrapper.model,
+            name,
+            acceleration_limit,
+            wrapper.visual_model,
+            wrapper.collision_model,
+            urdf_path=getattr(ROBOTS[name], "urdf_path", None),
+        )
+
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: str | Path,
+        mesh_dir: str | Path | None = None,
+        acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+    ) -> Robot:
+        """Load a fixed-base robot from a URDF file; ``mesh_dir`` resolves ``package://`` paths."""
+        urdf = Path(urdf)
+        if not urdf.is_file():
+            raise UnknownRobotError(f"URDF file not found: {urdf}")
+        if mesh_dir is not None and not Path(mesh_dir).is_dir():
+            raise UnknownRobotError(f"mesh folder not found: {mesh_dir}")
+        dirs = [str(mesh_dir)] if mesh_dir is not None else []
+        model, collision, visual = pin.buildModelsFromUrdf(str(urdf), dirs)
+        return cls(model, urdf.stem, acceleration_limit, visual, collision, str(urdf))
+
+    # ------------------------------------------------------------------ frames
+    @property
+    def nv(self) -> int:
+        """Number of joint velocity coordinates (= number of actuated joints)."""
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Joint names in velocity-coordinate order (universe excluded)."""
+        return list(self.model.names)[1:]
+
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio id of a frame (links, joints and fixed frames all have one)."""
+        if not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames]
+            raise UnknownFrameError(
+                f"robot {self.name!r} has no frame {frame!r}; frames are: {', '.join(names)}"
+            )
+        return self.model.getFrameId(frame)
+
+    def joint_index(self, joint: str) -> int:
+        """Index of a joint's velocity coordinate."""
+        names = self.joint_names
+        if joint not in names:
+            raise UnknownFrameError(f"robot {self.name!r} has no joint {joint!r}; joints: {names}")
+        return self.model.joints[self.model.getJointId(joint)].idx_v
+
+    def track(self, frame: str) -> int:
+        """Ask :meth:`update` to compute this frame's kinematics; returns its slot index."""
+        if frame not in self._tracked:
+            self._frame_ids.append(self.frame_id(frame))
+            self._tracked[frame] = len(self._frame_ids) - 1
+            self._alloc()
+        return self._tracked[frame]
+
+    def _alloc(self) -> None:
+        n, nv = len(self._frame_ids), self.model.nv
+        self.position = np.zeros((n, 3))
+        self.rotation = np.zeros((n, 3, 3))
+        self.jacobian = np.zeros((n, 6, nv))
+        self.velocity = np.zeros((n, 6))
+        self.drift = np.zeros((n, 6))
+
+    # ------------------------------------------------------------------ kinematics
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """The tick's single kinematics pass: placements, Jacobians, velocities and J̇q̇."""
+        m, d = self.model, self.data
+        self.q = q
+        self.v = v
+        pin.forwardKinematics(m, d, q, v, self._zero)
+        pin.computeJointJacobians(m, d)
+        pin.updateFramePlacements(m, d)
+        for k, fid in enumerate(self._frame_ids):
+            placement = d.oMf[fid]
+            self.position[k] = placement.translation
+            self.rotation[k] = placement.rotation
+            self.jacobian[k] = pin.getFrameJacobian(m, d, fid, _LWA)
+            self.velocity[k] = pin.getFrameVelocity(m, d, fid, _LWA).vector
+            self.drift[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).vector
+
+    def frame_placement(self, q: np.ndarray, frame: str) -> pin.SE3:
+        """Placement of a frame at configuration ``q`` (a separate pass; not for the hot loop)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        return data.oMf[self.frame_id(frame)].copy()

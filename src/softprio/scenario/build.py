@@ -1,0 +1,159 @@
+"""Turn a validated :class:`Scenario` into the objects of one episode."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from softprio.controller import SoftPriorityController
+from softprio.errors import ScenarioError
+from softprio.limits import LimitSettings
+from softprio.objectives import AxisAlignment, Clearance, Constraint, Objective, TargetDistance
+from softprio.robot import Robot
+from softprio.scenario import schema as s
+from softprio.sim import (
+    CircularMotion,
+    KinematicPlant,
+    LinearMotion,
+    Motion,
+    Obstacle,
+    RandomWaypointMotion,
+    SceneSensor,
+    StaticMotion,
+    World,
+)
+from softprio.tasks import (
+    AxisAlignmentTask,
+    FramePositionTask,
+    JointDampingTask,
+    OrientationTask,
+    PostureTask,
+    RepulsionTask,
+    Task,
+)
+from softprio.tuners import make_tuner
+
+
+@dataclass
+class Episode:
+    """Everything one run needs."""
+
+    scenario: s.Scenario
+    robot: Robot
+    controller: SoftPriorityController
+    plant: KinematicPlant
+    world: World
+    sensor: SceneSensor
+
+
+def build_robot(spec: s.RobotSpec) -> Robot:
+    """The scenario's robot."""
+    if spec.urdf is not None:
+        return Robot.from_urdf(spec.urdf, spec.mesh_dir, np.asarray(spec.acceleration_limit))
+    return Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit))
+
+
+def build_motion(spec: s.MotionSpec, seed: int) -> Motion:
+    """A world motion from its spec (random walks seeded from the scenario seed)."""
+    if isinstance(spec, s.StaticSpec):
+        return StaticMotion(spec.position)
+    if isinstance(spec, s.LinearSpec):
+        return LinearMotion(spec.position, spec.velocity)
+    if isinstance(spec, s.CircularSpec):
+        return CircularMotion(spec.center, spec.radius, spec.rate, spec.normal, spec.phase)
+    return RandomWaypointMotion(
+        spec.start, spec.low, spec.high, spec.speed, spec.seed if spec.seed is not None else seed,
+        spec.pause,
+    )
+
+
+def build_world(spec: s.WorldSpec, seed: int) -> World:
+    """Targets and obstacles; each random motion gets its own seed stream."""
+    seeds = np.random.SeedSequence(seed).spawn(len(spec.targets) + len(spec.obstacles))
+    ints = [int(sq.generate_state(1)[0]) for sq in seeds]
+    targets = {k: build_motion(t.motion, ints[i]) for i, (k, t) in enumerate(spec.targets.items())}
+    off = len(spec.targets)
+    obstacles = {
+        k: Obstacle(build_motion(o.motion, ints[off + i]), o.radius)
+        for i, (k, o) in enumerate(spec.obstacles.items())
+    }
+    return World(targets, obstacles)
+
+
+def build_task(spec: s.TaskSpec) -> Task:
+    """A sub-task controller from its spec."""
+    if isinstance(spec, s.DampingSpec):
+        return JointDampingTask(spec.name, spec.kd)
+    common = {"kp": spec.kp, "kd": spec.kd}
+    if isinstance(spec, s.FramePositionSpec):
+        return FramePositionTask(spec.name, spec.frame, spec.target, damping=spec.damping, **common)
+    if isinstance(spec, s.AxisAlignmentTaskSpec):
+        return AxisAlignmentTask(spec.name, spec.frame, spec.axis, spec.direction, damping=spec.damping, **common)
+    if isinstance(spec, s.OrientationSpec):
+        rot = pin.rpy.rpyToMatrix(*spec.rpy)
+        return OrientationTask(spec.name, spec.frame, rot, damping=spec.damping, **common)
+    if isinstance(spec, s.PostureSpec):
+        return PostureTask(spec.name, np.asarray(spec.q), mask=spec.mask, **common)
+    return RepulsionTask(spec.name, spec.frame, spec.obstacle, spec.distance, damping=spec.damping, **common)
+
+
+def build_function(
+    spec: s.TargetDistanceSpec | s.AxisAlignmentSpec | s.ClearanceSpec,
+) -> TargetDistance | AxisAlignment | Clearance:
+    """A global function g from its spec."""
+    if isinstance(spec, s.TargetDistanceSpec):
+        return TargetDistance(spec.frame, spec.target, spec.form)
+    if isinstance(spec, s.AxisAlignmentSpec):
+        return AxisAlignment(spec.frame, spec.axis, spec.direction)
+    return Clearance(spec.frame, spec.obstacle)
+
+
+def _check_length(values: list | None, n: int, field: str) -> None:
+    if values is not None and len(values) != n:
+        raise ScenarioError(f"field '{field}': has {len(values)} entries, the robot has {n} joints")
+
+
+def build_episode(scenario: s.Scenario) -> Episode:
+    """Robot, controller, plant, world and sensor of a scenario (names checked here)."""
+    robot = build_robot(scenario.robot)
+    nv = robot.nv
+    _check_length(scenario.start.q, nv, "start.q")
+    _check_length(scenario.start.v, nv, "start.v")
+    for i, t in enumerate(scenario.tasks):
+        if isinstance(t, s.PostureSpec):
+            _check_length(t.q, nv, f"tasks.{i}.q")
+            _check_length(t.mask, nv, f"tasks.{i}.mask")
+    if isinstance(scenario.robot.acceleration_limit, list):
+        _check_length(scenario.robot.acceleration_limit, nv, "robot.acceleration_limit")
+
+    tasks = [build_task(t) for t in scenario.tasks]
+    objectives = [Objective(build_function(o), o.weight) for o in scenario.objectives]
+    constraints = [
+        Constraint(build_function(c), float(c.bound), c.gain, c.kind)  # type: ignore[arg-type]
+        for c in scenario.constraints
+    ]
+    tuner_spec = scenario.tuner
+    if tuner_spec.method == "qp":
+        tuner = make_tuner(
+            "qp", q_rule=tuner_spec.q_rule, q_fixed=tuner_spec.q_fixed,
+            smoothing=tuner_spec.smoothing, solver=tuner_spec.solver,
+            slack_weight=tuner_spec.slack_weight,
+        )
+    else:
+        _check_length(tuner_spec.fixed_weights, len(tasks), "tuner.fixed_weights")
+        tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)
+    control = scenario.control
+    controller = SoftPriorityController(
+        robot, tasks, objectives, constraints, tuner, control.dt, control.level,
+        LimitSettings(**scenario.limits.model_dump()),
+    )
+    world = build_world(scenario.world, scenario.seed)
+    sensor = SceneSensor(
+        world, scenario.sensor.rate, scenario.sensor.noise_std, scenario.sensor.latency,
+        seed=scenario.seed + 1,
+    )
+    v0 = np.zeros(nv) if scenario.start.v is None else np.asarray(scenario.start.v)
+    plant = KinematicPlant(np.asarray(scenario.start.q), v0, control.dt, control.level)
+    return Episode(scenario, robot, controller, plant, world, sensor)

@@ -1,0 +1,269 @@
+"""Scenario file schema (YAML), validated on load; unknown keys are errors.
+
+Units: positions m, angles rad, times s, rates Hz, gains 1/s (k_p 1/s², k_d 1/s at
+acceleration level; k_p 1/s at velocity level). Frames: the robot's world frame.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class Strict(BaseModel):
+    """Base: unknown fields are rejected, so a typo is named in the error."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+# ----------------------------------------------------------------------------- robot
+class RobotSpec(Strict):
+    """Either ``name`` (example-robot-data) or ``urdf`` (+ optional ``mesh_dir``)."""
+
+    name: str | None = "ur5"
+    urdf: str | None = None
+    mesh_dir: str | None = None
+    acceleration_limit: float | list[float] = Field(10.0, description="[rad/s²]")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RobotSpec:
+        if self.urdf is not None:
+            self.name = None
+        if self.name is None and self.urdf is None:
+            raise ValueError("give robot.name or robot.urdf")
+        return self
+
+
+class ControlSpec(Strict):
+    level: Literal["acceleration", "velocity"] = "acceleration"
+    dt: float = Field(0.01, gt=0, description="control period [s]")
+    duration: float = Field(8.0, gt=0, description="episode length [s]")
+
+
+class StartSpec(Strict):
+    q: list[float]
+    v: list[float] | None = None
+
+
+# ----------------------------------------------------------------------------- world
+class StaticSpec(Strict):
+    type: Literal["static"]
+    position: Vec3
+
+
+class LinearSpec(Strict):
+    type: Literal["linear"]
+    position: Vec3
+    velocity: Vec3
+
+
+class CircularSpec(Strict):
+    type: Literal["circular"]
+    center: Vec3
+    radius: float = Field(gt=0)
+    rate: float
+    normal: Vec3 = [0.0, 0.0, 1.0]
+    phase: float = 0.0
+
+
+class RandomWalkSpec(Strict):
+    type: Literal["random_walk"]
+    start: Vec3
+    low: Vec3
+    high: Vec3
+    speed: float = Field(gt=0, description="[m/s]")
+    pause: float = Field(0.0, ge=0)
+    seed: int | None = Field(None, description="default: derived from the scenario seed")
+
+
+MotionSpec = Annotated[
+    Union[StaticSpec, LinearSpec, CircularSpec, RandomWalkSpec], Field(discriminator="type")
+]
+
+
+class TargetSpec(Strict):
+    motion: MotionSpec
+
+
+class ObstacleSpec(Strict):
+    motion: MotionSpec
+    radius: float = Field(0.05, ge=0, description="physical radius [m] (drawing, physics)")
+
+
+class WorldSpec(Strict):
+    targets: dict[str, TargetSpec] = {}
+    obstacles: dict[str, ObstacleSpec] = {}
+
+
+class SensorSpec(Strict):
+    rate: float | None = Field(None, gt=0, description="[Hz]; null = every tick")
+    noise_std: float = Field(0.0, ge=0, description="[m] per axis")
+    latency: float = Field(0.0, ge=0, description="[s]")
+
+
+# ----------------------------------------------------------------------------- tasks
+class TaskBase(Strict):
+    name: str
+    kp: float = Field(25.0, ge=0)
+    kd: float = Field(10.0, ge=0)
+    damping: float = Field(1e-2, ge=0, description="damped least squares λ")
+
+
+class FramePositionSpec(TaskBase):
+    type: Literal["frame_position"]
+    frame: str
+    target: str
+
+
+class AxisAlignmentTaskSpec(TaskBase):
+    type: Literal["axis_alignment"]
+    frame: str
+    axis: Literal["x", "y", "z"]
+    direction: Vec3
+
+
+class OrientationSpec(TaskBase):
+    type: Literal["orientation"]
+    frame: str
+    rpy: Vec3 = Field(description="target roll-pitch-yaw in world [rad]")
+
+
+class PostureSpec(TaskBase):
+    type: Literal["posture"]
+    q: list[float]
+    mask: list[bool] | None = None
+
+
+class RepulsionSpec(TaskBase):
+    type: Literal["repulsion"]
+    frame: str
+    obstacle: str
+    distance: float = Field(gt=0, description="activation distance [m]")
+
+
+class DampingSpec(Strict):
+    type: Literal["damping"]
+    name: str
+    kd: float = Field(10.0, ge=0)
+
+
+TaskSpec = Annotated[
+    Union[
+        FramePositionSpec, AxisAlignmentTaskSpec, OrientationSpec, PostureSpec, RepulsionSpec,
+        DampingSpec,
+    ],
+    Field(discriminator="type"),
+]
+
+
+# ----------------------------------------------------------------------------- g functions
+class TargetDistanceSpec(Strict):
+    type: Literal["target_distance"]
+    frame: str
+    target: str
+    form: Literal["norm", "half_squared"] = "norm"
+
+
+class AxisAlignmentSpec(Strict):
+    type: Literal["axis_alignment"]
+    frame: str
+    axis: Literal["x", "y", "z"]
+    direction: Vec3
+
+
+class ClearanceSpec(Strict):
+    type: Literal["clearance"]
+    frame: str
+    obstacle: str
+
+
+class ObjectiveTargetDistance(TargetDistanceSpec):
+    weight: float = Field(1.0, ge=0, description="ε")
+
+
+class ObjectiveAxisAlignment(AxisAlignmentSpec):
+    weight: float = Field(1.0, ge=0, description="ε")
+
+
+ObjectiveSpec = Annotated[
+    Union[ObjectiveTargetDistance, ObjectiveAxisAlignment], Field(discriminator="type")
+]
+
+
+class ConstraintFields(Strict):
+    kind: Literal["inequality", "equality"] = "inequality"
+    gain: float = Field(4.0, gt=0, description="k [1/s]")
+    bound: float | None = None
+
+
+class ConstraintClearance(ClearanceSpec, ConstraintFields):
+    safety_distance: float | None = Field(None, gt=0, description="[m]; sets bound = −d")
+
+    @model_validator(mode="after")
+    def _bound(self) -> ConstraintClearance:
+        if (self.bound is None) == (self.safety_distance is None):
+            raise ValueError("give exactly one of safety_distance or bound")
+        if self.bound is None:
+            self.bound = -float(self.safety_distance)  # type: ignore[arg-type]
+        return self
+
+
+class ConstraintTargetDistance(TargetDistanceSpec, ConstraintFields):
+    @model_validator(mode="after")
+    def _bound(self) -> ConstraintTargetDistance:
+        if self.bound is None:
+            raise ValueError("bound is required")
+        return self
+
+
+class ConstraintAxisAlignment(AxisAlignmentSpec, ConstraintFields):
+    @model_validator(mode="after")
+    def _bound(self) -> ConstraintAxisAlignment:
+        if self.bound is None:
+            raise ValueError("bound is required")
+        return self
+
+
+ConstraintSpec = Annotated[
+    Union[ConstraintClearance, ConstraintTargetDistance, ConstraintAxisAlignment],
+    Field(discriminator="type"),
+]
+
+
+# ----------------------------------------------------------------------------- tuner
+class LimitsSpec(Strict):
+    position: bool = True
+    velocity: bool = True
+    acceleration: bool = True
+    viability: bool = True
+
+
+class TunerSpec(Strict):
+    method: Literal["qp", "fixed"] = "qp"
+    solver: str = "daqp"
+    q_rule: Literal["adaptive", "fixed"] = "adaptive"
+    q_fixed: float = Field(1e-3, gt=0)
+    smoothing: float = Field(0.0, ge=0, description="R = smoothing·I on α − α_prev")
+    slack_weight: float = Field(1e4, gt=0)
+    fixed_weights: list[float] | None = Field(None, description="for method fixed; default all 1")
+
+
+class Scenario(Strict):
+    """A complete, runnable scene."""
+
+    name: str = "custom"
+    description: str = ""
+    seed: int = 0
+    robot: RobotSpec = RobotSpec()
+    control: ControlSpec = ControlSpec()
+    start: StartSpec
+    world: WorldSpec = WorldSpec()
+    sensor: SensorSpec = SensorSpec()
+    tasks: list[TaskSpec] = Field(min_length=1)
+    objectives: list[ObjectiveSpec] = []
+    constraints: list[ConstraintSpec] = []
+    limits: LimitsSpec = LimitsSpec()
+    tuner: TunerSpec = TunerSpec()

@@ -1,0 +1,45 @@
+"""What the controller knows of the world at one tick: measured targets and obstacles.
+
+All positions are in the robot's world frame [m], velocities [m/s]. The controller never
+sees the true world, only a :class:`Scene` produced by the sensor model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Scene:
+    """Positions and velocities of named points, as measured at one tick.
+
+    ``targets`` and ``obstacles`` map a name to a (position, velocity) pair of (3,) arrays.
+    """
+
+    targets: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    obstacles: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    def target(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and velocity [m/s] of a target."""
+        return self.targets[name]
+
+    def obstacle(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Position [m] and velocity [m/s] of an obstacle's centre."""
+        return self.obstacles[name]
+
+    def is_finite(self) -> bool:
+        """True when every position and velocity is finite."""
+        return all(
+            np.isfinite(p).all() and np.isfinite(v).all()
+            for group in (self.targets, self.obstacles)
+            for p, v in group.values()
+        )
+
+    def copy(self) -> Scene:
+        """A deep copy (arrays copied)."""
+        return Scene(
+            {k: (p.copy(), v.copy()) for k, (p, v) in self.targets.items()},
+            {k: (p.copy(), v.copy()) for k, (p, v) in self.obstacles.items()},
+        )

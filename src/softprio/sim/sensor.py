@@ -1,0 +1,79 @@
+"""Sensor model of the scene: sampling rate, Gaussian noise and latency."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from softprio.scene import Scene
+from softprio.sim.world import World
+
+
+class SceneSensor:
+    """Measures the world's targets and obstacles like a camera.
+
+    Samples are taken at ``rate`` Hz (every tick when None), each position gets i.i.d.
+    Gaussian noise of ``noise_std`` [m] per axis, and a sample becomes visible ``latency``
+    s after it was taken. Velocities are estimated from the last two visible samples by
+    finite differences (zero until two exist); the controller never sees true velocities
+    unless the sensor is ideal (no rate, noise or latency), where it gets the true scene.
+    """
+
+    def __init__(
+        self, world: World, rate: float | None = None, noise_std: float = 0.0,
+        latency: float = 0.0, seed: int = 0,
+    ) -> None:
+        if rate is not None and not rate > 0:
+            raise ValueError(f"sensor rate must be > 0 Hz, got {rate}")
+        if noise_std < 0 or latency < 0:
+            raise ValueError("sensor noise_std and latency must be ≥ 0")
+        self.world = world
+        self.rate, self.noise_std, self.latency = rate, float(noise_std), float(latency)
+        self._rng = np.random.default_rng(seed)
+        self._samples: deque[tuple[float, Scene]] = deque()
+        self._next_sample = 0.0
+        self._visible: list[tuple[float, Scene]] = []
+
+    @property
+    def ideal(self) -> bool:
+        """True when the sensor returns the true scene."""
+        return self.rate is None and self.noise_std == 0.0 and self.latency == 0.0
+
+    def _sample(self, t: float) -> None:
+        truth = self.world.scene(t)
+        for group in (truth.targets, truth.obstacles):
+            for name, (p, v) in group.items():
+                noise = self._rng.normal(0.0, self.noise_std, 3) if self.noise_std > 0 else 0.0
+                group[name] = (p + noise, v)
+        self._samples.append((t, truth))
+
+    def measure(self, t: float) -> Scene:
+        """The scene as the controller sees it at time t [s] (t non-decreasing)."""
+        if self.ideal:
+            return self.world.scene(t)
+        period = 0.0 if self.rate is None else 1.0 / self.rate
+        while self._next_sample <= t + 1e-12:
+            self._sample(self._next_sample)
+            self._next_sample = self._next_sample + period if period > 0 else t + 1e-9
+        while self._samples and self._samples[0][0] <= t - self.latency + 1e-12:
+            self._visible.append(self._samples.popleft())
+            del self._visible[:-2]
+        if not self._visible:
+            # Nothing visible yet: the first sample, as if latency had already passed.
+            self._visible.append(self._samples.popleft())
+        return self._estimate()
+
+    def _estimate(self) -> Scene:
+        t1, s1 = self._visible[-1]
+        out = s1.copy()
+        if len(self._visible) == 2:
+            t0, s0 = self._visible[0]
+            for cur, prev in ((out.targets, s0.targets), (out.obstacles, s0.obstacles)):
+                for name, (p, _) in cur.items():
+                    cur[name] = (p, (p - prev[name][0]) / (t1 - t0))
+        else:
+            for group in (out.targets, out.obstacles):
+                for name, (p, _) in group.items():
+                    group[name] = (p, np.zeros(3))
+        return out

@@ -1,0 +1,129 @@
+"""The true world: targets and spherical obstacles moving over time (world frame, m, s)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from softprio.scene import Scene
+
+
+class Motion(ABC):
+    """Position [m] and velocity [m/s] of a point as functions of time t [s] ≥ 0."""
+
+    @abstractmethod
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(position, velocity) at time t."""
+
+
+class StaticMotion(Motion):
+    """A point at rest."""
+
+    def __init__(self, position: np.ndarray | list[float]) -> None:
+        self.position = np.asarray(position, dtype=float).reshape(3)
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.position.copy(), np.zeros(3)
+
+
+class LinearMotion(Motion):
+    """p(t) = p₀ + v t."""
+
+    def __init__(self, position: np.ndarray | list[float], velocity: np.ndarray | list[float]) -> None:
+        self.position = np.asarray(position, dtype=float).reshape(3)
+        self.velocity = np.asarray(velocity, dtype=float).reshape(3)
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        return self.position + self.velocity * t, self.velocity.copy()
+
+
+class CircularMotion(Motion):
+    """A circle of ``radius`` [m] about ``center`` in the plane normal to ``normal``, at
+    angular rate ``rate`` [rad/s], starting at ``phase`` [rad]."""
+
+    def __init__(
+        self, center: np.ndarray | list[float], radius: float, rate: float,
+        normal: np.ndarray | list[float] = (0.0, 0.0, 1.0), phase: float = 0.0,
+    ) -> None:
+        self.center = np.asarray(center, dtype=float).reshape(3)
+        n = np.asarray(normal, dtype=float).reshape(3)
+        n = n / np.linalg.norm(n)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        self._u = np.cross(n, helper)
+        self._u /= np.linalg.norm(self._u)
+        self._w = np.cross(n, self._u)
+        self.radius, self.rate, self.phase = float(radius), float(rate), float(phase)
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        th = self.phase + self.rate * t
+        c, s = np.cos(th), np.sin(th)
+        p = self.center + self.radius * (c * self._u + s * self._w)
+        v = self.radius * self.rate * (-s * self._u + c * self._w)
+        return p, v
+
+
+class RandomWaypointMotion(Motion):
+    """A bounded random walk, like an AGV roaming a floor area: straight segments at
+    ``speed`` [m/s] between waypoints drawn uniformly in the box [low, high] (m), pausing
+    ``pause`` s at each. Deterministic for a ``seed``; any t can be queried."""
+
+    def __init__(
+        self, start: np.ndarray | list[float], low: np.ndarray | list[float],
+        high: np.ndarray | list[float], speed: float, seed: int, pause: float = 0.0,
+    ) -> None:
+        self.low = np.asarray(low, dtype=float).reshape(3)
+        self.high = np.asarray(high, dtype=float).reshape(3)
+        start_p = np.asarray(start, dtype=float).reshape(3)
+        if np.any(self.high < self.low) or np.any(start_p < self.low) or np.any(start_p > self.high):
+            raise ValueError("random walk: need low ≤ start ≤ high component-wise")
+        if not speed > 0:
+            raise ValueError("random walk: speed must be > 0 m/s")
+        self.speed, self.pause = float(speed), float(pause)
+        self._rng = np.random.default_rng(seed)
+        self._times = [0.0]
+        self._points = [start_p]
+
+    def _extend(self, t: float) -> None:
+        while self._times[-1] <= t:
+            p0 = self._points[-1]
+            p1 = self._rng.uniform(self.low, self.high)
+            travel = float(np.linalg.norm(p1 - p0)) / self.speed
+            if self.pause > 0:
+                self._times.append(self._times[-1] + self.pause)
+                self._points.append(p0)
+            self._times.append(self._times[-1] + max(travel, 1e-6))
+            self._points.append(p1)
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        self._extend(t)
+        k = int(np.searchsorted(self._times, t, side="right")) - 1
+        t0, t1 = self._times[k], self._times[k + 1]
+        p0, p1 = self._points[k], self._points[k + 1]
+        v = (p1 - p0) / (t1 - t0)
+        return p0 + v * (t - t0), v
+
+
+@dataclass
+class Obstacle:
+    """A spherical obstacle: centre motion and physical radius [m] (for drawing/physics;
+    the constraints' safety distances are measured from the centre)."""
+
+    motion: Motion
+    radius: float = 0.0
+
+
+@dataclass
+class World:
+    """Named targets and obstacles."""
+
+    targets: dict[str, Motion] = field(default_factory=dict)
+    obstacles: dict[str, Obstacle] = field(default_factory=dict)
+
+    def scene(self, t: float) -> Scene:
+        """The true scene at time t."""
+        return Scene(
+            {k: m.state(t) for k, m in self.targets.items()},
+            {k: o.motion.state(t) for k, o in self.obstacles.items()},
+        )

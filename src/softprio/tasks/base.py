@@ -1,0 +1,66 @@
+"""Sub-task controllers (paper eq. 5-7 at acceleration level, eq. 23 at velocity level).
+
+A task has an error e(q, t) ∈ Rᵐ, Jacobian J = ∂e/∂q, drift J̇q̇ (plus the part of ë that
+does not depend on q̈) and ∂e/∂t. From them:
+
+- acceleration level: q̈_i = −J⁺ (drift + k_d (J q̇ + ∂e/∂t) + k_p e), which gives
+  ë = −k_d ė − k_p e wherever J has full row rank (eq. 4);
+- velocity level: q̇_i = −J⁺ (k_p e + ∂e/∂t), which gives ė = −k_p e.
+
+J⁺ is the damped least-squares inverse with damping λ (:func:`damped_least_squares`).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+
+from softprio.linalg import damped_least_squares
+from softprio.robot import Robot
+from softprio.scene import Scene
+
+#: Default damped-least-squares damping λ (units of the task error per rad). With λ = 0.01
+#: the solution is biased by < 0.1 % where the smallest singular value exceeds 0.3, and the
+#: gain is bounded by 1/(2λ) = 50 at singularities.
+DEFAULT_DAMPING = 1e-2
+
+
+class TaskTerms(NamedTuple):
+    """Error e, Jacobian J (m×nv), drift (m,) and ∂e/∂t (m,) of a task at one tick."""
+
+    error: np.ndarray
+    jacobian: np.ndarray
+    drift: np.ndarray
+    error_rate: np.ndarray
+
+
+class Task(ABC):
+    """One sub-task controller; its output is one column of [q̈] (or [q̇])."""
+
+    def __init__(self, name: str, kp: float, kd: float, damping: float = DEFAULT_DAMPING) -> None:
+        if kp < 0 or kd < 0 or damping < 0:
+            raise ValueError(f"task {name!r}: gains and damping must be ≥ 0")
+        self.name = name
+        self.kp = float(kp)
+        self.kd = float(kd)
+        self.damping = float(damping)
+
+    def bind(self, robot: Robot, scene: Scene) -> None:  # noqa: B027 - optional hook
+        """Resolve frame and object names once, before the first tick."""
+
+    @abstractmethod
+    def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
+        """Error, Jacobian, drift and ∂e/∂t at the robot's current kinematics."""
+
+    def acceleration(self, robot: Robot, scene: Scene) -> np.ndarray:
+        """Joint accelerations q̈_i [rad/s²] of eq. 7."""
+        e, jac, drift, de_dt = self.terms(robot, scene)
+        rhs = drift + self.kd * (jac @ robot.v + de_dt) + self.kp * e
+        return -damped_least_squares(jac, rhs, self.damping)
+
+    def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
+        """Joint velocities q̇_i [rad/s] of the velocity-level law."""
+        e, jac, _, de_dt = self.terms(robot, scene)
+        return -damped_least_squares(jac, self.kp * e + de_dt, self.damping)

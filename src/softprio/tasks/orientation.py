@@ -1,0 +1,40 @@
+"""Full 3-D orientation task."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from softprio.robot import Robot
+from softprio.scene import Scene
+from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
+
+
+class OrientationTask(Task):
+    """e = log₃(R R*ᵀ) [rad]: the world-frame rotation vector from R* to R.
+
+    With Ṙ = [ω]× R, ė = Jlog₃(R R*ᵀ) (R R*ᵀ)ᵀ ω, so J = Jlog₃ R_eᵀ J_ω. The drift is
+    J_e (J̇_ω q̇); the term J̇_e ω is left out: it vanishes at R = R* (it is then
+    proportional to ω × ω) and is second order in (error × velocity) elsewhere.
+    """
+
+    def __init__(
+        self, name: str, frame: str, rotation: np.ndarray, kp: float, kd: float,
+        damping: float = DEFAULT_DAMPING,
+    ) -> None:
+        super().__init__(name, kp, kd, damping)
+        rot = np.asarray(rotation, dtype=float)
+        if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6):
+            raise ValueError(f"task {name!r}: rotation must be a 3×3 rotation matrix")
+        self.frame = frame
+        self.target_rotation = rot
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        self._k = robot.track(self.frame)
+
+    def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
+        k = self._k
+        r_err = robot.rotation[k] @ self.target_rotation.T
+        j_e = pin.Jlog3(r_err) @ r_err.T
+        jac = j_e @ robot.jacobian[k, 3:]
+        return TaskTerms(pin.log3(r_err), jac, j_e @ robot.drift[k, 3:], np.zeros(3))

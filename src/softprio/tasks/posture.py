@@ -1,0 +1,45 @@
+"""Posture task: pull selected joints to a reference configuration."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softprio.robot import Robot
+from softprio.scene import Scene
+from softprio.tasks.base import Task, TaskTerms
+
+
+class PostureTask(Task):
+    """e = S (q − q*) [rad] for the joints selected by ``mask`` (S a selection matrix).
+
+    J = S, so J⁺ = Sᵀ exactly and no damping is needed: masked-out joints get zero.
+    """
+
+    def __init__(
+        self, name: str, reference: np.ndarray, kp: float, kd: float,
+        mask: np.ndarray | list[bool] | None = None,
+    ) -> None:
+        super().__init__(name, kp, kd, 0.0)
+        self.reference = np.asarray(reference, dtype=float)
+        sel = np.ones(self.reference.size) if mask is None else np.asarray(mask, dtype=float)
+        if sel.shape != self.reference.shape:
+            raise ValueError(f"task {name!r}: mask has {sel.size} entries, reference {self.reference.size}")
+        self.mask = (sel != 0).astype(float)
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        if self.reference.size != robot.nv:
+            raise ValueError(
+                f"task {self.name!r}: reference has {self.reference.size} joints, robot {robot.nv}"
+            )
+
+    def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
+        rows = np.flatnonzero(self.mask)
+        jac = np.eye(robot.nv)[rows]
+        zero = np.zeros(rows.size)
+        return TaskTerms((robot.q - self.reference)[rows], jac, zero, zero)
+
+    def acceleration(self, robot: Robot, scene: Scene) -> np.ndarray:
+        return -self.mask * (self.kd * robot.v + self.kp * (robot.q - self.reference))
+
+    def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
+        return -self.mask * self.kp * (robot.q - self.reference)

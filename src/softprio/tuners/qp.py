@@ -1,0 +1,110 @@
+"""The paper's real-time QP weight tuner (eq. 13, with eq. 15 limits and 0 ≤ α ≤ 1).
+
+    min_α  αᵀQα + cᵀα + (α − α_prev)ᵀ R (α − α_prev)
+    s.t.   lower ≤ A α ≤ upper,   0 ≤ α ≤ 1
+
+Q rules (``q_rule``):
+- ``adaptive`` — the authors' prototype: Q_ii = 0.5·|c_i| + 1e-10. Its unconstrained
+  optimum is α_i = −sign(c_i), so without smoothing α switches between 0 and 1.
+- ``fixed`` — Q = q_fixed·I.
+R = smoothing·I penalises the change of α between ticks (0 = the paper).
+
+Infeasible problems are solved again with one slack s ≥ 0 per row,
+lower − s ≤ A α ≤ upper + s, penalised by slack_weight·(‖s‖² + Σ s); the tick is reported
+``relaxed``. If even that fails, α_prev is kept (``fallback``). The result is never NaN.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from softprio.errors import SolverError
+from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
+from softprio.tuners.solvers import get_backend
+
+QRule = Literal["adaptive", "fixed"]
+
+
+class QPTuner(WeightTuner):
+    """Weights by a small QP per tick, solved by DAQP (default) or any qpsolvers backend."""
+
+    name = "qp"
+
+    def __init__(
+        self,
+        q_rule: QRule = "adaptive",
+        q_fixed: float = 1e-3,
+        smoothing: float = 0.0,
+        solver: str = "daqp",
+        slack_weight: float = 1e4,
+    ) -> None:
+        if q_rule not in ("adaptive", "fixed"):
+            raise ValueError(f"q_rule must be 'adaptive' or 'fixed', got {q_rule!r}")
+        if q_rule == "fixed" and not q_fixed > 0:
+            raise ValueError("q_fixed must be > 0 (Q must be positive definite)")
+        if smoothing < 0 or not slack_weight > 0:
+            raise ValueError("smoothing must be ≥ 0 and slack_weight > 0")
+        self.q_rule = q_rule
+        self.q_fixed = float(q_fixed)
+        self.smoothing = float(smoothing)
+        self.solver = solver
+        self.slack_weight = float(slack_weight)
+        self._backend = get_backend(solver)
+
+    def quadratic(self, cost: np.ndarray) -> np.ndarray:
+        """Diagonal of Q for this tick's linear cost c."""
+        if self.q_rule == "adaptive":
+            return 0.5 * np.abs(cost) + 1e-10
+        return np.full(cost.size, self.q_fixed)
+
+    def hessian_and_gradient(self, problem: WeightProblem) -> tuple[np.ndarray, np.ndarray]:
+        """H and f of the solver's form ½ αᵀHα + fᵀα."""
+        diag = 2.0 * (self.quadratic(problem.cost) + self.smoothing)
+        gradient = problem.cost - 2.0 * self.smoothing * problem.alpha_prev
+        return np.diag(diag), gradient
+
+    def solve(self, problem: WeightProblem) -> TuningResult:
+        n = problem.n_weights
+        H, f = self.hessian_and_gradient(problem)
+        lb, ub = np.zeros(n), np.ones(n)
+        x, iters, elapsed = self._backend(H, f, problem.matrix, problem.lower, problem.upper, lb, ub)
+        if x is not None:
+            return TuningResult(np.clip(x, 0.0, 1.0), "optimal", 0.0, elapsed, iters)
+        alpha, slack, iters2, elapsed2 = self._solve_relaxed(H, f, problem)
+        total = elapsed + elapsed2
+        if alpha is None:
+            return TuningResult(np.clip(problem.alpha_prev, 0.0, 1.0), "fallback", np.inf, total, iters)
+        return TuningResult(alpha, "relaxed", slack, total, iters + iters2)
+
+    def _solve_relaxed(
+        self, H: np.ndarray, f: np.ndarray, problem: WeightProblem
+    ) -> tuple[np.ndarray | None, float, int, float]:
+        n, m = problem.n_weights, problem.matrix.shape[0]
+        rho = self.slack_weight
+        H2 = np.zeros((n + m, n + m))
+        H2[:n, :n] = H
+        H2[n:, n:] = 2.0 * rho * np.eye(m)
+        f2 = np.concatenate([f, np.full(m, rho)])
+        # Rows: lower ≤ Aα + s  and  Aα − s ≤ upper.
+        A2 = np.block([[problem.matrix, np.eye(m)], [problem.matrix, -np.eye(m)]])
+        lo2 = np.concatenate([problem.lower, np.full(m, -np.inf)])
+        up2 = np.concatenate([np.full(m, np.inf), problem.upper])
+        lb = np.concatenate([np.zeros(n), np.zeros(m)])
+        ub = np.concatenate([np.ones(n), np.full(m, np.inf)])
+        x, iters, elapsed = self._backend(H2, f2, A2, lo2, up2, lb, np.minimum(ub, 1e30))
+        if x is None:
+            return None, np.inf, iters, elapsed
+        return np.clip(x[:n], 0.0, 1.0), float(np.max(x[n:], initial=0.0)), iters, elapsed
+
+
+def make_tuner(method: str, **settings: object) -> WeightTuner:
+    """A tuner by method name (``qp`` or ``fixed``) with its settings."""
+    from softprio.tuners.fixed import FixedWeights
+
+    if method == "qp":
+        return QPTuner(**settings)  # type: ignore[arg-type]
+    if method == "fixed":
+        return FixedWeights(settings.get("weights"))  # type: ignore[arg-type]
+    raise SolverError(f"unknown tuning method {method!r}; choose qp or fixed")

@@ -1,0 +1,76 @@
+"""QP backends for the weight tuner: DAQP called natively, or any qpsolvers backend.
+
+All backends solve  min ½ xᵀHx + fᵀx  s.t.  lb ≤ x ≤ ub,  lower ≤ A x ≤ upper
+and return (x or None when infeasible/failed, iterations, solve time [s]).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from softprio.errors import SolverError
+
+#: DAQP exit flags that mean "solution found" (1 optimal, 2 soft-constraint optimal).
+_DAQP_OK = (1, 2)
+_INF = 1e30
+
+Backend = Callable[
+    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    tuple[np.ndarray | None, int, float],
+]
+
+
+def solve_daqp(H, f, A, lower, upper, lb, ub):  # noqa: ANN001, ANN201 - hot path
+    """DAQP: the first n bounds are simple bounds on x, the rest rows of A."""
+    import daqp
+
+    n = f.size
+    bu = np.concatenate([ub, np.minimum(upper, _INF)])
+    bl = np.concatenate([lb, np.maximum(lower, -_INF)])
+    sense = np.zeros(bu.size, dtype=np.int32)
+    sense[n:][lower == upper] = 5  # equality rows
+    start = time.perf_counter()
+    x, _, flag, info = daqp.solve(H, f, np.ascontiguousarray(A), bu, bl, sense)
+    elapsed = time.perf_counter() - start
+    if flag not in _DAQP_OK:
+        return None, int(info.get("iterations", 0)), elapsed
+    return np.array(x, dtype=float), int(info.get("iterations", 0)), elapsed
+
+
+def make_qpsolvers_backend(name: str) -> Backend:
+    """A backend that calls ``qpsolvers.solve_qp(..., solver=name)``."""
+    import qpsolvers
+
+    if name not in qpsolvers.available_solvers:
+        raise SolverError(
+            f"QP solver {name!r} is not available; installed: {sorted(qpsolvers.available_solvers)}"
+        )
+
+    def solve(H, f, A, lower, upper, lb, ub):  # noqa: ANN001, ANN202
+        eq = lower == upper
+        up_rows = ~eq & np.isfinite(upper)
+        lo_rows = ~eq & np.isfinite(lower)
+        G = np.vstack([A[up_rows], -A[lo_rows]])
+        h = np.concatenate([upper[up_rows], -lower[lo_rows]])
+        start = time.perf_counter()
+        x = qpsolvers.solve_qp(
+            H, f, G if G.size else None, h if h.size else None,
+            A[eq] if eq.any() else None, upper[eq] if eq.any() else None,
+            lb=lb, ub=ub, solver=name,
+        )
+        elapsed = time.perf_counter() - start
+        if x is None or not np.all(np.isfinite(x)):
+            return None, 0, elapsed
+        return np.array(x, dtype=float), 0, elapsed  # copy: some backends reuse buffers
+
+    return solve
+
+
+def get_backend(name: str) -> Backend:
+    """``daqp`` (native, the default) or the name of any installed qpsolvers backend."""
+    if name == "daqp":
+        return solve_daqp
+    return make_qpsolvers_backend(name)
