@@ -17,7 +17,7 @@ from typing import Literal
 
 import numpy as np
 
-from softprio.errors import MeasurementError
+from softprio.errors import MeasurementError, SoftprioError
 from softprio.limits import LimitSettings, joint_limit_rows
 from softprio.objectives.base import Constraint, Objective
 from softprio.robot import Robot
@@ -26,6 +26,9 @@ from softprio.tasks.base import Task
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 
 Level = Literal["acceleration", "velocity"]
+
+#: Relative slack penalty of acceleration-limit rows in infeasible ticks (see QPTuner).
+ACC_SLACK_WEIGHT = 1e-2
 
 
 @dataclass
@@ -167,6 +170,9 @@ class SoftPriorityController:
             row_names=[c.function.name for c in self.constraints] + lim_names,
             alpha_prev=self.alpha.copy(),
             columns=U,
+            slack_weights=np.concatenate(
+                [np.ones(n_c), [ACC_SLACK_WEIGHT if name.startswith("acc") else 1.0 for name in lim_names]]
+            ),
         )
         result = self.tuner.solve(problem)
         alpha = result.alpha
@@ -175,6 +181,11 @@ class SoftPriorityController:
             result.status = "fallback"
         self.alpha = alpha
         command = U @ alpha
+        if not np.isfinite(command).all():
+            raise SoftprioError(
+                f"non-finite command from task columns {self.task_names}; inputs were finite, "
+                "so this is a bug: please report it with the run's scenario"
+            )
         return TickOutput(
             command, alpha.copy(), result, obj_values, obj_errors, con_values, margins,
             fallback, time.perf_counter() - start,

@@ -13,9 +13,14 @@ velocity level (q̇ = U α, q⁺ = q + U α Δt, q̈ ≈ (U α − q̇)/Δt):
     q̇ − a_max Δt ≤ U α ≤ q̇ + a_max Δt
 
 The velocity bounds v̄ include the *viability* (braking-distance) bound of Del Prete
-(RA-L 2018): after the next tick the joint must still be able to stop before its limit with
-deceleration a_max. Braking from v over whole ticks covers v²/(2a) + vΔt/2, so with D the
-distance left after the tick, v ≤ a(−Δt/2 + √(Δt²/4 + 2D/a)).
+(RA-L 2018): the next state (q⁺, q̇⁺) must still be able to stop before the limit with
+deceleration a_max, q⁺ + q̇⁺²/(2 a_max) ≤ q_max. At acceleration level
+q⁺ = q + Δt (q̇ + q̇⁺)/2 exactly, so the condition is q̇⁺²/(2a) + q̇⁺Δt/2 ≤ q_max − q − q̇Δt/2;
+at velocity level q⁺ = q + q̇⁺Δt, so q̇⁺²/(2a) + q̇⁺Δt ≤ q_max − q. Both are solved exactly
+for q̇⁺ (no linearisation), and both are recursively feasible: braking at a_max from a
+viable state gives a viable state. At acceleration level the last, partial braking tick
+can overshoot the continuous braking distance q̇²/(2a) by up to aΔt²/8, which the bound
+keeps as a margin.
 """
 
 from __future__ import annotations
@@ -37,23 +42,27 @@ class LimitSettings:
     viability: bool = True
 
 
-def braking_velocity(distance: np.ndarray, a_max: np.ndarray, dt: float) -> np.ndarray:
-    """Largest speed [rad/s] from which the joint stops within ``distance`` [rad] (≥ 0)."""
+def braking_velocity(distance: np.ndarray, a_max: np.ndarray, dt: float, c: float) -> np.ndarray:
+    """Largest v ≥ 0 [rad/s] with v²/(2a) + c·v·Δt ≤ distance [rad] (distance clipped at 0)."""
     d = np.maximum(distance, 0.0)
-    return a_max * (-0.5 * dt + np.sqrt(0.25 * dt * dt + 2.0 * d / a_max))
+    return a_max * (-c * dt + np.sqrt((c * dt) ** 2 + 2.0 * d / a_max))
 
 
 def velocity_bounds(
-    q: np.ndarray, v: np.ndarray, limits: JointLimits, dt: float, viability: bool
+    q: np.ndarray, v: np.ndarray, limits: JointLimits, dt: float, level: str, viability: bool
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper bound on the next-tick joint velocity [rad/s]."""
+    """Lower and upper bound on the next-tick joint velocity q̇⁺ [rad/s]."""
     lo, up = -limits.v_max, limits.v_max.copy()
     if viability:
-        # Upper estimate of where the joint is after this tick, whatever α is.
-        reach = 0.5 * limits.a_max * dt * dt
-        q_next = q + v * dt
-        up = np.minimum(up, braking_velocity(limits.q_max - q_next - reach, limits.a_max, dt))
-        lo = np.maximum(lo, -braking_velocity(q_next - reach - limits.q_min, limits.a_max, dt))
+        a = limits.a_max
+        if level == "acceleration":
+            c, margin = 0.5, 0.125 * a * dt * dt
+            d_up = limits.q_max - q - 0.5 * v * dt - margin
+            d_lo = q - limits.q_min + 0.5 * v * dt - margin
+        else:
+            c, d_up, d_lo = 1.0, limits.q_max - q, q - limits.q_min
+        up = np.minimum(up, braking_velocity(d_up, a, dt, c))
+        lo = np.maximum(lo, -braking_velocity(d_lo, a, dt, c))
     return lo, up
 
 
@@ -68,7 +77,7 @@ def joint_limit_rows(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Rows (A, lower, upper, names) with lower ≤ A α ≤ upper for the enabled limits."""
     blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, str]] = []
-    v_lo, v_up = velocity_bounds(q, v, limits, dt, settings.viability)
+    v_lo, v_up = velocity_bounds(q, v, limits, dt, level, settings.viability)
     if level == "acceleration":
         if settings.acceleration:
             blocks.append((columns, -limits.a_max, limits.a_max, "acc"))

@@ -28,7 +28,11 @@ DEFAULT_DAMPING = 1e-2
 
 
 class TaskTerms(NamedTuple):
-    """Error e, Jacobian J (m×nv), drift (m,) and ∂e/∂t (m,) of a task at one tick."""
+    """Error e, Jacobian J (m×nv), drift (m,) and ∂e/∂t (m,) of a task at one tick.
+
+    The arrays may be views into the robot's per-tick buffers: valid until the next
+    :meth:`Robot.update`.
+    """
 
     error: np.ndarray
     jacobian: np.ndarray

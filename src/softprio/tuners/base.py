@@ -22,6 +22,8 @@ class WeightProblem:
         row_names: m labels (``clearance_tool0_ball``, ``vel[2]``, ...).
         alpha_prev: the previous tick's weights (n_t,).
         columns: the command columns U (nv, n_t), for tuners that need the command itself.
+        slack_weights: (m,) relative penalty on violating each row when the problem is
+            infeasible (None = all 1).
     """
 
     cost: np.ndarray
@@ -31,6 +33,7 @@ class WeightProblem:
     row_names: list[str]
     alpha_prev: np.ndarray
     columns: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    slack_weights: np.ndarray | None = None
 
     @property
     def n_weights(self) -> int:

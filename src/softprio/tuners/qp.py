@@ -10,7 +10,10 @@ Q rules (``q_rule``):
 R = smoothing·I penalises the change of α between ticks (0 = the paper).
 
 Infeasible problems are solved again with one slack s ≥ 0 per row,
-lower − s ≤ A α ≤ upper + s, penalised by slack_weight·(‖s‖² + Σ s); the tick is reported
+lower − s ≤ A α ≤ upper + s, penalised by slack_weight·Σ w_j (s_j² + s_j) with the problem's
+per-row ``slack_weights`` w (the controller weights acceleration-limit rows 100 times less
+than clearance, position and velocity rows: a brief excess of acceleration is the least
+harmful violation); the tick is reported
 ``relaxed``. If even that fails, α_prev is kept (``fallback``). The result is never NaN.
 """
 
@@ -82,11 +85,12 @@ class QPTuner(WeightTuner):
         self, H: np.ndarray, f: np.ndarray, problem: WeightProblem
     ) -> tuple[np.ndarray | None, float, int, float]:
         n, m = problem.n_weights, problem.matrix.shape[0]
-        rho = self.slack_weight
+        w = np.ones(m) if problem.slack_weights is None else problem.slack_weights
+        rho = self.slack_weight * w
         H2 = np.zeros((n + m, n + m))
         H2[:n, :n] = H
-        H2[n:, n:] = 2.0 * rho * np.eye(m)
-        f2 = np.concatenate([f, np.full(m, rho)])
+        H2[n:, n:] = np.diag(2.0 * rho)
+        f2 = np.concatenate([f, rho])
         # Rows: lower ≤ Aα + s  and  Aα − s ≤ upper.
         A2 = np.block([[problem.matrix, np.eye(m)], [problem.matrix, -np.eye(m)]])
         lo2 = np.concatenate([problem.lower, np.full(m, -np.inf)])
