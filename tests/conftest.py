@@ -9,7 +9,7 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from softprio.robot import Robot  # noqa: E402
+from softprio.robot import Robot
 
 
 @pytest.fixture(scope="session")

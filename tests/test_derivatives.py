@@ -76,7 +76,7 @@ def test_task_drift_and_time_derivative(ur5: Robot, rng: np.random.Generator, in
     for q, v in states(rng):
         terms = _terms(task, ur5, q, v, 0.0)
 
-        def e_dot(s: float) -> np.ndarray:
+        def e_dot(s: float, q: np.ndarray = q, v: np.ndarray = v) -> np.ndarray:
             t = _terms(task, ur5, q + v * s, v, s)
             return t.jacobian @ v + t.error_rate
 
@@ -93,7 +93,7 @@ def test_orientation_drift_exact_at_target(ur5: Robot, rng: np.random.Generator)
         task.bind(ur5, scene_at(0.0))
         drift = _terms(task, ur5, q, v, 0.0).drift
 
-        def e_dot(s: float) -> np.ndarray:
+        def e_dot(s: float, task: Task = task, q: np.ndarray = q, v: np.ndarray = v) -> np.ndarray:
             return _terms(task, ur5, q + v * s, v, s).jacobian @ v
 
         np.testing.assert_allclose(drift, (e_dot(H) - e_dot(-H)) / (2 * H), atol=2e-5)

@@ -20,12 +20,14 @@ def dh_chain(q: np.ndarray, n: int = 6) -> np.ndarray:
     for i in range(n):
         ct, st = np.cos(q[i]), np.sin(q[i])
         ca, sa = np.cos(ALPHA[i]), np.sin(ALPHA[i])
-        T = T @ np.array([
-            [ct, -st * ca, st * sa, A[i] * ct],
-            [st, ct * ca, -ct * sa, A[i] * st],
-            [0.0, sa, ca, D[i]],
-            [0.0, 0.0, 0.0, 1.0],
-        ])
+        T = T @ np.array(
+            [
+                [ct, -st * ca, st * sa, A[i] * ct],
+                [st, ct * ca, -ct * sa, A[i] * st],
+                [0.0, sa, ca, D[i]],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
     return T
 
 

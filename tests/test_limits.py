@@ -16,8 +16,16 @@ from softprio.tuners import FixedWeights, QPTuner, TuningResult, WeightProblem
 DT = 0.01
 
 
-def run(robot: Robot, tuner, level: str, q0: np.ndarray, v0: np.ndarray, ref: np.ndarray,  # noqa: ANN001
-        kp: float, seconds: float = 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+def run(
+    robot: Robot,
+    tuner,
+    level: str,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    ref: np.ndarray,
+    kp: float,
+    seconds: float = 3.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     tasks = [PostureTask("posture", ref, kp, 2 * np.sqrt(kp))]
     if level == "acceleration":
         tasks.append(JointDampingTask("damping", 1.0 / DT))  # can stop any joint in one tick
@@ -71,7 +79,7 @@ def test_velocity_and_acceleration_limits_hold(ur5: Robot) -> None:
     lim = ur5.limits
     q0 = np.array([-3.0, -1.5, 0.0, 0.0, 0.0, 0.0])
     ref = np.array([3.0, -1.5, 0.0, 0.0, 0.0, 0.0])  # 6 rad away with k_p = 100: |q̇| would reach > 10 rad/s
-    _, v_fixed, cmd_fixed, _ = run(ur5, FixedWeights(), "acceleration", q0, np.zeros(6), ref, 100.0)
+    _, v_fixed, _, _ = run(ur5, FixedWeights(), "acceleration", q0, np.zeros(6), ref, 100.0)
     assert np.abs(v_fixed[:, 0]).max() > 1.5 * lim.v_max[0]
     _, v, cmd, _ = run(ur5, keep_previous(), "acceleration", q0, np.zeros(6), ref, 100.0)
     assert np.abs(v).max() <= lim.v_max.max() + 1e-9

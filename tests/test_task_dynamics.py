@@ -28,13 +28,14 @@ DT = 1e-3
 NO_LIMITS = LimitSettings(False, False, False, False)
 
 
-def simulate(robot: Robot, task: Task, scene: Scene, level: str, seconds: float,
-             v0: np.ndarray | None = None) -> tuple[np.ndarray, list[np.ndarray], KinematicPlant]:
+def simulate(
+    robot: Robot, task: Task, scene: Scene, level: str, seconds: float, v0: np.ndarray | None = None
+) -> tuple[np.ndarray, list[np.ndarray], KinematicPlant]:
     ctrl = SoftPriorityController(robot, [task], [], [], FixedWeights(), DT, level, NO_LIMITS)
     plant = KinematicPlant(Q0, np.zeros(6) if v0 is None else v0, DT, level)
     ctrl.bind(scene)
     times, errors = [], []
-    for k in range(int(round(seconds / DT)) + 1):
+    for k in range(round(seconds / DT) + 1):
         robot.update(plant.q, plant.v)
         times.append(k * DT)
         errors.append(np.array(task.terms(robot, scene).error))

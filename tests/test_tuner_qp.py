@@ -17,8 +17,7 @@ def random_problem(rng: np.random.Generator, n: int, m: int, n_eq: int = 0) -> W
     upper = A @ alpha0 + rng.uniform(0.0, 0.5, m)
     lower = np.where(rng.random(m) < 0.3, A @ alpha0 - rng.uniform(0.0, 0.5, m), -np.inf)
     lower[:n_eq] = upper[:n_eq] = A[:n_eq] @ alpha0
-    return WeightProblem(rng.normal(size=n), A, lower, upper, [f"r{i}" for i in range(m)],
-                         rng.uniform(0, 1, n))
+    return WeightProblem(rng.normal(size=n), A, lower, upper, [f"r{i}" for i in range(m)], rng.uniform(0, 1, n))
 
 
 def kkt_residual(H: np.ndarray, f: np.ndarray, problem: WeightProblem, x: np.ndarray, tol: float = 1e-7) -> float:
@@ -27,8 +26,13 @@ def kkt_residual(H: np.ndarray, f: np.ndarray, problem: WeightProblem, x: np.nda
     n = x.size
     A, lo, up = problem.matrix, problem.lower, problem.upper
     Ax = A @ x
-    primal = max(0.0, float(np.max(Ax - up, initial=0)), float(np.max(lo - Ax, initial=0)),
-                 float(np.max(-x, initial=0)), float(np.max(x - 1, initial=0)))
+    primal = max(
+        0.0,
+        float(np.max(Ax - up, initial=0)),
+        float(np.max(lo - Ax, initial=0)),
+        float(np.max(-x, initial=0)),
+        float(np.max(x - 1, initial=0)),
+    )
     # Active constraints as outward normals g with gᵀx = bound; stationarity:
     # H x + f + Σ λ_k g_k = 0, λ ≥ 0 (equalities: two opposite normals).
     normals = [A[i] for i in range(A.shape[0]) if Ax[i] >= up[i] - tol]
@@ -77,8 +81,14 @@ def test_smoothing_pulls_towards_previous_alpha(rng: np.random.Generator) -> Non
 def test_infeasible_problem_is_relaxed_and_counted() -> None:
     # α₁ + α₂ ≥ 3 is impossible with α ∈ [0, 1]².
     A = np.array([[1.0, 1.0], [1.0, -1.0]])
-    problem = WeightProblem(np.array([0.1, -0.1]), A, np.array([3.0, -np.inf]), np.array([np.inf, 0.5]),
-                            ["impossible", "fine"], np.zeros(2))
+    problem = WeightProblem(
+        np.array([0.1, -0.1]),
+        A,
+        np.array([3.0, -np.inf]),
+        np.array([np.inf, 0.5]),
+        ["impossible", "fine"],
+        np.zeros(2),
+    )
     for solver in ("daqp", "quadprog"):
         result = QPTuner(solver=solver).solve(problem)
         assert result.status == "relaxed"
@@ -90,8 +100,7 @@ def test_slack_weights_choose_which_row_gives_way() -> None:
     # Two contradictory rows: α ≥ 0.8 and α ≤ 0.2. The heavier row holds.
     A = np.array([[1.0], [1.0]])
     lower, upper = np.array([0.8, -np.inf]), np.array([np.inf, 0.2])
-    problem = WeightProblem(np.zeros(1), A, lower, upper, ["a", "b"], np.zeros(1),
-                            slack_weights=np.array([100.0, 1.0]))
+    problem = WeightProblem(np.zeros(1), A, lower, upper, ["a", "b"], np.zeros(1), slack_weights=np.array([100.0, 1.0]))
     assert QPTuner(q_rule="fixed").solve(problem).alpha[0] > 0.75
 
 

@@ -6,6 +6,7 @@ is their weighted sum, and the weights are re-computed every tick by a small QP 
 objectives and constraints.
 """
 
+from softprio import objectives, sim, tasks, tuners
 from softprio.controller import SoftPriorityController, TickOutput
 from softprio.errors import (
     MeasurementError,
@@ -26,8 +27,8 @@ __all__ = [
     "LimitSettings",
     "MeasurementError",
     "Robot",
-    "Scene",
     "ScenarioError",
+    "Scene",
     "SoftPriorityController",
     "SoftprioError",
     "SolverError",
@@ -36,4 +37,8 @@ __all__ = [
     "UnknownFrameError",
     "UnknownRobotError",
     "available_robots",
+    "objectives",
+    "sim",
+    "tasks",
+    "tuners",
 ]

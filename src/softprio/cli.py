@@ -32,7 +32,7 @@ def _headline(summary: dict) -> str:
     for name, o in summary["objectives"].items():
         parts.append(f"{name} final {o['final_error']:.4f}")
     ttc = summary["time_to_converge_s"]
-    parts.append("converged at %.2f s" % ttc if ttc is not None else "not converged")
+    parts.append(f"converged at {ttc:.2f} s" if ttc is not None else "not converged")
     qp = summary["qp"]
     if qp["relaxed_ticks"] or qp["fallback_ticks"]:
         parts.append(f"relaxed {qp['relaxed_ticks']}, fallback {qp['fallback_ticks']} ticks")
@@ -56,7 +56,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{scenario.tuner.method}"
     write_run(result, scenario, out, figures=not args.no_figures)
     print(_headline(result.summary))
-    print(f"wrote {out}/ (run.npz, summary.json, scenario.yaml{'' if args.no_figures else ', alpha.png, objectives.png'})")
+    print(
+        f"wrote {out}/ (run.npz, summary.json, scenario.yaml{'' if args.no_figures else ', alpha.png, objectives.png'})"
+    )
     if args.json:
         print(json.dumps(result.summary, indent=2))
     return 0
@@ -64,9 +66,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
-    parser = argparse.ArgumentParser(
-        prog="softprio", description="Real-time tuning of soft task priorities with QP."
-    )
+    parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(func=_cmd_scenarios)
 
@@ -81,8 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default runs/NAME-METHOD)")
     run.add_argument("--duration", type=float, help="episode length [s]")
     run.add_argument("--seed", type=int)
-    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a scenario field, e.g. --set tuner.smoothing=0.5 --set tasks.0.kp=30")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field, e.g. --set tuner.smoothing=0.5 --set tasks.0.kp=30",
+    )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--json", action="store_true", help="also print summary.json")
     run.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -101,8 +101,11 @@ class SoftPriorityController:
 
     def bind(self, scene: Scene) -> None:
         """Resolve every frame/object name against the robot and scene (raises on a bad name)."""
-        for item in [*self.tasks, *(o.function for o in self.objectives),
-                     *(c.function for c in self.constraints)]:
+        for item in [
+            *self.tasks,
+            *(o.function for o in self.objectives),
+            *(c.function for c in self.constraints),
+        ]:
             item.bind(self.robot, scene)
         self._bound = True
 
@@ -159,9 +162,7 @@ class SoftPriorityController:
             if con.kind == "equality":
                 lower[j] = rhs
 
-        A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(
-            U, q, v, robot.limits, dt, self.level, self.limits
-        )
+        A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(U, q, v, robot.limits, dt, self.level, self.limits)
         problem = WeightProblem(
             cost=cost,
             matrix=np.vstack([rows, A_lim]),
@@ -187,6 +188,13 @@ class SoftPriorityController:
                 "so this is a bug: please report it with the run's scenario"
             )
         return TickOutput(
-            command, alpha.copy(), result, obj_values, obj_errors, con_values, margins,
-            fallback, time.perf_counter() - start,
+            command,
+            alpha.copy(),
+            result,
+            obj_values,
+            obj_errors,
+            con_values,
+            margins,
+            fallback,
+            time.perf_counter() - start,
         )

@@ -12,9 +12,7 @@ def skew(x: np.ndarray) -> np.ndarray:
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b for 3-vectors (``np.cross`` costs ≈ 10 µs per call on small inputs)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def damped_least_squares(jacobian: np.ndarray, rhs: np.ndarray, damping: float) -> np.ndarray:

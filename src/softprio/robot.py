@@ -101,9 +101,7 @@ class Robot:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_name(
-        cls, name: str, acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT
-    ) -> Robot:
+    def from_name(cls, name: str, acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT) -> Robot:
         """Load a fixed-base robot of example-robot-data by name (``ur5``, ``panda``, ...)."""
         from example_robot_data.robots_loader import ROBOTS, load
 
@@ -153,9 +151,7 @@ class Robot:
         """Pinocchio id of a frame (links, joints and fixed frames all have one)."""
         if not self.model.existFrame(frame):
             names = [f.name for f in self.model.frames]
-            raise UnknownFrameError(
-                f"robot {self.name!r} has no frame {frame!r}; frames are: {', '.join(names)}"
-            )
+            raise UnknownFrameError(f"robot {self.name!r} has no frame {frame!r}; frames are: {', '.join(names)}")
         return self.model.getFrameId(frame)
 
     def joint_index(self, joint: str) -> int:
@@ -185,8 +181,9 @@ class Robot:
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """The tick's single kinematics pass: placements, Jacobians, velocities and J̇q̇."""
         m, d = self.model, self.data
-        self.q = q
-        self.v = v
+        # Copied: callers may pass arrays they later modify in place (a plant's state).
+        self.q[:] = q
+        self.v[:] = v
         pin.forwardKinematics(m, d, q, v, self._zero)
         pin.computeJointJacobians(m, d)
         pin.updateFramePlacements(m, d)

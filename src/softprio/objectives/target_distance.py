@@ -24,7 +24,10 @@ class TargetDistance(GlobalFunction):
     kind = "target_distance"
 
     def __init__(
-        self, frame: str, target: str, form: Literal["norm", "half_squared"] = "norm",
+        self,
+        frame: str,
+        target: str,
+        form: Literal["norm", "half_squared"] = "norm",
         name: str | None = None,
     ) -> None:
         if form not in ("norm", "half_squared"):

@@ -64,7 +64,11 @@ def build_motion(spec: s.MotionSpec, seed: int) -> Motion:
     if isinstance(spec, s.CircularSpec):
         return CircularMotion(spec.center, spec.radius, spec.rate, spec.normal, spec.phase)
     return RandomWaypointMotion(
-        spec.start, spec.low, spec.high, spec.speed, spec.seed if spec.seed is not None else seed,
+        spec.start,
+        spec.low,
+        spec.high,
+        spec.speed,
+        spec.seed if spec.seed is not None else seed,
         spec.pause,
     )
 
@@ -76,8 +80,7 @@ def build_world(spec: s.WorldSpec, seed: int) -> World:
     targets = {k: build_motion(t.motion, ints[i]) for i, (k, t) in enumerate(spec.targets.items())}
     off = len(spec.targets)
     obstacles = {
-        k: Obstacle(build_motion(o.motion, ints[off + i]), o.radius)
-        for i, (k, o) in enumerate(spec.obstacles.items())
+        k: Obstacle(build_motion(o.motion, ints[off + i]), o.radius) for i, (k, o) in enumerate(spec.obstacles.items())
     }
     return World(targets, obstacles)
 
@@ -137,8 +140,11 @@ def build_episode(scenario: s.Scenario) -> Episode:
     tuner_spec = scenario.tuner
     if tuner_spec.method == "qp":
         tuner = make_tuner(
-            "qp", q_rule=tuner_spec.q_rule, q_fixed=tuner_spec.q_fixed,
-            smoothing=tuner_spec.smoothing, solver=tuner_spec.solver,
+            "qp",
+            q_rule=tuner_spec.q_rule,
+            q_fixed=tuner_spec.q_fixed,
+            smoothing=tuner_spec.smoothing,
+            solver=tuner_spec.solver,
             slack_weight=tuner_spec.slack_weight,
         )
     else:
@@ -146,12 +152,21 @@ def build_episode(scenario: s.Scenario) -> Episode:
         tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)
     control = scenario.control
     controller = SoftPriorityController(
-        robot, tasks, objectives, constraints, tuner, control.dt, control.level,
+        robot,
+        tasks,
+        objectives,
+        constraints,
+        tuner,
+        control.dt,
+        control.level,
         LimitSettings(**scenario.limits.model_dump()),
     )
     world = build_world(scenario.world, scenario.seed)
     sensor = SceneSensor(
-        world, scenario.sensor.rate, scenario.sensor.noise_std, scenario.sensor.latency,
+        world,
+        scenario.sensor.rate,
+        scenario.sensor.noise_std,
+        scenario.sensor.latency,
         seed=scenario.seed + 1,
     )
     v0 = np.zeros(nv) if scenario.start.v is None else np.asarray(scenario.start.v)

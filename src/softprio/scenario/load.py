@@ -37,9 +37,7 @@ def read_raw(name_or_path: str) -> tuple[dict[str, Any], str]:
     else:
         path = Path(name_or_path)
         if not path.is_file():
-            raise ScenarioError(
-                f"no built-in scenario or file named {name_or_path!r}; built-ins: {builtin_names()}"
-            )
+            raise ScenarioError(f"no built-in scenario or file named {name_or_path!r}; built-ins: {builtin_names()}")
         text = path.read_text()
         source = str(path)
     try:

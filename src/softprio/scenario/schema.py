@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -79,9 +80,7 @@ class RandomWalkSpec(Strict):
     seed: int | None = Field(None, description="default: derived from the scenario seed")
 
 
-MotionSpec = Annotated[
-    Union[StaticSpec, LinearSpec, CircularSpec, RandomWalkSpec], Field(discriminator="type")
-]
+MotionSpec = Annotated[Union[StaticSpec, LinearSpec, CircularSpec, RandomWalkSpec], Field(discriminator="type")]
 
 
 class TargetSpec(Strict):
@@ -152,7 +151,11 @@ class DampingSpec(Strict):
 
 TaskSpec = Annotated[
     Union[
-        FramePositionSpec, AxisAlignmentTaskSpec, OrientationSpec, PostureSpec, RepulsionSpec,
+        FramePositionSpec,
+        AxisAlignmentTaskSpec,
+        OrientationSpec,
+        PostureSpec,
+        RepulsionSpec,
         DampingSpec,
     ],
     Field(discriminator="type"),
@@ -188,9 +191,7 @@ class ObjectiveAxisAlignment(AxisAlignmentSpec):
     weight: float = Field(1.0, ge=0, description="ε")
 
 
-ObjectiveSpec = Annotated[
-    Union[ObjectiveTargetDistance, ObjectiveAxisAlignment], Field(discriminator="type")
-]
+ObjectiveSpec = Annotated[Union[ObjectiveTargetDistance, ObjectiveAxisAlignment], Field(discriminator="type")]
 
 
 class ConstraintFields(Strict):
@@ -204,10 +205,14 @@ class ConstraintClearance(ClearanceSpec, ConstraintFields):
 
     @model_validator(mode="after")
     def _bound(self) -> ConstraintClearance:
-        if (self.bound is None) == (self.safety_distance is None):
-            raise ValueError("give exactly one of safety_distance or bound")
+        if self.bound is None and self.safety_distance is None:
+            raise ValueError("give safety_distance (or bound = -safety_distance)")
+        if self.safety_distance is None:
+            self.safety_distance = -float(self.bound)  # type: ignore[arg-type]
         if self.bound is None:
-            self.bound = -float(self.safety_distance)  # type: ignore[arg-type]
+            self.bound = -float(self.safety_distance)
+        if not np.isclose(self.bound, -self.safety_distance) or self.safety_distance <= 0:
+            raise ValueError("bound must equal -safety_distance (and safety_distance > 0)")
         return self
 
 

@@ -21,8 +21,12 @@ class SceneSensor:
     """
 
     def __init__(
-        self, world: World, rate: float | None = None, noise_std: float = 0.0,
-        latency: float = 0.0, seed: int = 0,
+        self,
+        world: World,
+        rate: float | None = None,
+        noise_std: float = 0.0,
+        latency: float = 0.0,
+        seed: int = 0,
     ) -> None:
         if rate is not None and not rate > 0:
             raise ValueError(f"sensor rate must be > 0 Hz, got {rate}")

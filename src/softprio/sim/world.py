@@ -44,8 +44,12 @@ class CircularMotion(Motion):
     angular rate ``rate`` [rad/s], starting at ``phase`` [rad]."""
 
     def __init__(
-        self, center: np.ndarray | list[float], radius: float, rate: float,
-        normal: np.ndarray | list[float] = (0.0, 0.0, 1.0), phase: float = 0.0,
+        self,
+        center: np.ndarray | list[float],
+        radius: float,
+        rate: float,
+        normal: np.ndarray | list[float] = (0.0, 0.0, 1.0),
+        phase: float = 0.0,
     ) -> None:
         self.center = np.asarray(center, dtype=float).reshape(3)
         n = np.asarray(normal, dtype=float).reshape(3)
@@ -70,8 +74,13 @@ class RandomWaypointMotion(Motion):
     ``pause`` s at each. Deterministic for a ``seed``; any t can be queried."""
 
     def __init__(
-        self, start: np.ndarray | list[float], low: np.ndarray | list[float],
-        high: np.ndarray | list[float], speed: float, seed: int, pause: float = 0.0,
+        self,
+        start: np.ndarray | list[float],
+        low: np.ndarray | list[float],
+        high: np.ndarray | list[float],
+        speed: float,
+        seed: int,
+        pause: float = 0.0,
     ) -> None:
         self.low = np.asarray(low, dtype=float).reshape(3)
         self.high = np.asarray(high, dtype=float).reshape(3)

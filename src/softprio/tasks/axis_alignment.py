@@ -36,8 +36,14 @@ class AxisAlignmentTask(Task):
     """
 
     def __init__(
-        self, name: str, frame: str, axis: str, direction: np.ndarray | list[float],
-        kp: float, kd: float, damping: float = DEFAULT_DAMPING,
+        self,
+        name: str,
+        frame: str,
+        axis: str,
+        direction: np.ndarray | list[float],
+        kp: float,
+        kd: float,
+        damping: float = DEFAULT_DAMPING,
     ) -> None:
         super().__init__(name, kp, kd, damping)
         self.frame = frame

@@ -15,7 +15,12 @@ class FramePositionTask(Task):
     """
 
     def __init__(
-        self, name: str, frame: str, target: str, kp: float, kd: float,
+        self,
+        name: str,
+        frame: str,
+        target: str,
+        kp: float,
+        kd: float,
         damping: float = DEFAULT_DAMPING,
     ) -> None:
         super().__init__(name, kp, kd, damping)
@@ -30,6 +35,4 @@ class FramePositionTask(Task):
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
         k = self._k
         p_star, v_star = scene.targets[self.target]
-        return TaskTerms(
-            robot.position[k] - p_star, robot.jacobian[k, :3], robot.drift[k, :3], -v_star
-        )
+        return TaskTerms(robot.position[k] - p_star, robot.jacobian[k, :3], robot.drift[k, :3], -v_star)

@@ -19,7 +19,12 @@ class OrientationTask(Task):
     """
 
     def __init__(
-        self, name: str, frame: str, rotation: np.ndarray, kp: float, kd: float,
+        self,
+        name: str,
+        frame: str,
+        rotation: np.ndarray,
+        kp: float,
+        kd: float,
         damping: float = DEFAULT_DAMPING,
     ) -> None:
         super().__init__(name, kp, kd, damping)

@@ -16,7 +16,11 @@ class PostureTask(Task):
     """
 
     def __init__(
-        self, name: str, reference: np.ndarray, kp: float, kd: float,
+        self,
+        name: str,
+        reference: np.ndarray,
+        kp: float,
+        kd: float,
         mask: np.ndarray | list[bool] | None = None,
     ) -> None:
         super().__init__(name, kp, kd, 0.0)
@@ -28,9 +32,7 @@ class PostureTask(Task):
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         if self.reference.size != robot.nv:
-            raise ValueError(
-                f"task {self.name!r}: reference has {self.reference.size} joints, robot {robot.nv}"
-            )
+            raise ValueError(f"task {self.name!r}: reference has {self.reference.size} joints, robot {robot.nv}")
 
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
         rows = np.flatnonzero(self.mask)

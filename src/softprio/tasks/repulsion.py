@@ -21,7 +21,13 @@ class RepulsionTask(Task):
     """
 
     def __init__(
-        self, name: str, frame: str, obstacle: str, distance: float, kp: float, kd: float,
+        self,
+        name: str,
+        frame: str,
+        obstacle: str,
+        distance: float,
+        kp: float,
+        kd: float,
         damping: float = DEFAULT_DAMPING,
     ) -> None:
         super().__init__(name, kp, kd, damping)
@@ -48,9 +54,7 @@ class RepulsionTask(Task):
         jac = (n @ robot.jacobian[k, :3])[None, :]
         u = robot.velocity[k, :3] - v_o
         drift = n @ robot.drift[k, :3] + (u @ u - (n @ u) ** 2) / max(d, 1e-9)
-        return TaskTerms(
-            np.array([min(d - self.distance, 0.0)]), jac, np.array([drift]), np.array([-(n @ v_o)])
-        )
+        return TaskTerms(np.array([min(d - self.distance, 0.0)]), jac, np.array([drift]), np.array([-(n @ v_o)]))
 
     def _active(self, robot: Robot, scene: Scene) -> bool:
         return self._geometry(robot, scene)[1] < self.distance

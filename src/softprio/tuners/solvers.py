@@ -7,7 +7,7 @@ and return (x or None when infeasible/failed, iterations, solve time [s]).
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,7 +23,7 @@ Backend = Callable[
 ]
 
 
-def solve_daqp(H, f, A, lower, upper, lb, ub):  # noqa: ANN001, ANN201 - hot path
+def solve_daqp(H, f, A, lower, upper, lb, ub):
     """DAQP: the first n bounds are simple bounds on x, the rest rows of A."""
     import daqp
 
@@ -45,11 +45,9 @@ def make_qpsolvers_backend(name: str) -> Backend:
     import qpsolvers
 
     if name not in qpsolvers.available_solvers:
-        raise SolverError(
-            f"QP solver {name!r} is not available; installed: {sorted(qpsolvers.available_solvers)}"
-        )
+        raise SolverError(f"QP solver {name!r} is not available; installed: {sorted(qpsolvers.available_solvers)}")
 
-    def solve(H, f, A, lower, upper, lb, ub):  # noqa: ANN001, ANN202
+    def solve(H, f, A, lower, upper, lb, ub):
         eq = lower == upper
         up_rows = ~eq & np.isfinite(upper)
         lo_rows = ~eq & np.isfinite(lower)
@@ -57,9 +55,15 @@ def make_qpsolvers_backend(name: str) -> Backend:
         h = np.concatenate([upper[up_rows], -lower[lo_rows]])
         start = time.perf_counter()
         x = qpsolvers.solve_qp(
-            H, f, G if G.size else None, h if h.size else None,
-            A[eq] if eq.any() else None, upper[eq] if eq.any() else None,
-            lb=lb, ub=ub, solver=name,
+            H,
+            f,
+            G if G.size else None,
+            h if h.size else None,
+            A[eq] if eq.any() else None,
+            upper[eq] if eq.any() else None,
+            lb=lb,
+            ub=ub,
+            solver=name,
         )
         elapsed = time.perf_counter() - start
         if x is None or not np.all(np.isfinite(x)):

@@ -1,0 +1,55 @@
+"""The built-in paper-static scene: QP keeps the clearance, fixed weights break it."""
+
+from __future__ import annotations
+
+import pytest
+
+from softprio.runs import run_episode
+from softprio.scenario import load_scenario
+
+
+def summary(name: str, *overrides: str) -> dict:
+    return run_episode(load_scenario(name, list(overrides))).summary
+
+
+@pytest.fixture(scope="module")
+def faithful_qp() -> dict:
+    return summary("paper-static", "tuner.method=qp")
+
+
+@pytest.fixture(scope="module")
+def improved_qp() -> dict:
+    return summary("paper-static-improved", "tuner.method=qp")
+
+
+def test_qp_keeps_clearance(faithful_qp: dict) -> None:
+    assert faithful_qp["min_margin_m"] >= -1e-3
+    assert faithful_qp["qp"]["fallback_ticks"] == 0
+
+
+def test_fixed_weights_enter_the_safety_sphere() -> None:
+    s = summary("paper-static", "tuner.method=fixed")
+    assert s["min_margin_m"] < -10e-3
+    # ... and settle at a compromise: no convergence (DESIGN.md §3: g_o1 ≈ 0.30-0.38 m).
+    assert s["time_to_converge_s"] is None
+    assert s["objectives"]["distance_tool0_goal"]["final_error"] > 0.2
+
+
+@pytest.mark.parametrize("level", ["velocity"])
+def test_velocity_level_same_verdict(level: str) -> None:
+    assert summary("paper-static", f"control.level={level}")["min_margin_m"] >= -1e-3
+    assert summary("paper-static", f"control.level={level}", "tuner.method=fixed")["min_margin_m"] < -10e-3
+
+
+def test_faithful_weights_are_bang_bang(faithful_qp: dict) -> None:
+    """The paper's adaptive Q: α jumps between 0 and 1 (a failure mode we report)."""
+    assert faithful_qp["alpha"]["max_step"] > 0.99
+
+
+def test_improved_settings_converge_and_are_smoother(faithful_qp: dict, improved_qp: dict) -> None:
+    assert improved_qp["min_margin_m"] >= -1e-3
+    assert improved_qp["time_to_converge_s"] is not None
+    assert improved_qp["alpha"]["max_step"] < 0.7
+    assert improved_qp["alpha"]["total_variation"] < 0.5 * faithful_qp["alpha"]["total_variation"]
+    pos = improved_qp["objectives"]["distance_tool0_goal"]["final_error"]
+    assert pos < 5e-3
