@@ -1,0 +1,92 @@
+"""The metrics of ``summary.json``, computed from a run's arrays (keys documented in README)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softprio.runs.recorder import STATUS_CODES
+
+#: A constraint counts as violated when its true margin is below this [m].
+VIOLATION_TOLERANCE = 1e-4
+#: Convergence thresholds: position error [m], axis alignment error g + 1.
+POSITION_TOLERANCE = 5e-3
+ALIGNMENT_TOLERANCE = 0.02
+
+
+def _quantiles_us(x: np.ndarray) -> dict[str, float]:
+    if x.size == 0:
+        return {"median": float("nan"), "p99": float("nan")}
+    return {"median": float(np.median(x) * 1e6), "p99": float(np.percentile(x, 99) * 1e6)}
+
+
+def time_to_converge(t: np.ndarray, ok: np.ndarray) -> float | None:
+    """First time from which ``ok`` holds until the end; None if it does not hold at the end."""
+    if ok.size == 0 or not ok[-1]:
+        return None
+    bad = np.flatnonzero(~ok)
+    return float(t[0] if bad.size == 0 else t[bad[-1] + 1])
+
+
+def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
+    """Metrics of one run."""
+    t, dt = arrays["t"], meta["dt"]
+    alpha = arrays["alpha"]
+    steps = np.abs(np.diff(alpha, axis=0)) if len(alpha) > 1 else np.zeros((0, alpha.shape[1]))
+    constraints = {}
+    for j, c in enumerate(meta["constraints"]):
+        true_m, meas_m = arrays["margin_true"][:, j], arrays["margin"][:, j]
+        constraints[c["name"]] = {
+            "kind": c["kind"],
+            "bound": c["bound"],
+            "min_margin_m": float(true_m.min()) if true_m.size else None,
+            "min_margin_measured_m": float(meas_m.min()) if meas_m.size else None,
+            "time_in_violation_s": float(np.sum(true_m < -VIOLATION_TOLERANCE) * dt),
+        }
+    objectives = {}
+    converged = np.ones(len(t), dtype=bool)
+    whole_seconds = [s for s in range(1, int(meta["duration"]) + 1)]
+    for j, o in enumerate(meta["objectives"]):
+        err = arrays["objective_error"][:, j]
+        at = {str(s): float(err[min(int(round(s / dt)) - 1, len(err) - 1)]) for s in whole_seconds} if len(err) else {}
+        objectives[o["name"]] = {
+            "type": o["type"],
+            "final_value": float(arrays["g_o"][-1, j]) if len(err) else None,
+            "final_error": float(err[-1]) if len(err) else None,
+            "min_error": float(err.min()) if len(err) else None,
+            "error_at_s": at,
+        }
+        tol = POSITION_TOLERANCE if o["type"] == "target_distance" else ALIGNMENT_TOLERANCE
+        converged &= err <= tol
+    status = arrays["status"]
+    slack = arrays["slack"]
+    return {
+        "scenario": meta["scenario"],
+        "method": meta["method"],
+        "level": meta["level"],
+        "dt_s": dt,
+        "duration_s": float(t[-1] + dt) if len(t) else 0.0,
+        "ticks": int(len(t)),
+        "seed": meta["seed"],
+        "tasks": meta["tasks"],
+        "constraints": constraints,
+        "min_margin_m": min((c["min_margin_m"] for c in constraints.values()), default=None),
+        "objectives": objectives,
+        "time_to_converge_s": time_to_converge(t, converged) if meta["objectives"] else None,
+        "alpha": {
+            "max_step": float(steps.max()) if steps.size else 0.0,
+            "total_variation": float(steps.sum()),
+            "mean": {name: float(alpha[:, i].mean()) for i, name in enumerate(meta["tasks"])},
+            "final": {name: float(alpha[-1, i]) for i, name in enumerate(meta["tasks"])} if len(t) else {},
+        },
+        "qp": {
+            "optimal_ticks": int(np.sum(status == STATUS_CODES["optimal"])),
+            "relaxed_ticks": int(np.sum(status == STATUS_CODES["relaxed"])),
+            "fallback_ticks": int(np.sum(status == STATUS_CODES["fallback"])),
+            "max_slack": float(slack.max()) if slack.size else 0.0,
+        },
+        "scene_fallback_ticks": int(arrays["scene_fallback"].sum()),
+        "timing_us": {
+            "tick": _quantiles_us(arrays["tick_time"]),
+            "solve": _quantiles_us(arrays["solve_time"][status != STATUS_CODES["fixed"]]),
+        },
+    }

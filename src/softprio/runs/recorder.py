@@ -1,0 +1,99 @@
+"""One row per tick, preallocated; saved atomically as a NumPy ``.npz`` run file."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from softprio.controller import TickOutput
+
+#: Integer codes of the tuner status column.
+STATUS_CODES = {"optimal": 0, "relaxed": 1, "fallback": 2, "fixed": 3}
+
+
+class Recorder:
+    """Arrays of shape (ticks, ...) filled by :meth:`record`.
+
+    Columns: ``t`` [s], ``q`` [rad], ``v`` [rad/s], ``command`` ([rad/s²] or [rad/s]),
+    ``alpha``, ``g_o`` (objective values), ``objective_error`` (distance [m], g+1, ...),
+    ``g_c`` (constraint values as the controller measured them), ``margin`` (b − g from
+    the measured scene), ``margin_true`` (b − g from the true scene), ``status``
+    (:data:`STATUS_CODES`), ``slack``, ``solve_time`` [s], ``tick_time`` [s],
+    ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]).
+    """
+
+    def __init__(self, ticks: int, nv: int, n_tasks: int, n_obj: int, n_con: int,
+                 n_obstacles: int, n_targets: int) -> None:
+        self.n = 0
+        z = np.zeros
+        self.data: dict[str, np.ndarray] = {
+            "t": z(ticks), "q": z((ticks, nv)), "v": z((ticks, nv)), "command": z((ticks, nv)),
+            "alpha": z((ticks, n_tasks)), "g_o": z((ticks, n_obj)),
+            "objective_error": z((ticks, n_obj)), "g_c": z((ticks, n_con)),
+            "margin": z((ticks, n_con)), "margin_true": z((ticks, n_con)),
+            "status": z(ticks, dtype=np.int8), "slack": z(ticks), "solve_time": z(ticks),
+            "tick_time": z(ticks), "scene_fallback": z(ticks, dtype=bool),
+            "obstacles": z((ticks, n_obstacles, 3)), "targets": z((ticks, n_targets, 3)),
+        }
+
+    def record(self, t: float, q: np.ndarray, v: np.ndarray, out: TickOutput,
+               margin_true: np.ndarray, obstacles: np.ndarray, targets: np.ndarray) -> None:
+        """Store one tick."""
+        k, d = self.n, self.data
+        d["t"][k] = t
+        d["q"][k], d["v"][k], d["command"][k] = q, v, out.command
+        d["alpha"][k] = out.alpha
+        d["g_o"][k], d["objective_error"][k] = out.objective_values, out.objective_errors
+        d["g_c"][k], d["margin"][k] = out.constraint_values, out.constraint_margins
+        d["margin_true"][k] = margin_true
+        d["status"][k] = STATUS_CODES[out.result.status]
+        d["slack"][k] = out.result.slack if np.isfinite(out.result.slack) else -1.0
+        d["solve_time"][k], d["tick_time"][k] = out.result.solve_time, out.tick_time
+        d["scene_fallback"][k] = out.scene_fallback
+        d["obstacles"][k], d["targets"][k] = obstacles, targets
+        self.n += 1
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded rows (trimmed to the ticks actually run)."""
+        return {k: v[: self.n] for k, v in self.data.items()}
+
+
+def atomic_write_bytes(path: Path, payload: bytes) -> None:
+    """Write a file so that readers see the old file or the whole new one, never a part."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """:func:`atomic_write_bytes` for text (UTF-8)."""
+    atomic_write_bytes(path, text.encode())
+
+
+def save_run(path: Path, arrays: dict[str, np.ndarray], meta: dict) -> None:
+    """Save the run file: the arrays plus a JSON ``meta`` entry (names, units, settings)."""
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, meta=np.array(json.dumps(meta)), **arrays)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_run(path: Path | str) -> tuple[dict[str, np.ndarray], dict]:
+    """Arrays and meta of a run file written by :func:`save_run`."""
+    with np.load(path, allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files if k != "meta"}
+        meta = json.loads(str(f["meta"]))
+    return arrays, meta

@@ -1,0 +1,107 @@
+"""Run one episode of a scenario and write its run file, summary and figures."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from softprio.errors import StartStateError
+from softprio.runs.metrics import summarize
+from softprio.runs.recorder import Recorder, atomic_write_text, save_run
+from softprio.scenario import Scenario, build_episode, dump
+from softprio.scenario.build import Episode
+
+
+@dataclass
+class RunResult:
+    """A finished episode: arrays (see :class:`Recorder`), meta and summary."""
+
+    arrays: dict[str, np.ndarray]
+    meta: dict
+    summary: dict
+
+
+def _meta(ep: Episode) -> dict:
+    sc, ctrl = ep.scenario, ep.controller
+    return {
+        "scenario": sc.name,
+        "method": sc.tuner.method,
+        "level": ctrl.level,
+        "dt": ctrl.dt,
+        "duration": sc.control.duration,
+        "seed": sc.seed,
+        "robot": ep.robot.name,
+        "joints": ep.robot.joint_names,
+        "tasks": ctrl.task_names,
+        "objectives": [
+            {"name": o.function.name, "type": o.function.kind, "weight": o.weight}
+            for o in ctrl.objectives
+        ],
+        "constraints": [
+            {"name": c.function.name, "kind": c.kind, "bound": c.bound, "gain": c.gain,
+             "type": c.function.kind,
+             "frame": getattr(c.function, "frame", None), "obstacle": getattr(c.function, "obstacle", None)}
+            for c in ctrl.constraints
+        ],
+        "obstacles": {k: {"radius": o.radius} for k, o in ep.world.obstacles.items()},
+        "targets": list(ep.world.targets),
+    }
+
+
+def _true_margins(ep: Episode, true_scene) -> np.ndarray:  # noqa: ANN001
+    return np.array([
+        c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints
+    ])
+
+
+def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
+    """Simulate the scenario for its duration; raises on a bad start or bad input."""
+    ep = build_episode(scenario)
+    ctrl, plant, sensor, world = ep.controller, ep.plant, ep.sensor, ep.world
+    dt = ctrl.dt
+    ticks = int(round(scenario.control.duration / dt))
+    ctrl.bind(world.scene(0.0))
+    ep.robot.update(plant.q, plant.v)
+    start_margins = _true_margins(ep, world.scene(0.0))
+    for c, m in zip(ctrl.constraints, start_margins):
+        if c.kind == "inequality" and m < 0:
+            raise StartStateError(
+                f"the start state violates constraint {c.function.name!r} by {-m * 1000:.1f} mm "
+                "(e.g. it starts inside the safety sphere); move q0 or the obstacle"
+            )
+    rec = Recorder(ticks, ep.robot.nv, len(ctrl.tasks), len(ctrl.objectives),
+                   len(ctrl.constraints), len(world.obstacles), len(world.targets))
+    bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
+    for k in range(ticks):
+        t = k * dt
+        q, v = plant.q.copy(), plant.v.copy()
+        out = ctrl.tick(q, v, sensor.measure(t))
+        truth = world.scene(t)
+        margins = out.constraint_margins if sensor.ideal else _true_margins(ep, truth)
+        rec.record(
+            t, q, v, out, margins,
+            np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
+            np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
+        )
+        plant.step(out.command)
+        bar.update()
+    bar.close()
+    arrays, meta = rec.arrays(), _meta(ep)
+    return RunResult(arrays, meta, summarize(arrays, meta))
+
+
+def write_run(result: RunResult, scenario: Scenario, out: Path, figures: bool = True) -> None:
+    """Write ``run.npz``, ``summary.json``, ``scenario.yaml`` and the figures into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    save_run(out / "run.npz", result.arrays, result.meta)
+    atomic_write_text(out / "scenario.yaml", dump(scenario))
+    atomic_write_text(out / "summary.json", json.dumps(result.summary, indent=2))
+    if figures:
+        from softprio.runs.figures import plot_alpha, plot_objectives
+
+        plot_alpha(result.arrays, result.meta, out / "alpha.png")
+        plot_objectives(result.arrays, result.meta, out / "objectives.png")
