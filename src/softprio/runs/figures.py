@@ -8,10 +8,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from softprio.runs.recorder import atomic_write_bytes  # noqa: E402
+from softprio.runs.recorder import atomic_write_bytes
 
 
 def _save(fig: plt.Figure, path: Path) -> None:
@@ -28,8 +28,12 @@ def plot_alpha(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 3.2))
     for i, name in enumerate(meta["tasks"]):
         ax.plot(arrays["t"], arrays["alpha"][:, i], label=name, lw=1.2)
-    ax.set(xlabel="time [s]", ylabel="task priority α", ylim=(-0.05, 1.05),
-           title=f"{meta['scenario']} — {meta['method']}: task priorities")
+    ax.set(
+        xlabel="time [s]",
+        ylabel="task priority α",
+        ylim=(-0.05, 1.05),
+        title=f"{meta['scenario']} — {meta['method']}: task priorities",
+    )
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -48,7 +52,9 @@ def plot_objectives(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> No
             safety = -c["bound"]
             ax.plot(t, safety + arrays["margin_true"][:, j], label=f"{c['name']} distance [m]", lw=1.4)
             ax.axhline(safety, color="k", ls="--", lw=1, label=f"safety distance {safety:.3f} m")
-    ax.set(xlabel="time [s]", ylabel="value", title=f"{meta['scenario']} — {meta['method']}: objectives and constraints")
+    ax.set(
+        xlabel="time [s]", ylabel="value", title=f"{meta['scenario']} — {meta['method']}: objectives and constraints"
+    )
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()

@@ -47,7 +47,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
     whole_seconds = [s for s in range(1, int(meta["duration"]) + 1)]
     for j, o in enumerate(meta["objectives"]):
         err = arrays["objective_error"][:, j]
-        at = {str(s): float(err[min(int(round(s / dt)) - 1, len(err) - 1)]) for s in whole_seconds} if len(err) else {}
+        at = {str(s): float(err[min(round(s / dt), len(err)) - 1]) for s in whole_seconds} if len(err) else {}
         objectives[o["name"]] = {
             "type": o["type"],
             "final_value": float(arrays["g_o"][-1, j]) if len(err) else None,
@@ -65,7 +65,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         "level": meta["level"],
         "dt_s": dt,
         "duration_s": float(t[-1] + dt) if len(t) else 0.0,
-        "ticks": int(len(t)),
+        "ticks": len(t),
         "seed": meta["seed"],
         "tasks": meta["tasks"],
         "constraints": constraints,

@@ -26,22 +26,41 @@ class Recorder:
     ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]).
     """
 
-    def __init__(self, ticks: int, nv: int, n_tasks: int, n_obj: int, n_con: int,
-                 n_obstacles: int, n_targets: int) -> None:
+    def __init__(
+        self, ticks: int, nv: int, n_tasks: int, n_obj: int, n_con: int, n_obstacles: int, n_targets: int
+    ) -> None:
         self.n = 0
         z = np.zeros
         self.data: dict[str, np.ndarray] = {
-            "t": z(ticks), "q": z((ticks, nv)), "v": z((ticks, nv)), "command": z((ticks, nv)),
-            "alpha": z((ticks, n_tasks)), "g_o": z((ticks, n_obj)),
-            "objective_error": z((ticks, n_obj)), "g_c": z((ticks, n_con)),
-            "margin": z((ticks, n_con)), "margin_true": z((ticks, n_con)),
-            "status": z(ticks, dtype=np.int8), "slack": z(ticks), "solve_time": z(ticks),
-            "tick_time": z(ticks), "scene_fallback": z(ticks, dtype=bool),
-            "obstacles": z((ticks, n_obstacles, 3)), "targets": z((ticks, n_targets, 3)),
+            "t": z(ticks),
+            "q": z((ticks, nv)),
+            "v": z((ticks, nv)),
+            "command": z((ticks, nv)),
+            "alpha": z((ticks, n_tasks)),
+            "g_o": z((ticks, n_obj)),
+            "objective_error": z((ticks, n_obj)),
+            "g_c": z((ticks, n_con)),
+            "margin": z((ticks, n_con)),
+            "margin_true": z((ticks, n_con)),
+            "status": z(ticks, dtype=np.int8),
+            "slack": z(ticks),
+            "solve_time": z(ticks),
+            "tick_time": z(ticks),
+            "scene_fallback": z(ticks, dtype=bool),
+            "obstacles": z((ticks, n_obstacles, 3)),
+            "targets": z((ticks, n_targets, 3)),
         }
 
-    def record(self, t: float, q: np.ndarray, v: np.ndarray, out: TickOutput,
-               margin_true: np.ndarray, obstacles: np.ndarray, targets: np.ndarray) -> None:
+    def record(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        out: TickOutput,
+        margin_true: np.ndarray,
+        obstacles: np.ndarray,
+        targets: np.ndarray,
+    ) -> None:
         """Store one tick."""
         k, d = self.n, self.data
         d["t"][k] = t

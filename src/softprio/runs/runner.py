@@ -37,14 +37,17 @@ def _meta(ep: Episode) -> dict:
         "robot": ep.robot.name,
         "joints": ep.robot.joint_names,
         "tasks": ctrl.task_names,
-        "objectives": [
-            {"name": o.function.name, "type": o.function.kind, "weight": o.weight}
-            for o in ctrl.objectives
-        ],
+        "objectives": [{"name": o.function.name, "type": o.function.kind, "weight": o.weight} for o in ctrl.objectives],
         "constraints": [
-            {"name": c.function.name, "kind": c.kind, "bound": c.bound, "gain": c.gain,
-             "type": c.function.kind,
-             "frame": getattr(c.function, "frame", None), "obstacle": getattr(c.function, "obstacle", None)}
+            {
+                "name": c.function.name,
+                "kind": c.kind,
+                "bound": c.bound,
+                "gain": c.gain,
+                "type": c.function.kind,
+                "frame": getattr(c.function, "frame", None),
+                "obstacle": getattr(c.function, "obstacle", None),
+            }
             for c in ctrl.constraints
         ],
         "obstacles": {k: {"radius": o.radius} for k, o in ep.world.obstacles.items()},
@@ -52,10 +55,8 @@ def _meta(ep: Episode) -> dict:
     }
 
 
-def _true_margins(ep: Episode, true_scene) -> np.ndarray:  # noqa: ANN001
-    return np.array([
-        c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints
-    ])
+def _true_margins(ep: Episode, true_scene) -> np.ndarray:
+    return np.array([c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints])
 
 
 def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
@@ -63,18 +64,25 @@ def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
     ep = build_episode(scenario)
     ctrl, plant, sensor, world = ep.controller, ep.plant, ep.sensor, ep.world
     dt = ctrl.dt
-    ticks = int(round(scenario.control.duration / dt))
+    ticks = round(scenario.control.duration / dt)
     ctrl.bind(world.scene(0.0))
     ep.robot.update(plant.q, plant.v)
     start_margins = _true_margins(ep, world.scene(0.0))
-    for c, m in zip(ctrl.constraints, start_margins):
+    for c, m in zip(ctrl.constraints, start_margins, strict=True):
         if c.kind == "inequality" and m < 0:
             raise StartStateError(
                 f"the start state violates constraint {c.function.name!r} by {-m * 1000:.1f} mm "
                 "(e.g. it starts inside the safety sphere); move q0 or the obstacle"
             )
-    rec = Recorder(ticks, ep.robot.nv, len(ctrl.tasks), len(ctrl.objectives),
-                   len(ctrl.constraints), len(world.obstacles), len(world.targets))
+    rec = Recorder(
+        ticks,
+        ep.robot.nv,
+        len(ctrl.tasks),
+        len(ctrl.objectives),
+        len(ctrl.constraints),
+        len(world.obstacles),
+        len(world.targets),
+    )
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
     for k in range(ticks):
         t = k * dt
@@ -83,7 +91,11 @@ def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
         truth = world.scene(t)
         margins = out.constraint_margins if sensor.ideal else _true_margins(ep, truth)
         rec.record(
-            t, q, v, out, margins,
+            t,
+            q,
+            v,
+            out,
+            margins,
             np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
             np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
         )
