@@ -73,8 +73,8 @@ class Robot:
     ) -> None:
         if model.nq != model.nv:
             raise UnknownRobotError(
-                f"robot {name!r} has nq={model.nq} != nv={model.nv}: softprio supports "
-                "fixed-base robots with revolute/prismatic joints only"
+                f"robot {name!r} has nq={model.nq} != nv={model.nv} (a floating base or continuous, "
+                "unbounded joints): softprio supports fixed-base robots with bounded revolute/prismatic joints"
             )
         self.model = model
         self.data = model.createData()
