@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
@@ -55,6 +55,14 @@ class TickOutput:
     constraint_margins: np.ndarray
     scene_fallback: bool
     tick_time: float
+
+
+class Controller(Protocol):
+    """Anything that ticks like :class:`SoftPriorityController` (e.g. its compiled form)."""
+
+    def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
+        """The command for joint state (q, q̇) and the measured scene."""
+        ...
 
 
 class SoftPriorityController:

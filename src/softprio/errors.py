@@ -29,3 +29,7 @@ class SolverError(SoftprioError):
 
 class StartStateError(SoftprioError):
     """The start state already violates a hard constraint (e.g. starts inside a safety sphere)."""
+
+
+class NotCompilableError(SoftprioError):
+    """The controller uses a part the compiled tick does not implement (the message says which)."""

@@ -63,6 +63,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         "scenario": meta["scenario"],
         "method": meta["method"],
         "level": meta["level"],
+        "implementation": meta.get("implementation", "reference"),
         "dt_s": dt,
         "duration_s": float(t[-1] + dt) if len(t) else 0.0,
         "ticks": len(t),

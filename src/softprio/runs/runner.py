@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from softprio.controller import Controller
 from softprio.errors import StartStateError
 from softprio.runs.metrics import summarize
 from softprio.runs.recorder import Recorder, atomic_write_text, save_run
@@ -59,16 +60,32 @@ def _true_margins(ep: Episode, true_scene) -> np.ndarray:
     return np.array([c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints])
 
 
+def select_implementation(ep: Episode) -> tuple[Controller, str]:
+    """The controller to tick (compiled or reference) and a note saying which and why."""
+    wanted = ep.scenario.control.implementation
+    if wanted == "reference":
+        return ep.controller, "reference"
+    from softprio.fast import NotCompilableError, compile_controller
+
+    try:
+        return compile_controller(ep.controller, ep.world.scene(0.0)), "compiled"
+    except NotCompilableError as exc:
+        if wanted == "compiled":
+            raise
+        return ep.controller, f"reference ({exc})"
+
+
 def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
     """Simulate the scenario for its duration; raises on a bad start or bad input."""
     ep = build_episode(scenario)
-    ctrl, plant, sensor, world = ep.controller, ep.plant, ep.sensor, ep.world
-    dt = ctrl.dt
+    plant, sensor, world = ep.plant, ep.sensor, ep.world
+    ep.controller.bind(world.scene(0.0))
+    ctrl, implementation = select_implementation(ep)
+    dt = ep.controller.dt
     ticks = round(scenario.control.duration / dt)
-    ctrl.bind(world.scene(0.0))
     ep.robot.update(plant.q, plant.v)
     start_margins = _true_margins(ep, world.scene(0.0))
-    for c, m in zip(ctrl.constraints, start_margins, strict=True):
+    for c, m in zip(ep.controller.constraints, start_margins, strict=True):
         if c.kind == "inequality" and m < 0:
             raise StartStateError(
                 f"the start state violates constraint {c.function.name!r} by {-m * 1000:.1f} mm "
@@ -77,9 +94,9 @@ def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
     rec = Recorder(
         ticks,
         ep.robot.nv,
-        len(ctrl.tasks),
-        len(ctrl.objectives),
-        len(ctrl.constraints),
+        len(ep.controller.tasks),
+        len(ep.controller.objectives),
+        len(ep.controller.constraints),
         len(world.obstacles),
         len(world.targets),
     )
@@ -89,7 +106,11 @@ def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
         q, v = plant.q.copy(), plant.v.copy()
         out = ctrl.tick(q, v, sensor.measure(t))
         truth = world.scene(t)
-        margins = out.constraint_margins if sensor.ideal else _true_margins(ep, truth)
+        if sensor.ideal:
+            margins = out.constraint_margins
+        else:  # the controller saw a noisy/delayed scene: measure the truth separately
+            ep.robot.update(q, v)
+            margins = _true_margins(ep, truth)
         rec.record(
             t,
             q,
@@ -103,6 +124,7 @@ def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
         bar.update()
     bar.close()
     arrays, meta = rec.arrays(), _meta(ep)
+    meta["implementation"] = implementation
     return RunResult(arrays, meta, summarize(arrays, meta))
 
 

@@ -42,6 +42,9 @@ class ControlSpec(Strict):
     level: Literal["acceleration", "velocity"] = "acceleration"
     dt: float = Field(0.01, gt=0, description="control period [s]")
     duration: float = Field(8.0, gt=0, description="episode length [s]")
+    implementation: Literal["auto", "compiled", "reference"] = Field(
+        "auto", description="compiled tick (Numba) or the plain reference; auto = compiled where supported"
+    )
 
 
 class StartSpec(Strict):

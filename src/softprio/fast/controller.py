@@ -1,0 +1,231 @@
+"""A compiled controller with the reference controller's exact behaviour and API.
+
+:class:`CompiledController` wraps a :class:`~softprio.controller.SoftPriorityController`:
+the kinematics pass is the same Pinocchio call, everything from task columns to the QP
+matrices is one Numba kernel (:mod:`softprio.fast.kernel`) writing into preallocated
+buffers, and DAQP is called natively. Infeasible ticks go through the reference tuner's
+relaxation, so statuses, slack and α match the reference path.
+
+Supported: the built-in tasks except ``orientation``, the built-in objectives and
+constraints, the QP tuner with the ``daqp`` solver, and fixed weights.
+:func:`compile_controller` says exactly why when something is not supported.
+"""
+
+from __future__ import annotations
+
+import time
+
+import daqp
+import numpy as np
+import pinocchio as pin
+
+from softprio.controller import ACC_SLACK_WEIGHT, SoftPriorityController, TickOutput
+from softprio.errors import MeasurementError, NotCompilableError
+from softprio.fast import kernel
+from softprio.limits import joint_limit_rows
+from softprio.objectives import AxisAlignment, Clearance, TargetDistance
+from softprio.objectives.base import GlobalFunction
+from softprio.scene import Scene
+from softprio.tasks import AxisAlignmentTask, FramePositionTask, JointDampingTask, PostureTask, RepulsionTask
+from softprio.tuners import FixedWeights, QPTuner, TuningResult, WeightProblem
+
+
+def _encode_function(fn: GlobalFunction, targets: list[str], obstacles: list[str], slot: dict[str, int]):
+    if isinstance(fn, TargetDistance):
+        form = 0.0 if fn.form == "norm" else 1.0
+        return (kernel.FUN_DISTANCE, slot[fn.frame], targets.index(fn.target), 0), form, (0.0, 0.0, 0.0)
+    if isinstance(fn, AxisAlignment):
+        return (kernel.FUN_ALIGNMENT, slot[fn.frame], 0, fn.axis), 0.0, tuple(fn.direction)
+    if isinstance(fn, Clearance):
+        return (kernel.FUN_CLEARANCE, slot[fn.frame], obstacles.index(fn.obstacle), 0), 0.0, (0.0, 0.0, 0.0)
+    raise NotCompilableError(f"global function {type(fn).__name__} ({fn.name!r}) has no compiled implementation")
+
+
+class CompiledController:
+    """Same ``tick(q, v, scene) -> TickOutput`` as the wrapped controller, compiled."""
+
+    implementation = "compiled"
+
+    def __init__(self, controller: SoftPriorityController, scene: Scene) -> None:
+        self.reference = controller
+        ctrl = controller
+        tuner = ctrl.tuner
+        if isinstance(tuner, QPTuner):
+            if tuner.solver != "daqp":
+                raise NotCompilableError(f"QP solver {tuner.solver!r}: the compiled path calls DAQP natively")
+        elif not isinstance(tuner, FixedWeights):
+            raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
+        ctrl.bind(scene)
+        robot = ctrl.robot
+        self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt
+        self.level = 0 if ctrl.level == "acceleration" else 1
+        self.targets, self.obstacles = list(scene.targets), list(scene.obstacles)
+        slot = robot._tracked
+        nv, nt = robot.nv, len(ctrl.tasks)
+        self.task_i = np.zeros((nt, 4), dtype=np.int64)
+        self.task_f = np.zeros((nt, 7))
+        self.post_ref = np.zeros((nt, nv))
+        self.post_mask = np.zeros((nt, nv))
+        for i, task in enumerate(ctrl.tasks):
+            self.task_f[i, :3] = task.kp, task.kd, task.damping
+            if isinstance(task, FramePositionTask):
+                self.task_i[i] = kernel.TASK_POSITION, slot[task.frame], self.targets.index(task.target), 0
+            elif isinstance(task, AxisAlignmentTask):
+                self.task_i[i] = kernel.TASK_AXIS, slot[task.frame], 0, task.axis
+                self.task_f[i, 4:7] = task.direction
+            elif isinstance(task, PostureTask):
+                self.task_i[i, 0] = kernel.TASK_POSTURE
+                self.post_ref[i], self.post_mask[i] = task.reference, task.mask
+            elif isinstance(task, RepulsionTask):
+                self.task_i[i] = kernel.TASK_REPULSION, slot[task.frame], self.obstacles.index(task.obstacle), 0
+                self.task_f[i, 3] = task.distance
+            elif isinstance(task, JointDampingTask):
+                self.task_i[i, 0] = kernel.TASK_DAMPING
+            else:
+                raise NotCompilableError(f"task {task.name!r} ({type(task).__name__}) has no compiled implementation")
+        no, nc = len(ctrl.objectives), len(ctrl.constraints)
+        self.obj_i, self.obj_f = np.zeros((no, 4), dtype=np.int64), np.zeros((no, 7))
+        for j, o in enumerate(ctrl.objectives):
+            ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot)
+            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, 0.0, 0.0, *nd)
+        self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 7))
+        for j, c in enumerate(ctrl.constraints):
+            ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot)
+            self.con_i[j], self.con_f[j] = ints, (c.gain, form, c.bound, float(c.kind == "equality"), *nd)
+        lim = ctrl.limits
+        self.lim_flags = np.array([lim.position, lim.velocity, lim.acceleration, lim.viability], dtype=np.int64)
+        _, _, _, lim_names = joint_limit_rows(
+            np.zeros((nv, nt)), np.zeros(nv), np.zeros(nv), robot.limits, ctrl.dt, ctrl.level, lim
+        )
+        self.row_names = [c.function.name for c in ctrl.constraints] + lim_names
+        m = len(self.row_names)
+        self.slack_weights = np.concatenate(
+            [np.ones(nc), [ACC_SLACK_WEIGHT if n.startswith("acc") else 1.0 for n in lim_names]]
+        )
+        self.sense = np.zeros(nt + m, dtype=np.int32)
+        self.sense[nt : nt + nc][self.con_f[:, 3] != 0] = 5
+        if isinstance(tuner, QPTuner):
+            self.q_rule = 0 if tuner.q_rule == "adaptive" else 1
+            self.q_fixed, self.smoothing = tuner.q_fixed, tuner.smoothing
+        else:
+            self.q_rule, self.q_fixed, self.smoothing = 1, 1.0, 0.0
+        self.U = np.zeros((nv, nt))
+        self.cost = np.zeros(nt)
+        self.A = np.zeros((m, nt))
+        self.bl, self.bu = np.zeros(nt + m), np.zeros(nt + m)
+        self.H, self.f = np.zeros((nt, nt)), np.zeros(nt)
+        self.obj_out, self.con_out = np.zeros((no, 2)), np.zeros((nc, 2))
+        # Two scene buffers: the tick loads into `_fresh`; once it is known to be finite the
+        # buffers swap, so `_valid` always holds the last finite scene without a copy.
+        self._fresh = (np.zeros((len(self.targets), 6)), np.zeros((len(self.obstacles), 6)))
+        self._valid = (np.zeros((len(self.targets), 6)), np.zeros((len(self.obstacles), 6)))
+        self.alpha = np.ones(nt)
+        self._have_scene = False
+        self.scene_fallbacks = 0
+        self.task_names = ctrl.task_names
+        # Kinematics: Pinocchio's world-frame joint Jacobians (views into data, updated in
+        # place by computeJointJacobiansTimeVariation) and each tracked frame's placement.
+        model, data = robot.model, robot.data
+        self._model, self._data = model, data
+        self._frame_ids = list(robot._frame_ids)
+        nf = len(self._frame_ids)
+        self.frame_h = np.zeros((nf, 4, 4))
+        self.support = np.zeros((nf, nv))
+        for k, fid in enumerate(self._frame_ids):
+            for jid in model.supports[model.frames[fid].parentJoint][1:]:
+                self.support[k, model.joints[jid].idx_v] = 1.0
+        self.pos, self.rot = np.zeros((nf, 3)), np.zeros((nf, 3, 3))
+        self.jac, self.vel, self.drift = np.zeros((nf, 6, nv)), np.zeros((nf, 6)), np.zeros((nf, 6))
+        self._kinematics(np.zeros(nv), np.zeros(nv))
+        self._jw, self._djw = data.J, data.dJ
+        lim = robot.limits
+        self._lim = (lim.q_min, lim.q_max, lim.v_max, lim.a_max)
+
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
+        m, d = self._model, self._data
+        pin.computeJointJacobiansTimeVariation(m, d, q, v)
+        pin.updateFramePlacements(m, d)
+        for k, fid in enumerate(self._frame_ids):
+            self.frame_h[k] = d.oMf[fid].homogeneous
+
+    def _load_scene(self, scene: Scene) -> None:
+        tgt, obs = self._fresh
+        try:
+            for i, name in enumerate(self.targets):
+                p, v = scene.targets[name]
+                tgt[i, :3], tgt[i, 3:] = p, v
+            for i, name in enumerate(self.obstacles):
+                p, v = scene.obstacles[name]
+                obs[i, :3], obs[i, 3:] = p, v
+        except KeyError as exc:
+            raise MeasurementError(f"the measured scene lacks {exc.args[0]!r}") from exc
+
+    def _run_kernel(self, q: np.ndarray, v: np.ndarray, scene: tuple[np.ndarray, np.ndarray]) -> int:
+        q_min, q_max, v_max, a_max = self._lim
+        return kernel.tick_kernel(
+            self.level, self.dt, q, v, self._jw, self._djw, self.frame_h, self.support, self.pos,
+            self.rot, self.jac, self.vel, self.drift, scene[0], scene[1], self.task_i, self.task_f,
+            self.post_ref, self.post_mask, self.obj_i, self.obj_f, self.con_i, self.con_f, self.lim_flags,
+            q_min, q_max, v_max, a_max, self.q_rule, self.q_fixed, self.smoothing, self.alpha,
+            self.U, self.cost, self.A, self.bl, self.bu, self.H, self.f, self.obj_out, self.con_out,
+        )  # fmt: skip
+
+    def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
+        """Compute the command, exactly as :meth:`SoftPriorityController.tick` would."""
+        start = time.perf_counter()
+        q = np.ascontiguousarray(q, dtype=float)
+        v = np.ascontiguousarray(v, dtype=float)
+        self._load_scene(scene)
+        self._kinematics(q, v)
+        code = self._run_kernel(q, v, self._fresh)
+        fallback = code == kernel.BAD_SCENE
+        if code == kernel.BAD_STATE:
+            return self.reference.tick(q, v, scene)  # raises the reference's named error
+        if fallback:
+            if not self._have_scene:
+                raise MeasurementError("the first measured scene is not finite (NaN or inf)")
+            self.scene_fallbacks += 1
+            self._run_kernel(q, v, self._valid)
+        else:
+            self._fresh, self._valid = self._valid, self._fresh
+        self._have_scene = True
+        result, command = self._solve()
+        self.alpha = result.alpha
+        obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
+        return TickOutput(
+            command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
+            time.perf_counter() - start,
+        )  # fmt: skip
+
+    def _solve(self) -> tuple[TuningResult, np.ndarray]:
+        """The tuner's result and the command U α."""
+        if isinstance(self.tuner, FixedWeights):
+            result = self.tuner.solve(self._problem())
+            return result, self.U @ result.alpha
+        t0 = time.perf_counter()
+        x, _, flag, info = daqp.solve(self.H, self.f, self.A, self.bu, self.bl, self.sense)
+        elapsed = time.perf_counter() - t0
+        if flag in (1, 2):
+            result = TuningResult(np.empty(x.size), "optimal", 0.0, elapsed, info["iterations"])
+        else:
+            result = self.tuner.solve(self._problem())  # the reference relaxation path
+            result.solve_time += elapsed
+            x = result.alpha
+        command = np.empty(self.U.shape[0])
+        kernel.finish(x, self.U, result.alpha, command)
+        return result, command
+
+    def _problem(self) -> WeightProblem:
+        nt = self.U.shape[1]
+        lower, upper = self.bl[nt:].copy(), self.bu[nt:].copy()
+        lower[lower <= -kernel.BIG] = -np.inf
+        upper[upper >= kernel.BIG] = np.inf
+        return WeightProblem(
+            self.cost.copy(), self.A.copy(), lower, upper, self.row_names, self.alpha.copy(),
+            self.U.copy(), self.slack_weights,
+        )  # fmt: skip
+
+
+def compile_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController:
+    """The compiled equivalent of ``controller``; :class:`NotCompilableError` says why not."""
+    return CompiledController(controller, scene)
