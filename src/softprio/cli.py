@@ -64,6 +64,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from softprio.bench.runner import run_suites
+
+    written = run_suites(args.suite, args.quick, Path(args.out))
+    print(f"wrote {', '.join(str(p) for p in written)} (and .json next to each)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -92,6 +100,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="also print summary.json")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+
+    from softprio.bench.runner import SUITES
+
+    bench = sub.add_parser("bench", help="run benchmark suites; print and save their tables")
+    bench.add_argument("suite", nargs="*", help=f"suites to run (default all): {', '.join(SUITES)}")
+    bench.add_argument("--quick", action="store_true", help="few ticks: a smoke run, not a measurement")
+    bench.add_argument("--out", default="benchmarks/results", help="folder for <suite>.json and <suite>.md")
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -126,22 +126,18 @@ class SoftPriorityController:
         self.scene_fallbacks += 1
         return self._last_scene, True
 
-    def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
-        """Compute the command for joint state (q [rad], q̇ [rad/s]) and the measured scene."""
-        start = time.perf_counter()
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
-            bad = [self.robot.joint_names[j] for j in np.flatnonzero(~(np.isfinite(q) & np.isfinite(v)))]
-            raise MeasurementError(f"joint state is not finite for joints {bad}")
-        if not self._bound:
-            self.bind(scene)
-        scene, fallback = self._checked_scene(scene)
-        robot, dt = self.robot, self.dt
-        robot.update(q, v)
-
-        U = self.columns
+    def compute_columns(self, scene: Scene) -> np.ndarray:
+        """U = [q̈_1 … q̈_nt] (or [q̇_i]) at the current kinematics, (nv, n_t)."""
+        U, robot = self.columns, self.robot
         for i, task in enumerate(self.tasks):
             U[:, i] = task.acceleration(robot, scene) if self.level == "acceleration" else task.velocity(robot, scene)
+        return U
 
+    def build_problem(self, scene: Scene) -> tuple[WeightProblem, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The tick's :class:`WeightProblem` from the columns, with the objective values and
+        errors and the constraint values and margins."""
+        robot, dt, U = self.robot, self.dt, self.columns
+        q, v = robot.q, robot.v
         n_o = len(self.objectives)
         obj_values, obj_errors = np.zeros(n_o), np.zeros(n_o)
         grad = np.zeros(robot.nv)
@@ -183,6 +179,20 @@ class SoftPriorityController:
                 [np.ones(n_c), [ACC_SLACK_WEIGHT if name.startswith("acc") else 1.0 for name in lim_names]]
             ),
         )
+        return problem, obj_values, obj_errors, con_values, margins
+
+    def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
+        """Compute the command for joint state (q [rad], q̇ [rad/s]) and the measured scene."""
+        start = time.perf_counter()
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+            bad = [self.robot.joint_names[j] for j in np.flatnonzero(~(np.isfinite(q) & np.isfinite(v)))]
+            raise MeasurementError(f"joint state is not finite for joints {bad}")
+        if not self._bound:
+            self.bind(scene)
+        scene, fallback = self._checked_scene(scene)
+        self.robot.update(q, v)
+        U = self.compute_columns(scene)
+        problem, obj_values, obj_errors, con_values, margins = self.build_problem(scene)
         result = self.tuner.solve(problem)
         alpha = result.alpha
         if not np.isfinite(alpha).all():
@@ -196,13 +206,6 @@ class SoftPriorityController:
                 "so this is a bug: please report it with the run's scenario"
             )
         return TickOutput(
-            command,
-            alpha.copy(),
-            result,
-            obj_values,
-            obj_errors,
-            con_values,
-            margins,
-            fallback,
+            command, alpha.copy(), result, obj_values, obj_errors, con_values, margins, fallback,
             time.perf_counter() - start,
-        )
+        )  # fmt: skip

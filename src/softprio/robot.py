@@ -7,6 +7,7 @@ origin at the frame, axes of the world. Units: m, rad, s.
 
 from __future__ import annotations
 
+import fnmatch
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -101,23 +102,36 @@ class Robot:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_name(cls, name: str, acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT) -> Robot:
-        """Load a fixed-base robot of example-robot-data by name (``ur5``, ``panda``, ...)."""
-        from example_robot_data.robots_loader import ROBOTS, load
+    def from_name(
+        cls,
+        name: str,
+        acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+        locked_joints: list[str] | None = None,
+    ) -> Robot:
+        """Load a robot of example-robot-data by name (``ur5``, ``panda``, ...).
+
+        ``locked_joints`` (names or glob patterns, e.g. ``["root_joint", "leg_*"]``) are
+        fixed at the robot's reference posture from its SRDF: locking ``root_joint`` makes
+        a floating-base robot fixed-base (e.g. a Talos upper body).
+        """
+        from example_robot_data.robots_loader import ROBOTS, load_full
 
         if name not in ROBOTS:
             close = [r for r in ROBOTS if name.lower()[:2] in r][:6]
             hint = f" (did you mean one of {close}?)" if close else ""
             raise UnknownRobotError(f"unknown robot {name!r}{hint}; see softprio.available_robots()")
-        wrapper = load(name)
-        return cls(
-            wrapper.model,
-            name,
-            acceleration_limit,
-            wrapper.visual_model,
-            wrapper.collision_model,
-            urdf_path=getattr(ROBOTS[name], "urdf_path", None),
-        )
+        wrapper, q_ref, _, _ = load_full(name)
+        model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
+        if locked_joints:
+            names = list(model.names)[1:]
+            ids = []
+            for pattern in locked_joints:
+                matched = [n for n in names if fnmatch.fnmatchcase(n, pattern)]
+                if not matched:
+                    raise UnknownFrameError(f"robot {name!r}: no joint matches {pattern!r}; joints: {names}")
+                ids += [model.getJointId(n) for n in matched]
+            model, (collision, visual) = pin.buildReducedModel(model, [collision, visual], sorted(set(ids)), q_ref)
+        return cls(model, name, acceleration_limit, visual, collision, getattr(ROBOTS[name], "urdf_path", None))
 
     @classmethod
     def from_urdf(

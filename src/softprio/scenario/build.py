@@ -52,7 +52,7 @@ def build_robot(spec: s.RobotSpec) -> Robot:
     """The scenario's robot."""
     if spec.urdf is not None:
         return Robot.from_urdf(spec.urdf, spec.mesh_dir, np.asarray(spec.acceleration_limit))
-    return Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit))
+    return Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit), spec.locked_joints or None)
 
 
 def build_motion(spec: s.MotionSpec, seed: int) -> Motion:

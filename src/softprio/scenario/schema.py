@@ -28,6 +28,9 @@ class RobotSpec(Strict):
     urdf: str | None = None
     mesh_dir: str | None = None
     acceleration_limit: float | list[float] = Field(10.0, description="[rad/s²]")
+    locked_joints: list[str] = Field(
+        [], description="joints (or glob patterns) fixed at the SRDF reference posture; root_joint = fixed base"
+    )
 
     @model_validator(mode="after")
     def _one_source(self) -> RobotSpec:

@@ -1,0 +1,1 @@
+"""Benchmark suites (``softprio bench SUITE``): each prints tables and saves JSON + Markdown."""

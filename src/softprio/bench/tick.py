@@ -1,0 +1,94 @@
+"""Suite ``tick``: the whole control tick of ``paper-static`` and its phases, compiled vs
+reference, at acceleration and velocity level, on the states of a recorded episode."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softprio.bench.common import Table, alternate, stats_us
+from softprio.fast import compile_controller
+from softprio.runs import run_episode
+from softprio.scenario import build_episode, load_scenario
+from softprio.scenario.build import Episode
+
+TARGET_MEDIAN_US, TARGET_P99_US = 50.0, 150.0
+
+
+def recorded_states(name: str, overrides: list[str]) -> tuple[list, Episode]:
+    """(q, q̇, scene) of every tick of a reference run, and a fresh episode to replay them in."""
+    sc = load_scenario(name, [*overrides, "control.implementation=reference"])
+    arrays = run_episode(sc).arrays
+    ep = build_episode(sc)
+    states = [(q, v, ep.world.scene(t)) for q, v, t in zip(arrays["q"], arrays["v"], arrays["t"], strict=True)]
+    return states, ep
+
+
+def _measure(level: str, duration: str, passes: int, whole: Table, phases: Table) -> dict[str, dict]:
+    states, ep = recorded_states("paper-static", [f"control.level={level}", duration])
+    states = states * passes
+    ref_ep = build_episode(ep.scenario)
+    ref = ref_ep.controller
+    ref.bind(states[0][2])
+    fast = compile_controller(ep.controller, states[0][2])
+
+    def tick_ref(i: int) -> None:
+        ref.tick(*states[i])
+
+    def tick_fast(i: int) -> None:
+        fast.tick(*states[i])
+
+    summary = {}
+    times = alternate({"compiled": tick_fast, "reference": tick_ref}, len(states))
+    ratio = float(np.median(times["reference"]) / np.median(times["compiled"]))
+    for impl in ("compiled", "reference"):
+        st = stats_us(times[impl])
+        whole.add(
+            level, impl, st["median_us"], st["p95_us"], st["p99_us"], st["n"], ratio if impl == "compiled" else 1.0
+        )
+        summary[impl] = st
+    # As in a control loop: the compiled tick alone, back to back.
+    alone = stats_us(alternate({"compiled": tick_fast}, len(states))["compiled"])
+    whole.add(level, "compiled, alone", alone["median_us"], alone["p95_us"], alone["p99_us"], alone["n"], "")
+    summary["compiled-alone"] = alone
+
+    command = np.zeros(ref.robot.nv)
+    calls = {
+        ("compiled", "kinematics"): lambda i: fast._kinematics(states[i][0], states[i][1]),
+        ("compiled", "tasks + QP build (kernel)"): lambda i: fast._run_kernel(states[i][0], states[i][1], fast._valid),
+        ("compiled", "QP solve + command"): lambda i: fast._solve(),
+        ("reference", "kinematics"): lambda i: ref.robot.update(states[i][0], states[i][1]),
+        ("reference", "sub-task solves"): lambda i: ref.compute_columns(states[i][2]),
+        ("reference", "QP build"): lambda i: ref.build_problem(states[i][2]),
+        ("reference", "QP build + solve"): lambda i: ref.tuner.solve(ref.build_problem(states[i][2])[0]),
+        ("both", "integration"): lambda i: ref_ep.plant.step(command),
+    }
+    for (impl, phase), fn in calls.items():
+        st = stats_us(alternate({phase: fn}, len(states))[phase])
+        phases.add(level, impl, phase, st["median_us"], st["p99_us"])
+    return summary
+
+
+def run(quick: bool) -> list[Table]:
+    """Time whole ticks (alternating compiled/reference, and compiled alone) and each phase."""
+    passes = 1 if quick else 5
+    duration = "control.duration=1.0" if quick else "control.duration=8.0"
+    whole = Table(
+        "Whole tick, paper-static (UR5, 3 tasks, 1 clearance constraint, joint limits)",
+        ["level", "implementation", "median µs", "p95 µs", "p99 µs", "ticks", "reference / compiled"],
+    )
+    phases = Table(
+        "Phases of the tick (same states, each phase timed in its own loop)",
+        ["level", "implementation", "phase", "median µs", "p99 µs"],
+    )
+    results = {level: _measure(level, duration, passes, whole, phases) for level in ("acceleration", "velocity")}
+    c = results["acceleration"]["compiled-alone"]
+    met = c["median_us"] <= TARGET_MEDIAN_US and c["p99_us"] <= TARGET_P99_US
+    whole.notes.append(
+        f"Targets (acceleration level, compiled, alone): median ≤ {TARGET_MEDIAN_US:.0f} µs, p99 ≤ "
+        f"{TARGET_P99_US:.0f} µs; measured {c['median_us']:.1f} / {c['p99_us']:.1f} µs — {'met' if met else 'NOT met'}."
+    )
+    whole.notes.append(
+        "Rows 'compiled' and 'reference' alternate tick by tick on the same recorded states in one process "
+        "(each evicts the other from the caches); 'compiled, alone' runs back to back as in a control loop."
+    )
+    return [whole, phases]
