@@ -85,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario and write run file, summary and figures")
     run.add_argument("scenario", help="built-in name or YAML file")
-    run.add_argument("--method", choices=["qp", "fixed"], help="weight tuner (default: the file's)")
+    run.add_argument("--method", choices=["qp", "fixed", "bo"], help="weight tuner (default: the file's)")
     run.add_argument("--out", help="output folder (default runs/NAME-METHOD)")
     run.add_argument("--duration", type=float, help="episode length [s]")
     run.add_argument("--seed", type=int)

@@ -100,6 +100,7 @@ class SoftPriorityController:
         self.columns = np.zeros((robot.nv, len(tasks)))
         self._last_scene: Scene | None = None
         self._bound = False
+        self._forecast = None
         self.scene_fallbacks = 0
 
     @property
@@ -193,6 +194,13 @@ class SoftPriorityController:
         self.robot.update(q, v)
         U = self.compute_columns(scene)
         problem, obj_values, obj_errors, con_values, margins = self.build_problem(scene)
+        if getattr(self.tuner, "needs_forecast", False):
+            if self._forecast is None:
+                from softprio.forecast import Forecast
+
+                self._forecast = Forecast(self)
+            self._forecast.prepare(q, v, U, scene)
+            problem.forecast = self._forecast
         result = self.tuner.solve(problem)
         alpha = result.alpha
         if not np.isfinite(alpha).all():

@@ -83,11 +83,14 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "optimal_ticks": int(np.sum(status == STATUS_CODES["optimal"])),
             "relaxed_ticks": int(np.sum(status == STATUS_CODES["relaxed"])),
             "fallback_ticks": int(np.sum(status == STATUS_CODES["fallback"])),
+            "bo_steps": int(np.sum(status == STATUS_CODES["bo"])),
             "max_slack": float(slack.max()) if slack.size else 0.0,
         },
         "scene_fallback_ticks": int(arrays["scene_fallback"].sum()),
         "timing_us": {
             "tick": _quantiles_us(arrays["tick_time"]),
-            "solve": _quantiles_us(arrays["solve_time"][status != STATUS_CODES["fixed"]]),
+            "solve": _quantiles_us(
+                arrays["solve_time"][(status != STATUS_CODES["fixed"]) & (status != STATUS_CODES["held"])]
+            ),
         },
     }

@@ -12,7 +12,7 @@ import numpy as np
 from softprio.controller import TickOutput
 
 #: Integer codes of the tuner status column.
-STATUS_CODES = {"optimal": 0, "relaxed": 1, "fallback": 2, "fixed": 3}
+STATUS_CODES = {"optimal": 0, "relaxed": 1, "fallback": 2, "fixed": 3, "bo": 4, "held": 5}
 
 
 class Recorder:

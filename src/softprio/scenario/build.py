@@ -147,6 +147,14 @@ def build_episode(scenario: s.Scenario) -> Episode:
             solver=tuner_spec.solver,
             slack_weight=tuner_spec.slack_weight,
         )
+    elif tuner_spec.method == "bo":
+        from softprio.tuners.bayesian import BayesianTuner
+
+        tuner = BayesianTuner(
+            tuner_spec.bo_evaluations, tuner_spec.bo_init_points,
+            max(1, round(1.0 / (tuner_spec.bo_retune_rate * scenario.control.dt))), tuner_spec.bo_horizon,
+            seed=scenario.seed,
+        )  # fmt: skip
     else:
         _check_length(tuner_spec.fixed_weights, len(tasks), "tuner.fixed_weights")
         tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)

@@ -253,13 +253,17 @@ class LimitsSpec(Strict):
 
 
 class TunerSpec(Strict):
-    method: Literal["qp", "fixed"] = "qp"
+    method: Literal["qp", "fixed", "bo"] = "qp"
     solver: str = "daqp"
     q_rule: Literal["adaptive", "fixed"] = "adaptive"
     q_fixed: float = Field(1e-3, gt=0)
     smoothing: float = Field(0.0, ge=0, description="R = smoothing·I on α − α_prev")
     slack_weight: float = Field(1e4, gt=0)
     fixed_weights: list[float] | None = Field(None, description="for method fixed; default all 1")
+    bo_evaluations: int = Field(20, ge=1, description="BO: evaluations per tuning step")
+    bo_init_points: int = Field(5, ge=0, description="BO: random evaluations before the GP is used")
+    bo_retune_rate: float = Field(10.0, gt=0, description="BO: tuning steps per second [Hz]")
+    bo_horizon: float = Field(0.15, gt=0, description="BO: prediction horizon [s]")
 
 
 class Scenario(Strict):

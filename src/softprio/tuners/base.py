@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,8 @@ class WeightProblem:
         columns: the command columns U (nv, n_t), for tuners that need the command itself.
         slack_weights: (m,) relative penalty on violating each row when the problem is
             infeasible (None = all 1).
+        forecast: for tuners with ``needs_forecast`` (Bayesian optimisation): φ(α, h), the
+            weighted objectives predicted h seconds ahead, or a penalty on violation.
     """
 
     cost: np.ndarray
@@ -34,6 +37,7 @@ class WeightProblem:
     alpha_prev: np.ndarray
     columns: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     slack_weights: np.ndarray | None = None
+    forecast: Callable[[np.ndarray, float], float] | None = None
 
     @property
     def n_weights(self) -> int:
@@ -48,7 +52,8 @@ class TuningResult:
     ``status``: ``optimal`` (constraints hold), ``relaxed`` (the QP was infeasible and was
     solved again with penalised slack; ``slack`` is the largest violation, in the row's
     units), ``fallback`` (even the relaxed solve failed: α = previous α, clipped to [0,1]),
-    or ``fixed`` (no tuning). ``solve_time`` [s] is the solver's own wall time.
+    ``fixed`` (no tuning), ``bo`` (a Bayesian-optimisation step) or ``held`` (α kept between BO
+    retunes). ``solve_time`` [s] is the solver's own wall time.
     """
 
     alpha: np.ndarray
