@@ -157,7 +157,7 @@ class SoftPriorityController:
             ev = con.function.evaluate(robot, scene)
             con_values[j] = ev.value
             margins[j] = con.margin(ev.value)
-            rhs = -con.gain * (ev.value - con.bound) - ev.rate
+            rhs = -con.gain * (ev.value - con.enforced_bound) - ev.rate
             if self.level == "acceleration":
                 rows[j] = dt * (ev.gradient @ U)
                 rhs -= ev.gradient @ v

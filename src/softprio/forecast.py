@@ -62,6 +62,6 @@ class Forecast:
         self.robot.update(q1, v1)
         scene = self._scene_at(horizon)
         for c in ctrl.constraints:
-            if c.margin(c.function.evaluate(self.robot, scene).value) < 0:
+            if c.margin(c.function.evaluate(self.robot, scene).value) < c.inflation:
                 return self.penalty
         return float(sum(o.weight * o.function.evaluate(self.robot, scene).value for o in ctrl.objectives))

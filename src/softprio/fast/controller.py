@@ -84,14 +84,14 @@ class CompiledController:
             else:
                 raise NotCompilableError(f"task {task.name!r} ({type(task).__name__}) has no compiled implementation")
         no, nc = len(ctrl.objectives), len(ctrl.constraints)
-        self.obj_i, self.obj_f = np.zeros((no, 4), dtype=np.int64), np.zeros((no, 7))
+        self.obj_i, self.obj_f = np.zeros((no, 4), dtype=np.int64), np.zeros((no, 8))
         for j, o in enumerate(ctrl.objectives):
             ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot)
-            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, 0.0, 0.0, *nd)
-        self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 7))
+            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, 0.0, 0.0, *nd, 0.0)
+        self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 8))
         for j, c in enumerate(ctrl.constraints):
             ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot)
-            self.con_i[j], self.con_f[j] = ints, (c.gain, form, c.bound, float(c.kind == "equality"), *nd)
+            self.con_i[j], self.con_f[j] = ints, (c.gain, form, c.bound, float(c.kind == "equality"), *nd, c.inflation)
         lim = ctrl.limits
         self.lim_flags = np.array([lim.position, lim.velocity, lim.acceleration, lim.viability], dtype=np.int64)
         _, _, _, lim_names = joint_limit_rows(

@@ -10,7 +10,7 @@ that both give the same α and command to 1e-9.
 Encodings (built by :mod:`softprio.fast.encode`):
 - task_i[i] = (type, frame slot, object index, axis); task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z)
 - fun_i[j] = (type, frame slot, object index, axis);
-  fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z)
+  fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z, inflation)
 """
 
 from __future__ import annotations
@@ -308,7 +308,7 @@ def tick_kernel(
         value, rate, _ = _evaluate(con_i[j, 0], con_i[j, 1], con_i[j, 2], con_i[j, 3], con_f[j, 1], con_f[j, 4:7],
                                    pos, rot, jac, tgt, obs, grad)  # fmt: skip
         gain, bound, equality = con_f[j, 0], con_f[j, 2], con_f[j, 3] != 0.0
-        rhs = -gain * (value - bound) - rate
+        rhs = -gain * (value - (bound - con_f[j, 7])) - rate
         scale = dt if level == 0 else 1.0
         if level == 0:
             for c in range(nv):

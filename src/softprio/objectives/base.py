@@ -55,18 +55,31 @@ class Objective:
 @dataclass
 class Constraint:
     """A constraint g ≤ b (``inequality``) or g = b (``equality``) enforced through
-    ġ ≤ −k (g − b) (eq. 11), with ``gain`` k [1/s]."""
+    ġ ≤ −k (g − b_c) (eq. 11), with ``gain`` k [1/s].
+
+    ``inflation`` ≥ 0 (units of g) tightens what the controller enforces, b_c = b − inflation,
+    to absorb sensing errors (noise, latency, sampling), while margins are still reported
+    against b itself. 0 = the paper.
+    """
 
     function: GlobalFunction
     bound: float
     gain: float
     kind: Literal["inequality", "equality"] = "inequality"
+    inflation: float = 0.0
+
+    @property
+    def enforced_bound(self) -> float:
+        """b_c = b − inflation, the bound the controller works to."""
+        return self.bound - self.inflation
 
     def __post_init__(self) -> None:
         if self.kind not in ("inequality", "equality"):
             raise ValueError(f"constraint {self.function.name!r}: kind must be inequality or equality")
         if not self.gain > 0:
             raise ValueError(f"constraint {self.function.name!r}: gain must be > 0, got {self.gain}")
+        if self.inflation < 0 or (self.inflation > 0 and self.kind == "equality"):
+            raise ValueError(f"constraint {self.function.name!r}: inflation must be ≥ 0, and 0 for equalities")
 
     def margin(self, value: float) -> float:
         """b − g for an inequality (negative when violated); −|g − b| for an equality."""

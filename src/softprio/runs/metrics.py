@@ -53,6 +53,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "final_value": float(arrays["g_o"][-1, j]) if len(err) else None,
             "final_error": float(err[-1]) if len(err) else None,
             "min_error": float(err.min()) if len(err) else None,
+            "mean_error_last_half": float(err[len(err) // 2 :].mean()) if len(err) else None,
             "error_at_s": at,
         }
         tol = POSITION_TOLERANCE if o["type"] == "target_distance" else ALIGNMENT_TOLERANCE

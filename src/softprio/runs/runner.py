@@ -44,6 +44,7 @@ def _meta(ep: Episode) -> dict:
                 "name": c.function.name,
                 "kind": c.kind,
                 "bound": c.bound,
+                "inflation": c.inflation,
                 "gain": c.gain,
                 "type": c.function.kind,
                 "frame": getattr(c.function, "frame", None),

@@ -134,7 +134,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
     tasks = [build_task(t) for t in scenario.tasks]
     objectives = [Objective(build_function(o), o.weight) for o in scenario.objectives]
     constraints = [
-        Constraint(build_function(c), float(c.bound), c.gain, c.kind)  # type: ignore[arg-type]
+        Constraint(build_function(c), float(c.bound), c.gain, c.kind, c.inflation)  # type: ignore[arg-type]
         for c in scenario.constraints
     ]
     tuner_spec = scenario.tuner
@@ -176,6 +176,8 @@ def build_episode(scenario: s.Scenario) -> Episode:
         scenario.sensor.noise_std,
         scenario.sensor.latency,
         seed=scenario.seed + 1,
+        estimator=scenario.sensor.estimator,
+        window=scenario.sensor.window,
     )
     v0 = np.zeros(nv) if scenario.start.v is None else np.asarray(scenario.start.v)
     plant = KinematicPlant(np.asarray(scenario.start.q), v0, control.dt, control.level)

@@ -107,6 +107,10 @@ class SensorSpec(Strict):
     rate: float | None = Field(None, gt=0, description="[Hz]; null = every tick")
     noise_std: float = Field(0.0, ge=0, description="[m] per axis")
     latency: float = Field(0.0, ge=0, description="[s]")
+    estimator: Literal["last", "linear_fit"] = Field(
+        "last", description="last sample + finite differences (paper) or a latency-compensating line fit"
+    )
+    window: int = Field(6, ge=2, description="samples in the linear_fit estimator")
 
 
 # ----------------------------------------------------------------------------- tasks
@@ -204,6 +208,7 @@ class ConstraintFields(Strict):
     kind: Literal["inequality", "equality"] = "inequality"
     gain: float = Field(4.0, gt=0, description="k [1/s]")
     bound: float | None = None
+    inflation: float = Field(0.0, ge=0, description="enforce b − inflation (sensing errors); report against b")
 
 
 class ConstraintClearance(ClearanceSpec, ConstraintFields):

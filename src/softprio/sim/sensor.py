@@ -15,9 +15,14 @@ class SceneSensor:
 
     Samples are taken at ``rate`` Hz (every tick when None), each position gets i.i.d.
     Gaussian noise of ``noise_std`` [m] per axis, and a sample becomes visible ``latency``
-    s after it was taken. Velocities are estimated from the last two visible samples by
-    finite differences (zero until two exist); the controller never sees true velocities
-    unless the sensor is ideal (no rate, noise or latency), where it gets the true scene.
+    s after it was taken. The controller never sees true velocities unless the sensor is
+    ideal (no rate, noise or latency), where it gets the true scene. Two estimators:
+
+    - ``last`` (the paper's pipeline): the newest visible sample, its velocity by finite
+      differences of the last two (zero until two exist);
+    - ``linear_fit``: a least-squares line through the last ``window`` visible samples,
+      giving a smoothed velocity and the position extrapolated to the current time, which
+      compensates the latency and the sample's age.
     """
 
     def __init__(
@@ -27,11 +32,16 @@ class SceneSensor:
         noise_std: float = 0.0,
         latency: float = 0.0,
         seed: int = 0,
+        estimator: str = "last",
+        window: int = 6,
     ) -> None:
         if rate is not None and not rate > 0:
             raise ValueError(f"sensor rate must be > 0 Hz, got {rate}")
         if noise_std < 0 or latency < 0:
             raise ValueError("sensor noise_std and latency must be ≥ 0")
+        if estimator not in ("last", "linear_fit") or window < 2:
+            raise ValueError("sensor estimator must be 'last' or 'linear_fit', with window ≥ 2")
+        self.estimator, self.window = estimator, int(window)
         self.world = world
         self.rate, self.noise_std, self.latency = rate, float(noise_std), float(latency)
         self._rng = np.random.default_rng(seed)
@@ -62,17 +72,34 @@ class SceneSensor:
             self._next_sample = self._next_sample + period if period > 0 else t + 1e-9
         while self._samples and self._samples[0][0] <= t - self.latency + 1e-12:
             self._visible.append(self._samples.popleft())
-            del self._visible[:-2]
+            del self._visible[: -max(2, self.window)]
         if not self._visible:
             # Nothing visible yet: the first sample, as if latency had already passed.
             self._visible.append(self._samples.popleft())
+        if self.estimator == "linear_fit" and len(self._visible) >= 2:
+            return self._fit(t)
         return self._estimate()
+
+    def _fit(self, t: float) -> Scene:
+        samples = self._visible[-self.window :]
+        times = np.array([ts for ts, _ in samples])
+        tc = times - times.mean()
+        denom = float(tc @ tc)
+        out = samples[-1][1].copy()
+        for key in ("targets", "obstacles"):
+            group = getattr(out, key)
+            for name in group:
+                ps = np.array([getattr(s, key)[name][0] for _, s in samples])
+                mean = ps.mean(axis=0)
+                slope = tc @ (ps - mean) / denom
+                group[name] = (mean + slope * (t - times.mean()), slope)
+        return out
 
     def _estimate(self) -> Scene:
         t1, s1 = self._visible[-1]
         out = s1.copy()
-        if len(self._visible) == 2:
-            t0, s0 = self._visible[0]
+        if len(self._visible) >= 2:
+            t0, s0 = self._visible[-2]
             for cur, prev in ((out.targets, s0.targets), (out.obstacles, s0.obstacles)):
                 for name, (p, _) in cur.items():
                     cur[name] = (p, (p - prev[name][0]) / (t1 - t0))

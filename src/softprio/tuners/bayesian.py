@@ -26,7 +26,7 @@ def _ucb(seed: int):
         def suggest(self, gp, target_space, n_random=512, n_smart=1, fit_gp=True, random_state=None):
             return super().suggest(gp, target_space, n_random=512, n_smart=1, fit_gp=fit_gp, random_state=random_state)
 
-    return FastUCB(random_state=seed)
+    return FastUCB()
 
 
 class BayesianTuner(WeightTuner):
@@ -62,7 +62,7 @@ class BayesianTuner(WeightTuner):
 
         seed = self.seed * 1_000_003 + self._step
         opt = BayesianOptimization(
-            f=target, pbounds={k: (0.0, 1.0) for k in names}, acquisition_function=_ucb(seed),
+            f=target, pbounds={k: (0.0, 1.0) for k in names}, acquisition_function=_ucb(),
             random_state=seed, verbose=0, allow_duplicate_points=True,
         )  # fmt: skip
         opt.set_gp_params(n_restarts_optimizer=0)

@@ -1,0 +1,40 @@
+# paper-dynamic-target with softprio's improvements as named settings (those of
+# paper-static-improved, plus the line-fit camera estimator and a 5 mm constraint inflation
+# against the camera noise on the obstacle). The scene: the scene of
+# paper-static, but the target wanders at random (seeded waypoints, 0.05 m/s) inside a box of
+# ±0.08 m around p*, i.e. within 0.15 m of it, as the authors' vision code kept it; a camera
+# sees it at 30 Hz with 2 mm noise and 30 ms latency.
+#
+# Conflict by construction (DESIGN.md §3): with example-robot-data frames the authors'
+# obstacle (0.3, -0.25, 0.19) m lies 4.7 cm outside the fixed-weight path, so there would be
+# nothing to tune. We start at the preferred posture q* (tool0 at (0.601, 0.011, 0.567) m)
+# and put the obstacle at (0.575, -0.2, 0.425) m, on the straight way to p*: with fixed
+# weights alpha = 1 the tool enters the 0.1 m safety sphere by several centimetres.
+# Orientation: at q* the tool z axis points away from the goal direction, so the objective
+# uses the tool x axis with n_d = (0, -1, 0): g_o2 = x^T n_d -> -1 when x = (0, 1, 0).
+name: paper-dynamic-target-improved
+description: paper-dynamic-target with softprio's improvements (damping task, half-squared objective, alpha smoothing, line-fit estimator)
+seed: 0
+robot: {name: ur5, acceleration_limit: 10.0}
+control: {level: acceleration, dt: 0.01, duration: 15.0}
+start:
+  q: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0]
+  v: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+world:
+  targets:
+    goal: {motion: {type: random_walk, start: [0.6, -0.5, 0.11], low: [0.52, -0.58, 0.03], high: [0.68, -0.42, 0.19], speed: 0.05}}
+  obstacles:
+    ball: {radius: 0.05, motion: {type: static, position: [0.575, -0.2, 0.425]}}
+sensor: {rate: 30.0, noise_std: 0.002, latency: 0.03, estimator: linear_fit, window: 6}
+tasks:
+  - {type: frame_position, name: position, frame: tool0, target: goal, kp: 25.0, kd: 10.0}
+  - {type: axis_alignment, name: orientation, frame: tool0, axis: x, direction: [0.0, 1.0, 0.0], kp: 25.0, kd: 10.0}
+  - {type: posture, name: posture, q: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0], mask: [true, true, true, false, false, false], kp: 25.0, kd: 10.0}
+  - {type: damping, name: damping, kd: 10.0}
+objectives:
+  - {type: target_distance, frame: tool0, target: goal, form: half_squared, weight: 1.0}
+  - {type: axis_alignment, frame: tool0, axis: x, direction: [0.0, -1.0, 0.0], weight: 0.39}
+constraints:
+  - {type: clearance, frame: tool0, obstacle: ball, safety_distance: 0.1, gain: 4.0, inflation: 0.005}
+limits: {position: true, velocity: true, acceleration: true, viability: true}
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}
