@@ -19,7 +19,7 @@ import numpy as np
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 
 
-def _ucb(seed: int):
+def _ucb():
     from bayes_opt import acquisition
 
     class FastUCB(acquisition.UpperConfidenceBound):
