@@ -72,6 +72,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from softprio.reproduce.report import reproduce
+
+    report = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet)
+    print(f"wrote {report}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -108,6 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="few ticks: a smoke run, not a measurement")
     bench.add_argument("--out", default="benchmarks/results", help="folder for <suite>.json and <suite>.md")
     bench.set_defaults(func=_cmd_bench)
+
+    repro = sub.add_parser("reproduce", help="run every experiment of the paper and write report.md")
+    repro.add_argument("--quick", action="store_true", help="shorter horizons and fewer BO steps (≈ 1 min)")
+    repro.add_argument("--out", default="reproduction", help="output folder (default reproduction/)")
+    repro.add_argument("--quiet", action="store_true", help="no progress bar")
+    repro.set_defaults(func=_cmd_reproduce)
     return parser
 
 

@@ -40,7 +40,20 @@ def plot_alpha(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
     _save(fig, path)
 
 
-def plot_objectives(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
+def objectives_ylim(runs: list[tuple[dict[str, np.ndarray], dict]]) -> tuple[float, float]:
+    """One y range for the objectives figures of several runs, so they compare at a glance."""
+    top = 0.0
+    for arrays, meta in runs:
+        top = max(top, float(np.max(arrays["objective_error"], initial=0.0)))
+        for j, c in enumerate(meta["constraints"]):
+            if c["type"] == "clearance":
+                top = max(top, float(np.max(-c["bound"] + arrays["margin_true"][:, j])))
+    return (-0.02 * top, 1.05 * top)
+
+
+def plot_objectives(
+    arrays: dict[str, np.ndarray], meta: dict, path: Path, ylim: tuple[float, float] | None = None
+) -> None:
     """Objective errors and each clearance distance against its safety bound."""
     fig, ax = plt.subplots(figsize=(7, 3.6))
     t = arrays["t"]
@@ -55,7 +68,35 @@ def plot_objectives(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> No
     ax.set(
         xlabel="time [s]", ylabel="value", title=f"{meta['scenario']} — {meta['method']}: objectives and constraints"
     )
+    if ylim is not None:
+        ax.set_ylim(*ylim)
     ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: Path, title: str) -> None:
+    """Clearance (first clearance constraint) and position error of several runs of one scene."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    safety = None
+    for label, arrays, meta in runs:
+        t = arrays["t"]
+        for j, c in enumerate(meta["constraints"]):
+            if c["type"] == "clearance":
+                safety = -c["bound"]
+                top.plot(t, safety + arrays["margin_true"][:, j], label=label, lw=1.2)
+                break
+        for j, o in enumerate(meta["objectives"]):
+            if o["type"] == "target_distance":
+                bottom.plot(t, arrays["objective_error"][:, j], label=label, lw=1.2)
+                break
+    if safety is not None:
+        top.axhline(safety, color="k", ls="--", lw=1, label=f"safety {safety:.3f} m")
+    top.set(ylabel="clearance [m]", title=title)
+    bottom.set(xlabel="time [s]", ylabel="position error [m]")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
     fig.tight_layout()
     _save(fig, path)
