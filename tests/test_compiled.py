@@ -24,12 +24,14 @@ CASES = {
         [
             "world.obstacles.ball.motion={type: circular, center: [0.5, -0.2, 0.4], radius: 0.08, rate: 1.5}",
             "world.targets.goal.motion={type: linear, position: [0.6, -0.5, 0.11], velocity: [0.0, 0.02, 0.0]}",
-            "sensor={rate: 30, noise_std: 0.002, latency: 0.03}",
+            "sensor={rate: 30, noise_std: 0.002, latency: 0.03, estimator: linear_fit}",
+            "constraints.0.inflation=0.01",
             "constraints.0.frame=wrist_2_joint",
             "objectives.0.form=norm",
         ],
     ),
     "repulsion+fixed-Q": ("paper-static", [REPULSION, "tuner.q_rule=fixed", "tuner.smoothing=0.05"]),
+    "dynamic-obstacle": ("paper-dynamic-obstacle-improved", []),
     "infeasible": (
         "paper-static",
         ["world.obstacles.ball.motion={type: linear, position: [0.575, -0.2, 0.425], velocity: [0.0, 3.0, 0.0]}"],
@@ -63,7 +65,7 @@ def lockstep(name: str, overrides: list[str], seconds: float = 3.0) -> tuple[flo
 def test_compiled_matches_reference(case: str) -> None:
     d_alpha, d_cmd, statuses = lockstep(*CASES[case])
     assert d_cmd < 1e-9
-    if case in ("velocity", "infeasible"):
+    if case in ("velocity", "infeasible", "dynamic-obstacle"):
         # Relaxed ticks: the slack QP's α is determined only up to ~1e-7 in directions
         # that do not change the command (Q_ii = 0.5|c_i| + 1e-10 is nearly flat there).
         assert "relaxed" in statuses

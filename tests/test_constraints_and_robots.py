@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from softprio.controller import SoftPriorityController
-from softprio.errors import UnknownRobotError
+from softprio.errors import UnknownFrameError, UnknownRobotError
 from softprio.objectives import Constraint, TargetDistance
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -61,3 +61,25 @@ def test_panda_by_name_runs_a_tick() -> None:
 def test_continuous_joints_are_refused_clearly() -> None:
     with pytest.raises(UnknownRobotError, match="continuous"):
         Robot.from_name("kinova")
+
+
+def test_talos_upper_body_with_locked_joints() -> None:
+    """Locking the free flyer and the legs gives a fixed-base 20-DoF Talos upper body whose
+    frames sit where they are in the full model at the reference posture."""
+    import pinocchio as pin
+    from example_robot_data.robots_loader import load_full
+
+    upper = Robot.from_name("talos", locked_joints=["root_joint", "leg_*"])
+    assert upper.nv == 20 and all(not n.startswith("leg") for n in upper.joint_names)
+    full, q_ref, _, _ = load_full("talos")
+    data = full.model.createData()
+    pin.framesForwardKinematics(full.model, data, q_ref)
+    q_upper = np.array([q_ref[full.model.joints[full.model.getJointId(n)].idx_q] for n in upper.joint_names])
+    for frame in ("gripper_left_base_link", "head_2_link"):
+        np.testing.assert_allclose(
+            upper.frame_placement(q_upper, frame).translation,
+            data.oMf[full.model.getFrameId(frame)].translation,
+            atol=1e-9,
+        )
+    with pytest.raises(UnknownFrameError, match="wing_"):
+        Robot.from_name("talos", locked_joints=["wing_*"])
