@@ -12,6 +12,8 @@ GP kernel fit without restarts: with bayes_opt's defaults one step takes 4-35 s 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
 
 import numpy as np
@@ -66,7 +68,10 @@ class BayesianTuner(WeightTuner):
             random_state=seed, verbose=0, allow_duplicate_points=True,
         )  # fmt: skip
         opt.set_gp_params(n_restarts_optimizer=0)
-        opt.maximize(init_points=self.init_points, n_iter=self.evaluations - self.init_points)
+        # bayes_opt prints a line per repeated point (the acquisition often lands on a corner
+        # of [0, 1]ⁿ); the points are legitimate, the printing is not wanted in a control loop.
+        with contextlib.redirect_stdout(io.StringIO()):
+            opt.maximize(init_points=self.init_points, n_iter=self.evaluations - self.init_points)
         best = opt.max
         return np.array([best["params"][k] for k in names]), -float(best["target"]), count
 
