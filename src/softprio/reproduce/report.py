@@ -76,6 +76,10 @@ def _seconds(x: float | None) -> str:
     return "never" if x is None else f"{x:.2f} s"
 
 
+def _step_ms(median_us: float) -> str:
+    return "— (no tuning)" if median_us != median_us else f"{median_us / 1000:.3f} ms"  # NaN: fixed weights
+
+
 def _violation_s(summary: dict) -> float:
     return sum(c["time_in_violation_s"] for c in summary["constraints"].values())
 
@@ -160,7 +164,7 @@ def _metrics_table(rows: list[tuple[Experiment, dict]]) -> str:
             f"| {exp.method} | {exp.variant} (`{exp.scenario}`) | {_mm(s['min_margin_m'])} | {viol:.2f} s | "
             f"{pos['final_error'] * 1000:.1f} mm | {ali['final_error']:.3f} | {_seconds(ttc).replace('never', '—')} | "
             f"{s['alpha']['max_step']:.2f} | {s['alpha']['total_variation']:.1f} | {s['qp']['relaxed_ticks']} | "
-            f"{s['timing_us']['tick']['median']:.0f} µs | {s['timing_us']['solve']['median'] / 1000:.3f} ms |"
+            f"{s['timing_us']['tick']['median']:.0f} µs | {_step_ms(s['timing_us']['solve']['median'])} |"
         )
     return head + "\n".join(lines) + "\n"
 
@@ -218,7 +222,7 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
                 f"**{exp.label}** (`{exp.scenario}`, method `{exp.method}`)", "",
                 f"![alpha](runs/{exp.key}/alpha.png) ![objectives](runs/{exp.key}/objectives.png)", "",
             ]  # fmt: skip
-    lines += ["## Table I", "", table1_table(table1).markdown()]
+    lines += ["## Table I", "", table1_table(table1).markdown(), ""]
     lines += [
         "## Faithful and improved, side by side",
         "",
