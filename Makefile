@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint clean
+.PHONY: install demo test lint reproduce bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,12 @@ demo: $(STAMP)
 	$(BIN)/softprio run paper-static --method fixed --out runs/demo/paper-static-fixed
 	$(BIN)/softprio run paper-static-improved --method qp --out runs/demo/paper-static-improved-qp
 	@echo "figures and summaries in runs/demo/"
+
+reproduce: $(STAMP)
+	$(BIN)/softprio reproduce --out reproduction
+
+bench: $(STAMP)
+	$(BIN)/softprio bench --out benchmarks/results
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
