@@ -149,3 +149,10 @@ def test_start_inside_safety_sphere() -> None:
     )
     with pytest.raises(StartStateError, match="clearance_tool0_ball"):
         run_episode(sc)
+
+
+def test_constraint_without_bound_names_the_field() -> None:
+    with pytest.raises(ScenarioError, match=r"field 'constraints\.0\.target_distance'.*bound is required"):
+        load_scenario("paper-static", ["constraints.0={type: target_distance, frame: tool0, target: goal}"])
+    with pytest.raises(ScenarioError, match="bound must equal -safety_distance"):
+        load_scenario("paper-static", ["constraints.0.bound=-0.2"])

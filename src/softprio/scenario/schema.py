@@ -227,20 +227,22 @@ class ConstraintClearance(ClearanceSpec, ConstraintFields):
         return self
 
 
-class ConstraintTargetDistance(TargetDistanceSpec, ConstraintFields):
+class BoundRequired(ConstraintFields):
+    """Constraint fields where the bound b has no default (it is not a safety distance)."""
+
     @model_validator(mode="after")
-    def _bound(self) -> ConstraintTargetDistance:
+    def _bound(self) -> BoundRequired:
         if self.bound is None:
             raise ValueError("bound is required")
         return self
 
 
-class ConstraintAxisAlignment(AxisAlignmentSpec, ConstraintFields):
-    @model_validator(mode="after")
-    def _bound(self) -> ConstraintAxisAlignment:
-        if self.bound is None:
-            raise ValueError("bound is required")
-        return self
+class ConstraintTargetDistance(TargetDistanceSpec, BoundRequired):
+    pass
+
+
+class ConstraintAxisAlignment(AxisAlignmentSpec, BoundRequired):
+    pass
 
 
 ConstraintSpec = Annotated[
