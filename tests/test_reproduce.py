@@ -47,7 +47,7 @@ def test_report_has_every_section(quick_report: Path) -> None:
     for scene in SCENES:
         assert (quick_report / f"compare-{scene}.png").is_file()
     assert text.count("| 2 |") >= 1 and "paper BO / QP" in text
-    assert len(re.findall(r"\| (reproduced|\*\*not reproduced\*\*) \|", text)) == 9
+    assert len(re.findall(r"\| (reproduced|\*\*not reproduced\*\*) \|", text)) == 10
 
 
 def test_claims_are_computed_from_the_runs(quick_report: Path) -> None:

@@ -45,6 +45,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from softprio.scenario import load_scenario
 
     overrides = list(args.set)
+    if args.weights is not None:
+        overrides += ["tuner.method=learned", f"tuner.weights_file={args.weights}"]
     if args.method is not None:
         overrides.append(f"tuner.method={args.method}")
     if args.duration is not None:
@@ -72,6 +74,23 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from softprio.learning import learn, save_learning
+    from softprio.scenario import load_scenario
+
+    overrides = [*args.set, "tuner.method=fixed"]
+    if args.duration is not None:
+        overrides.append(f"control.duration={args.duration}")
+    scenario = load_scenario(args.scenario, overrides)
+    result = learn(
+        scenario, args.param, args.basis, args.population, args.generations, args.seed, progress=not args.quiet
+    )
+    weights = save_learning(result, scenario, Path(args.out))
+    first, last = result.curve[0]["best"], result.curve[-1]["best_so_far"]
+    print(f"{scenario.name}: fitness {first:.4g} (generation 0) -> {last:.4g}; wrote {weights}")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from softprio.reproduce.report import reproduce
 
@@ -93,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario and write run file, summary and figures")
     run.add_argument("scenario", help="built-in name or YAML file")
-    run.add_argument("--method", choices=["qp", "fixed", "bo"], help="weight tuner (default: the file's)")
+    run.add_argument("--method", choices=["qp", "fixed", "bo", "learned"], help="weight tuner (default: the file's)")
+    run.add_argument("--weights", help="weights.json from softprio learn (implies --method learned)")
     run.add_argument("--out", help="output folder (default runs/NAME-METHOD)")
     run.add_argument("--duration", type=float, help="episode length [s]")
     run.add_argument("--seed", type=int)
@@ -116,6 +136,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="few ticks: a smoke run, not a measurement")
     bench.add_argument("--out", default="benchmarks/results", help="folder for <suite>.json and <suite>.md")
     bench.set_defaults(func=_cmd_bench)
+
+    lrn = sub.add_parser("learn", help="learn task weights offline with CMA-ES; writes weights.json")
+    lrn.add_argument("scenario", help="built-in name or YAML file")
+    lrn.add_argument("--out", required=True, help="folder for weights.json, learning.json, learning_curve.png")
+    lrn.add_argument("--param", choices=["constant", "rbf"], default="rbf", help="weights constant or α(t) (RBF)")
+    lrn.add_argument("--basis", type=int, default=4, help="RBF basis functions per task")
+    lrn.add_argument("--population", type=int, default=8)
+    lrn.add_argument("--generations", type=int, default=10)
+    lrn.add_argument("--seed", type=int, default=0)
+    lrn.add_argument("--duration", type=float, help="episode length [s]")
+    lrn.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    lrn.add_argument("--quiet", action="store_true")
+    lrn.set_defaults(func=_cmd_learn)
 
     repro = sub.add_parser("reproduce", help="run every experiment of the paper and write report.md")
     repro.add_argument("--quick", action="store_true", help="shorter horizons and fewer BO steps (≈ 1 min)")

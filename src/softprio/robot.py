@@ -8,6 +8,7 @@ origin at the frame, axes of the world. Units: m, rad, s.
 from __future__ import annotations
 
 import fnmatch
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +41,18 @@ class JointLimits:
     v_max: np.ndarray
     a_max: np.ndarray
     tau_max: np.ndarray
+
+
+@functools.lru_cache(maxsize=16)
+def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray]:
+    """example-robot-data's models of a robot, parsed once per process (≈ 0.5 s each).
+
+    The models are only read afterwards (each Robot has its own Data), so sharing is safe.
+    """
+    from example_robot_data.robots_loader import load_full
+
+    wrapper, q_ref, _, _ = load_full(name)
+    return wrapper.model, wrapper.visual_model, wrapper.collision_model, q_ref
 
 
 def available_robots() -> list[str]:
@@ -114,14 +127,13 @@ class Robot:
         fixed at the robot's reference posture from its SRDF: locking ``root_joint`` makes
         a floating-base robot fixed-base (e.g. a Talos upper body).
         """
-        from example_robot_data.robots_loader import ROBOTS, load_full
+        from example_robot_data.robots_loader import ROBOTS
 
         if name not in ROBOTS:
             close = [r for r in ROBOTS if name.lower()[:2] in r][:6]
             hint = f" (did you mean one of {close}?)" if close else ""
             raise UnknownRobotError(f"unknown robot {name!r}{hint}; see softprio.available_robots()")
-        wrapper, q_ref, _, _ = load_full(name)
-        model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
+        model, visual, collision, q_ref = _load_models(name)
         if locked_joints:
             names = list(model.names)[1:]
             ids = []

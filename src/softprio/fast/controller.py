@@ -27,7 +27,7 @@ from softprio.objectives import AxisAlignment, Clearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
 from softprio.scene import Scene
 from softprio.tasks import AxisAlignmentTask, FramePositionTask, JointDampingTask, PostureTask, RepulsionTask
-from softprio.tuners import FixedWeights, QPTuner, TuningResult, WeightProblem
+from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
 def _encode_function(fn: GlobalFunction, targets: list[str], obstacles: list[str], slot: dict[str, int]):
@@ -53,7 +53,7 @@ class CompiledController:
         if isinstance(tuner, QPTuner):
             if tuner.solver != "daqp":
                 raise NotCompilableError(f"QP solver {tuner.solver!r}: the compiled path calls DAQP natively")
-        elif not isinstance(tuner, FixedWeights):
+        elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
         ctrl.bind(scene)
         robot = ctrl.robot
@@ -199,7 +199,7 @@ class CompiledController:
 
     def _solve(self) -> tuple[TuningResult, np.ndarray]:
         """The tuner's result and the command U α."""
-        if isinstance(self.tuner, FixedWeights):
+        if not isinstance(self.tuner, QPTuner):  # fixed or scheduled weights: no QP to solve
             result = self.tuner.solve(self._problem())
             return result, self.U @ result.alpha
         t0 = time.perf_counter()

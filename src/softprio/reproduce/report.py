@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from softprio.bench.common import machine
 from softprio.bench.table1 import table as table1_table
+from softprio.learning import learn, save_learning
 from softprio.reproduce.table1 import measure as measure_table1
 from softprio.runs import RunResult, run_episode, write_run
 from softprio.runs.figures import objectives_ylim, plot_alpha, plot_comparison, plot_objectives
@@ -44,15 +45,20 @@ EXPERIMENTS = [
     Experiment("static-fixed", "static", "paper-static", "fixed", "faithful", 5.0),
     Experiment("static-bo", "static", "paper-static", "bo", "faithful", 3.0),
     Experiment("static-improved-qp", "static", "paper-static-improved", "qp", "improved", 5.0),
+    Experiment("static-learned", "static", "paper-static", "learned", "faithful", 5.0),
     Experiment("dynamic-obstacle-qp", "dynamic-obstacle", "paper-dynamic-obstacle", "qp", "faithful", 8.0),
     Experiment("dynamic-obstacle-fixed", "dynamic-obstacle", "paper-dynamic-obstacle", "fixed", "faithful", 8.0),
     Experiment(
         "dynamic-obstacle-improved-qp", "dynamic-obstacle", "paper-dynamic-obstacle-improved", "qp", "improved", 8.0
     ),
+    Experiment("dynamic-obstacle-learned", "dynamic-obstacle", "paper-dynamic-obstacle", "learned", "faithful", 8.0),
     Experiment("dynamic-target-qp", "dynamic-target", "paper-dynamic-target", "qp", "faithful", 5.0),
     Experiment("dynamic-target-fixed", "dynamic-target", "paper-dynamic-target", "fixed", "faithful", 5.0),
     Experiment("dynamic-target-improved-qp", "dynamic-target", "paper-dynamic-target-improved", "qp", "improved", 5.0),
+    Experiment("dynamic-target-learned", "dynamic-target", "paper-dynamic-target", "learned", "faithful", 5.0),
 ]
+#: CMA-ES budget of the transfer study: (population, generations), quick and full.
+LEARNING_BUDGET = {True: (6, 4), False: (10, 30)}
 SCENES = {
     "static": "Static obstacle (Sec. III-A, B, C; Figs. 3-8)",
     "dynamic-obstacle": "Randomly moving obstacle (Sec. III-D-1; Figs. 9-11)",
@@ -60,8 +66,10 @@ SCENES = {
 }
 
 
-def _run(exp: Experiment, quick: bool) -> tuple[RunResult, object]:
+def _run(exp: Experiment, quick: bool, weights: Path) -> tuple[RunResult, object]:
     overrides = [f"tuner.method={exp.method}"]
+    if exp.method == "learned":
+        overrides.append(f"tuner.weights_file={weights}")
     if quick:
         overrides.append(f"control.duration={exp.quick_duration}")
     scenario = load_scenario(exp.scenario, overrides)
@@ -138,6 +146,22 @@ def _claims(s: dict[str, dict], table1: list[dict]) -> list[tuple[str, str, bool
             f"(tolerance {TRACKING_TOLERANCE * 1000:.0f} mm); fixed weights: "
             f"{_mm(s['dynamic-target-fixed']['min_margin_m'])}",
         ))  # fmt: skip
+    st, do, dt_ = s["static-learned"], s["dynamic-obstacle-learned"], s["dynamic-target-learned"]
+    solves_static = st["min_margin_m"] >= -HOLD_TOLERANCE and st["time_to_converge_s"] is not None
+    fails_dynamic = (
+        do["min_margin_m"] < -HOLD_TOLERANCE
+        or dt_["min_margin_m"] < -HOLD_TOLERANCE
+        or pos("dynamic-target-learned")["mean_error_last_half"] > TRACKING_TOLERANCE
+    )
+    out.append((
+        "Weights learned offline (CMA-ES) solve the static scene but not scenes that change at random (Sec. I)",
+        "faithful", solves_static and fails_dynamic,
+        f"learned on paper-static: margin {_mm(st['min_margin_m'])}, final ‖p − p*‖ "
+        f"{pos('static-learned')['final_error'] * 1000:.0f} mm, converged {_seconds(st['time_to_converge_s'])} "
+        f"(solves it: {solves_static}); replayed on the moving obstacle: margin {_mm(do['min_margin_m'])}; on the "
+        f"moving target: margin {_mm(dt_['min_margin_m'])}, mean tracking error "
+        f"{pos('dynamic-target-learned')['mean_error_last_half'] * 1000:.0f} mm (fails there: {fails_dynamic})",
+    ))  # fmt: skip
     ratios = [r["ratio"] for r in table1]
     ours = ", ".join(f"{r['weights']}: {r['ratio']:.0f}×" for r in table1)
     paper = ", ".join(f"{r['paper_ratio']:.0f}×" for r in table1)
@@ -174,8 +198,15 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, tuple[Experiment, RunResult]] = {}
+    population, generations = LEARNING_BUDGET[quick]
+    learn_on = load_scenario(
+        "paper-static",
+        ["tuner.method=fixed"] + ([f"control.duration={EXPERIMENTS[0].quick_duration}"] if quick else []),
+    )
+    learned = learn(learn_on, "rbf", 4, population, generations, seed=0, progress=progress)
+    weights = save_learning(learned, learn_on, out / "learned")
     for exp in tqdm(EXPERIMENTS, desc="experiments", disable=not progress, leave=False):
-        result, scenario = _run(exp, quick)
+        result, scenario = _run(exp, quick, weights)
         write_run(result, scenario, out / "runs" / exp.key, figures=False)
         results[exp.key] = (exp, result)
     figures: dict[str, list[str]] = {}
@@ -235,6 +266,16 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
         "(`constraints.*.inflation`), reported against the paper's safety distance.",
         "- The paper constrains one point per obstacle; other links can still pass through the sphere "
         "(see the README).",
+        "",
+        "## Offline-learned weights (transfer study)",
+        "",
+        f"CMA-ES (`cma`, population {population}, {generations} generations, 4 RBF weights per task, seed 0) "
+        f"learned α(t) on `paper-static` (best fitness {learned.fitness:.4g}; fitness = mean weighted objective "
+        "error over the episode + 1000 × deepest violation [m]); the runs `learned` replay them on every scene. "
+        "On the moving-obstacle scene task 3 is the joint-4 repulsion, so the third learned weight drives it: "
+        "weights are transferred by task order.",
+        "",
+        "![learning curve](learned/learning_curve.png)",
         "",
     ]
     report = out / "report.md"

@@ -100,3 +100,17 @@ def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: P
         ax.legend(loc="best", fontsize=7)
     fig.tight_layout()
     _save(fig, path)
+
+
+def plot_learning_curve(curve: list[dict[str, float]], path: Path, title: str) -> None:
+    """Best and mean fitness per CMA-ES generation (log scale)."""
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    g = [c["generation"] for c in curve]
+    ax.plot(g, [c["best"] for c in curve], "o-", label="best of generation")
+    ax.plot(g, [c["mean"] for c in curve], "s--", label="mean of generation", alpha=0.7)
+    ax.plot(g, [c["best_so_far"] for c in curve], "k-", lw=1, label="best so far")
+    ax.set(xlabel="generation", ylabel="fitness (lower is better)", yscale="log", title=title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    _save(fig, path)

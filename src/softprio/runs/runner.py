@@ -15,6 +15,7 @@ from softprio.runs.metrics import summarize
 from softprio.runs.recorder import Recorder, atomic_write_text, save_run
 from softprio.scenario import Scenario, build_episode, dump
 from softprio.scenario.build import Episode
+from softprio.tuners import WeightTuner
 
 
 @dataclass
@@ -76,9 +77,12 @@ def select_implementation(ep: Episode) -> tuple[Controller, str]:
         return ep.controller, f"reference ({exc})"
 
 
-def run_episode(scenario: Scenario, progress: bool = False) -> RunResult:
-    """Simulate the scenario for its duration; raises on a bad start or bad input."""
+def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner | None = None) -> RunResult:
+    """Simulate the scenario for its duration (with ``tuner`` instead of the scenario's, if
+    given); raises on a bad start or bad input."""
     ep = build_episode(scenario)
+    if tuner is not None:
+        ep.controller.tuner = tuner
     plant, sensor, world = ep.plant, ep.sensor, ep.world
     ep.controller.bind(world.scene(0.0))
     ctrl, implementation = select_implementation(ep)

@@ -155,6 +155,16 @@ def build_episode(scenario: s.Scenario) -> Episode:
             max(1, round(1.0 / (tuner_spec.bo_retune_rate * scenario.control.dt))), tuner_spec.bo_horizon,
             seed=scenario.seed,
         )  # fmt: skip
+    elif tuner_spec.method == "learned":
+        from softprio.tuners.scheduled import ScheduledWeights, WeightSchedule
+
+        schedule = WeightSchedule.load(tuner_spec.weights_file or "")
+        if schedule.n_tasks != len(tasks):
+            raise ScenarioError(
+                f"field 'tuner.weights_file': {tuner_spec.weights_file} has weights for {schedule.n_tasks} tasks, "
+                f"the scenario has {len(tasks)}"
+            )
+        tuner = ScheduledWeights(schedule, scenario.control.dt)
     else:
         _check_length(tuner_spec.fixed_weights, len(tasks), "tuner.fixed_weights")
         tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)

@@ -260,7 +260,7 @@ class LimitsSpec(Strict):
 
 
 class TunerSpec(Strict):
-    method: Literal["qp", "fixed", "bo"] = "qp"
+    method: Literal["qp", "fixed", "bo", "learned"] = "qp"
     solver: str = "daqp"
     q_rule: Literal["adaptive", "fixed"] = "adaptive"
     q_fixed: float = Field(1e-3, gt=0)
@@ -271,6 +271,13 @@ class TunerSpec(Strict):
     bo_init_points: int = Field(5, ge=0, description="BO: random evaluations before the GP is used")
     bo_retune_rate: float = Field(10.0, gt=0, description="BO: tuning steps per second [Hz]")
     bo_horizon: float = Field(0.15, gt=0, description="BO: prediction horizon [s]")
+    weights_file: str | None = Field(None, description="learned: a weights.json written by softprio learn")
+
+    @model_validator(mode="after")
+    def _learned_needs_file(self) -> TunerSpec:
+        if self.method == "learned" and not self.weights_file:
+            raise ValueError("method learned needs weights_file (softprio run ... --weights FILE)")
+        return self
 
 
 class Scenario(Strict):

@@ -11,6 +11,7 @@ class FixedWeights(WeightTuner):
     """Constant weights: α = 1 for every task by default, or the given weights in [0, 1]."""
 
     name = "fixed"
+    compiled_ok = True  # needs nothing of the problem but its size
 
     def __init__(self, weights: np.ndarray | list[float] | None = None) -> None:
         self.weights = None if weights is None else np.asarray(weights, dtype=float)

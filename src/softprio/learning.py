@@ -1,0 +1,100 @@
+"""Offline learning of task weights with CMA-ES (the approach of the paper's refs [10], [14]).
+
+A whole episode is one fitness evaluation (Modugno et al. 2016 style):
+
+    F = mean over ticks of Σ_j ε_j e_j(t)  +  1000 · (deepest constraint violation [m])
+                                           +  1000 · (largest joint-position excess [rad])
+
+with e_j the reported objective errors (distance [m], g_o2 + 1). CMA-ES (the ``cma``
+package) searches the schedule parameters in [0, 1]; each generation's episodes are
+evaluated one after the other.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from softprio.runs import run_episode
+from softprio.runs.recorder import atomic_write_text
+from softprio.scenario import Scenario
+from softprio.tuners.scheduled import ScheduledWeights, WeightSchedule
+
+VIOLATION_PENALTY = 1000.0
+
+
+def episode_fitness(arrays: dict[str, np.ndarray], meta: dict, q_min: np.ndarray, q_max: np.ndarray) -> float:
+    """F of one episode (lower is better); see the module docstring."""
+    weights = np.array([o["weight"] for o in meta["objectives"]])
+    objective = float(np.mean(arrays["objective_error"] @ weights)) if weights.size else 0.0
+    margins = arrays["margin_true"]
+    violation = float(max(0.0, -margins.min())) if margins.size else 0.0
+    q = arrays["q"]
+    excess = float(max(0.0, (q - q_max).max(), (q_min - q).max()))
+    return objective + VIOLATION_PENALTY * (violation + excess)
+
+
+@dataclass
+class LearnResult:
+    """The best schedule found, its fitness, and the learning curve (one row per generation)."""
+
+    schedule: WeightSchedule
+    fitness: float
+    curve: list[dict[str, float]]
+
+
+def evaluate(scenario: Scenario, schedule: WeightSchedule) -> float:
+    """Run the scenario with the schedule and return its fitness."""
+    from softprio.scenario.build import build_robot
+
+    lim = build_robot(scenario.robot).limits
+    result = run_episode(scenario, tuner=ScheduledWeights(schedule, scenario.control.dt))
+    return episode_fitness(result.arrays, result.meta, lim.q_min, lim.q_max)
+
+
+def learn(
+    scenario: Scenario, parameterisation: str = "rbf", basis: int = 4, population: int = 8, generations: int = 10,
+    seed: int = 0, progress: bool = False,
+) -> LearnResult:  # fmt: skip
+    """CMA-ES over the schedule parameters; the best evaluated schedule is returned."""
+    import cma
+
+    if population < 2 or generations < 1:
+        raise ValueError("learning needs population ≥ 2 and generations ≥ 1")
+    n_tasks, duration = len(scenario.tasks), scenario.control.duration
+    n = WeightSchedule.n_params(parameterisation, n_tasks, basis)
+    es = cma.CMAEvolutionStrategy(
+        np.full(n, 0.5), 0.25,
+        {"bounds": [0.0, 1.0], "popsize": population, "seed": seed + 1, "verbose": -9, "maxiter": generations},
+    )  # fmt: skip
+    best: tuple[float, list[float]] = (np.inf, [])
+    curve = []
+    for generation in tqdm(range(generations), desc="generations", disable=not progress, leave=False):
+        candidates = es.ask()
+        fitness = []
+        for x in candidates:
+            params = np.clip(x, 0.0, 1.0).tolist()
+            f = evaluate(scenario, WeightSchedule(parameterisation, n_tasks, duration, params, basis))
+            fitness.append(f)
+            if f < best[0]:
+                best = (f, params)
+        es.tell(candidates, fitness)
+        curve.append({"generation": generation, "best": float(min(fitness)), "mean": float(np.mean(fitness)),
+                      "best_so_far": best[0]})  # fmt: skip
+    return LearnResult(WeightSchedule(parameterisation, n_tasks, duration, best[1], basis), best[0], curve)
+
+
+def save_learning(result: LearnResult, scenario: Scenario, out: Path) -> Path:
+    """Write ``weights.json`` (replayable), ``learning.json`` and ``learning_curve.png``."""
+    out.mkdir(parents=True, exist_ok=True)
+    weights = out / "weights.json"
+    result.schedule.save(weights, scenario=scenario.name, seed=scenario.seed, fitness=result.fitness)
+    atomic_write_text(out / "learning.json", json.dumps({"fitness": result.fitness, "curve": result.curve}, indent=2))
+    from softprio.runs.figures import plot_learning_curve
+
+    plot_learning_curve(result.curve, out / "learning_curve.png", f"CMA-ES on {scenario.name}")
+    return weights
