@@ -91,6 +91,23 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from softprio.campaign import load_campaign, run_campaign, summarize_campaign
+
+    spec = load_campaign(args.spec)
+    out = Path(args.out or f"campaigns/{spec.name}")
+    run_campaign(spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet)
+    summary = summarize_campaign(out)
+    for name, m in summary["methods"].items():
+        lo, hi = m["success_ci95"]
+        print(
+            f"{name:14s} success {m['success_rate']:.0%} [{lo:.0%}, {hi:.0%}]  violation {m['violation_rate']:.0%}  "
+            f"worst margin {m['worst_margin_m'] * 1000:+.1f} mm  retried {m['retried']}  failed {m['failed']}"
+        )
+    print(f"wrote {out}/report.md")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from softprio.reproduce.report import reproduce
 
@@ -149,6 +166,16 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     lrn.add_argument("--quiet", action="store_true")
     lrn.set_defaults(func=_cmd_learn)
+
+    camp = sub.add_parser("campaign", help="run a statistical campaign over random scenes on Dask")
+    camp.add_argument("spec", help="built-in campaign name or YAML file")
+    camp.add_argument("--episodes", type=int, help="episodes per method (default: the spec's)")
+    where = camp.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (0 = in this process)")
+    where.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    camp.add_argument("--out", help="output folder (default campaigns/NAME); re-running resumes it")
+    camp.add_argument("--quiet", action="store_true")
+    camp.set_defaults(func=_cmd_campaign)
 
     repro = sub.add_parser("reproduce", help="run every experiment of the paper and write report.md")
     repro.add_argument("--quick", action="store_true", help="shorter horizons and fewer BO steps (≈ 1 min)")

@@ -141,3 +141,4 @@ tuner:
   bo_init_points: 5
   bo_retune_rate: 10.0
   bo_horizon: 0.15
+  weights_file: null

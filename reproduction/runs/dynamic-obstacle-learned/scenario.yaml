@@ -1,0 +1,133 @@
+name: paper-dynamic-obstacle
+description: UR5 reaches p* while joint 4 avoids an AGV moving at random, seen by
+  a 30 Hz camera (paper Sec. III-D-1)
+seed: 0
+robot:
+  name: ur5
+  urdf: null
+  mesh_dir: null
+  acceleration_limit: 10.0
+  locked_joints: []
+control:
+  level: velocity
+  dt: 0.01
+  duration: 20.0
+  implementation: auto
+start:
+  q:
+  - -2.8
+  - -2.0
+  - -1.15
+  - 0.0
+  - 0.0
+  - 0.0
+  v:
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+world:
+  targets:
+    goal:
+      motion:
+        type: static
+        position:
+        - 0.6
+        - -0.5
+        - 0.11
+  obstacles:
+    agv:
+      motion:
+        type: random_walk
+        start:
+        - 0.85
+        - -0.3
+        - 0.02
+        low:
+        - 0.45
+        - -0.6
+        - 0.0
+        high:
+        - 0.85
+        - -0.15
+        - 0.05
+        speed: 0.15
+        pause: 0.0
+        seed: null
+      radius: 0.05
+sensor:
+  rate: 30.0
+  noise_std: 0.002
+  latency: 0.03
+  estimator: last
+  window: 6
+tasks:
+- name: position
+  kp: 2.0
+  kd: 10.0
+  damping: 0.01
+  type: frame_position
+  frame: tool0
+  target: goal
+- name: orientation
+  kp: 2.0
+  kd: 10.0
+  damping: 0.01
+  type: axis_alignment
+  frame: tool0
+  axis: x
+  direction:
+  - 0.0
+  - 1.0
+  - 0.0
+- name: joint4_repulsion
+  kp: 2.0
+  kd: 10.0
+  damping: 0.01
+  type: repulsion
+  frame: wrist_1_joint
+  obstacle: agv
+  distance: 0.15
+objectives:
+- type: target_distance
+  frame: tool0
+  target: goal
+  form: norm
+  weight: 1.0
+- type: axis_alignment
+  frame: tool0
+  axis: x
+  direction:
+  - 0.0
+  - -1.0
+  - 0.0
+  weight: 0.39
+constraints:
+- kind: inequality
+  gain: 4.0
+  bound: -0.1
+  inflation: 0.0
+  type: clearance
+  frame: wrist_1_joint
+  obstacle: agv
+  safety_distance: 0.1
+limits:
+  position: true
+  velocity: true
+  acceleration: true
+  viability: true
+tuner:
+  method: learned
+  solver: daqp
+  q_rule: adaptive
+  q_fixed: 0.001
+  smoothing: 0.0
+  slack_weight: 10000.0
+  fixed_weights: null
+  bo_evaluations: 20
+  bo_init_points: 5
+  bo_retune_rate: 10.0
+  bo_horizon: 0.15
+  weights_file: reproduction/learned/weights.json

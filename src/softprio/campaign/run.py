@@ -1,0 +1,152 @@
+"""Run a campaign: every (episode, method) as one task, on Dask distributed or in process.
+
+No lost work: each finished task is written at once as ``episodes/<method>/<episode>.parquet``
+(atomically); a re-run with the same ``out`` skips those; a task whose worker dies is
+rescheduled by Dask on another worker; an episode that raises is recorded with its error.
+Every attempt leaves a marker in ``attempts/``, so the summary can say how many were retried.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import traceback
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from softprio.campaign.spec import CampaignSpec, episode_overrides, episode_seed
+from softprio.runs.recorder import atomic_write_bytes, atomic_write_text
+
+
+def task_key(method: str, episode: int) -> str:
+    """File-name-safe key of one task."""
+    return f"{method}/{episode:05d}"
+
+
+def run_task(spec_json: str, method: str, episode: int, out: str) -> dict:
+    """Run one episode of one method and return its row (never raises: errors are rows)."""
+    from softprio.runs import run_episode
+    from softprio.scenario import load_scenario
+
+    spec = CampaignSpec.model_validate_json(spec_json)
+    marker = Path(out) / "attempts" / f"{method}.{episode:05d}.{uuid.uuid4().hex[:8]}"
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.write_text(str(os.getpid()))
+    row: dict = {"method": method, "episode": episode, "seed": episode_seed(spec, episode), "status": "ok", "error": ""}
+    try:
+        scenario_name, overrides = episode_overrides(spec, episode, method)
+        summary = run_episode(load_scenario(scenario_name, overrides)).summary
+        row.update(metrics(summary, spec))
+    except Exception as exc:
+        row["status"] = "error"
+        row["error"] = f"{type(exc).__name__}: {exc}"[:2000]
+        row["traceback"] = traceback.format_exc()[-4000:]
+    return row
+
+
+def metrics(summary: dict, spec: CampaignSpec) -> dict:
+    """The per-episode numbers of a run summary that the campaign aggregates."""
+    margins = [c["min_margin_m"] for c in summary["constraints"].values() if c["min_margin_m"] is not None]
+    worst = min(margins) if margins else float("nan")
+    objectives = list(summary["objectives"].values())
+    pos = [o["final_error"] for o in objectives if o["type"] == "target_distance"]
+    ali = [o["final_error"] for o in objectives if o["type"] == "axis_alignment"]
+    s = spec.success
+    violated = bool(margins) and worst < -s.max_violation_m
+    converged_end = all(p <= s.position_m for p in pos) and all(a <= s.alignment for a in ali)
+    ticks = max(summary["ticks"], 1)
+    return {
+        "min_margin_m": worst,
+        "violation": violated,
+        "success": (not violated) and converged_end,
+        "final_position_m": max(pos) if pos else float("nan"),
+        "final_alignment": max(ali) if ali else float("nan"),
+        "time_to_converge_s": summary["time_to_converge_s"] if summary["time_to_converge_s"] is not None else np.nan,
+        "alpha_total_variation": summary["alpha"]["total_variation"],
+        "alpha_max_step": summary["alpha"]["max_step"],
+        "infeasible_rate": (summary["qp"]["relaxed_ticks"] + summary["qp"]["fallback_ticks"]) / ticks,
+        "tick_median_us": summary["timing_us"]["tick"]["median"],
+        "implementation": summary["implementation"],
+    }
+
+
+def _write_row(out: Path, row: dict) -> None:
+    import pandas as pd
+
+    buf = io.BytesIO()
+    frame = pd.DataFrame([{k: v for k, v in row.items() if k != "traceback"}])
+    frame.to_parquet(buf, index=False)
+    atomic_write_bytes(out / "episodes" / f"{task_key(row['method'], row['episode'])}.parquet", buf.getvalue())
+    if row.get("traceback"):
+        atomic_write_text(out / "errors" / f"{row['method']}.{row['episode']:05d}.txt", row["traceback"])
+
+
+def pending(spec: CampaignSpec, out: Path, episodes: int) -> list[tuple[str, int]]:
+    """(method, episode) tasks without a result file yet."""
+    return [
+        (m, e)
+        for e in range(episodes)
+        for m in spec.methods
+        if not (out / "episodes" / f"{task_key(m, e)}.parquet").is_file()
+    ]
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    out: Path,
+    episodes: int | None = None,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+    on_result: Callable[[dict, object], None] | None = None,
+) -> Path:
+    """Run what is not done yet; ``workers=0`` runs in this process. Returns ``out``.
+
+    ``on_result(row, client)`` is called after each result is saved (tests use it to kill a
+    worker mid-campaign; ``client`` is None in process).
+    """
+    n = episodes or spec.episodes
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "campaign.json", json.dumps({**spec.model_dump(mode="json"), "episodes": n}, indent=2))
+    todo = pending(spec, out, n)
+    spec_json = spec.model_dump_json()
+    bar = tqdm(total=len(todo), desc=spec.name, unit="episode", disable=not progress)
+    if scheduler is None and workers == 0:
+        for method, episode in todo:
+            row = run_task(spec_json, method, episode, str(out))
+            _write_row(out, row)
+            bar.update()
+            if on_result:
+                on_result(row, None)
+        bar.close()
+        return out
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        )
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(run_task, spec_json, m, e, str(out), key=f"episode-{m}-{e}-{uuid.uuid4().hex[:6]}")
+                   for m, e in todo]  # fmt: skip
+        for future in as_completed(futures):
+            row = future.result()
+            _write_row(out, row)
+            bar.update()
+            if on_result:
+                on_result(row, client)
+    finally:
+        bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return out

@@ -1,0 +1,130 @@
+"""Campaign specification (YAML): a base scenario, what varies and how, the methods to
+compare, the number of episodes, and what counts as success."""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from softprio.errors import ScenarioError
+
+_BUILTIN = "softprio.campaign.builtin"
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Uniform(Strict):
+    """Uniform on [low, high] (scalars, or vectors drawn component-wise)."""
+
+    type: Literal["uniform"]
+    low: float | list[float]
+    high: float | list[float]
+
+
+class Normal(Strict):
+    """mean + N(0, std²) (scalars or vectors, component-wise)."""
+
+    type: Literal["normal"]
+    mean: float | list[float]
+    std: float | list[float]
+
+
+class Choice(Strict):
+    """One of the values, uniformly."""
+
+    type: Literal["choice"]
+    values: list[Any] = Field(min_length=1)
+
+
+Distribution = Annotated[Union[Uniform, Normal, Choice], Field(discriminator="type")]
+
+
+class MethodSpec(Strict):
+    """A method: the base scenario (or another scenario) with overrides (``key=value``)."""
+
+    scenario: str | None = None
+    set: list[str] = []
+
+
+class SuccessSpec(Strict):
+    """An episode succeeds when no clearance is violated beyond ``max_violation_m`` and, at
+    the end, every position error ≤ ``position_m`` and every alignment error ≤ ``alignment``."""
+
+    max_violation_m: float = Field(1e-3, ge=0)
+    position_m: float = Field(5e-3, gt=0)
+    alignment: float = Field(0.02, gt=0)
+
+
+class CampaignSpec(Strict):
+    name: str
+    description: str = ""
+    base: str
+    episodes: int = Field(20, ge=1)
+    seed: int = 0
+    duration: float | None = Field(None, gt=0, description="episode length [s] (default: the scenario's)")
+    vary: dict[str, Distribution] = {}
+    methods: dict[str, MethodSpec] = Field(min_length=1)
+    success: SuccessSpec = SuccessSpec()
+
+
+def builtin_campaigns() -> list[str]:
+    """Names of the campaigns shipped with softprio."""
+    return sorted(f.name[:-5] for f in resources.files(_BUILTIN).iterdir() if f.name.endswith(".yaml"))
+
+
+def load_campaign(name_or_path: str) -> CampaignSpec:
+    """A validated campaign; errors name the file and the bad field."""
+    if name_or_path in builtin_campaigns():
+        text, source = resources.files(_BUILTIN).joinpath(f"{name_or_path}.yaml").read_text(), name_or_path
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ScenarioError(
+                f"no built-in campaign or file named {name_or_path!r}; built-ins: {builtin_campaigns()}"
+            )
+        text, source = path.read_text(), str(path)
+    try:
+        raw = yaml.safe_load(text)
+        return CampaignSpec.model_validate(raw)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{source}: not valid YAML") from exc
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"])
+        raise ScenarioError(f"{source}: field '{loc}': {first['msg']}") from err
+
+
+def episode_seed(spec: CampaignSpec, episode: int) -> int:
+    """The episode's own seed, derived from the campaign seed (independent of workers)."""
+    return int(np.random.SeedSequence([spec.seed, episode]).generate_state(1)[0])
+
+
+def sample(dist: Distribution, rng: np.random.Generator) -> Any:
+    """One draw, as plain Python data (YAML-ready)."""
+    if isinstance(dist, Choice):
+        return dist.values[int(rng.integers(len(dist.values)))]
+    if isinstance(dist, Uniform):
+        value = rng.uniform(np.asarray(dist.low, dtype=float), np.asarray(dist.high, dtype=float))
+    else:
+        value = np.asarray(dist.mean, dtype=float) + rng.normal(0.0, 1.0, np.shape(dist.mean)) * np.asarray(dist.std)
+    return value.tolist() if np.ndim(value) else float(value)
+
+
+def episode_overrides(spec: CampaignSpec, episode: int, method: str) -> tuple[str, list[str]]:
+    """Scenario and ``--set`` overrides of one (episode, method): the same draws for every
+    method of an episode, so methods are compared on identical scenes."""
+    rng = np.random.default_rng(episode_seed(spec, episode))
+    draws = [f"{key}={json.dumps(sample(d, rng))}" for key, d in spec.vary.items()]  # JSON is valid YAML
+    m = spec.methods[method]
+    overrides = [*draws, f"seed={episode_seed(spec, episode) % 2**31}", *m.set]
+    if spec.duration is not None:
+        overrides.append(f"control.duration={spec.duration}")
+    return m.scenario or spec.base, overrides

@@ -1,0 +1,160 @@
+"""Aggregate a campaign's episodes per method, with 95 % confidence intervals, plots and a report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from softprio.runs.recorder import atomic_write_text
+
+Z95 = 1.959963984540054
+
+
+def wilson(successes: int, n: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    denom = 1 + Z95**2 / n
+    centre = (p + Z95**2 / (2 * n)) / denom
+    half = Z95 * np.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / denom
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
+def bootstrap_median(x: np.ndarray, seed: int = 0, draws: int = 2000) -> tuple[float, float, float]:
+    """Median and its 95 % percentile-bootstrap interval (seeded)."""
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return (float("nan"),) * 3
+    rng = np.random.default_rng(seed)
+    meds = np.median(rng.choice(x, size=(draws, x.size), replace=True), axis=1)
+    return float(np.median(x)), float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5))
+
+
+def load_rows(out: Path):
+    """Every episode row written so far, with the number of attempts of each."""
+    import pandas as pd
+
+    files = sorted((out / "episodes").glob("*/*.parquet"))
+    frame = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True) if files else pd.DataFrame()
+    if frame.empty:
+        return frame
+    counts: dict[tuple[str, int], int] = {}
+    for marker in (out / "attempts").glob("*"):
+        method, episode, _ = marker.name.rsplit(".", 2)
+        counts[(method, int(episode))] = counts.get((method, int(episode)), 0) + 1
+    frame["attempts"] = [counts.get((m, int(e)), 1) for m, e in zip(frame["method"], frame["episode"], strict=True)]
+    return frame.sort_values(["method", "episode"]).reset_index(drop=True)
+
+
+def summarize_campaign(out: Path) -> dict:
+    """Per-method statistics of the campaign in ``out``; also writes summary.json, plots, report.md."""
+    frame = load_rows(out)
+    spec = json.loads((out / "campaign.json").read_text())
+    methods = {}
+    for method, rows in frame.groupby("method", sort=False) if not frame.empty else []:
+        ok = rows[rows["status"] == "ok"]
+        n = len(ok)
+        succ, viol = int(ok["success"].sum()), int(ok["violation"].sum())
+        ttc = bootstrap_median(ok["time_to_converge_s"].to_numpy(dtype=float))
+        tv = bootstrap_median(ok["alpha_total_variation"].to_numpy(dtype=float))
+        methods[method] = {
+            "episodes": len(rows),
+            "completed": n,
+            "failed": int((rows["status"] != "ok").sum()),
+            "retried": int((rows["attempts"] > 1).sum()),
+            "success_rate": succ / n if n else float("nan"),
+            "success_ci95": wilson(succ, n),
+            "violation_rate": viol / n if n else float("nan"),
+            "violation_ci95": wilson(viol, n),
+            "worst_margin_m": float(ok["min_margin_m"].min()) if n else float("nan"),
+            "median_margin_m": float(ok["min_margin_m"].median()) if n else float("nan"),
+            "time_to_converge_median_s": ttc[0],
+            "time_to_converge_ci95_s": ttc[1:],
+            "converged_fraction": float(np.isfinite(ok["time_to_converge_s"].to_numpy(dtype=float)).mean())
+            if n
+            else 0.0,
+            "alpha_total_variation_median": tv[0],
+            "alpha_total_variation_ci95": tv[1:],
+            "infeasible_tick_rate": float(ok["infeasible_rate"].mean()) if n else float("nan"),
+            "tick_median_us": float(ok["tick_median_us"].median()) if n else float("nan"),
+            "errors": sorted(set(rows.loc[rows["status"] != "ok", "error"]))[:5],
+        }
+    summary = {"campaign": spec["name"], "episodes": spec["episodes"], "methods": methods}
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
+    if not frame.empty:
+        _plots(frame, methods, out)
+    _report(summary, spec, out)
+    return summary
+
+
+def _plots(frame, methods: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from softprio.runs.figures import _save
+
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    for method in methods:
+        x = np.sort(frame.loc[(frame["method"] == method) & (frame["status"] == "ok"), "min_margin_m"].to_numpy() * 1e3)
+        if x.size:
+            ax.step(x, np.arange(1, x.size + 1) / x.size, where="post", label=method)
+    ax.axvline(0.0, color="k", ls="--", lw=1)
+    ax.set(xlabel="minimum clearance margin per episode [mm]", ylabel="fraction of episodes", title="CDF of the margin")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    _save(fig, out / "margin_cdf.png")
+
+    fig, ax = plt.subplots(figsize=(6.5, 3.4))
+    names = list(methods)
+    rates = [methods[m]["success_rate"] for m in names]
+    lo = [r - methods[m]["success_ci95"][0] for r, m in zip(rates, names, strict=True)]
+    hi = [methods[m]["success_ci95"][1] - r for r, m in zip(rates, names, strict=True)]
+    ax.bar(names, rates, yerr=[lo, hi], capsize=6, color="tab:blue", alpha=0.8)
+    ax.set(ylabel="success rate (95 % CI)", ylim=(0, 1.05), title="Success by method")
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    _save(fig, out / "success.png")
+
+
+def _pct(x: float) -> str:
+    return "—" if x != x else f"{100 * x:.0f} %"
+
+
+def _report(summary: dict, spec: dict, out: Path) -> None:
+    s = spec["success"]
+    lines = [
+        f"# Campaign `{summary['campaign']}`",
+        "",
+        spec.get("description", ""),
+        "",
+        f"Base scenario `{spec['base']}`, {spec['episodes']} episodes per method, campaign seed {spec['seed']} "
+        "(each episode's seed derives from it, so any episode can be rerun alone). Varied: "
+        + (", ".join(f"`{k}`" for k in spec["vary"]) or "nothing")
+        + f". Success: no clearance violation beyond {s['max_violation_m'] * 1000:.1f} mm, and at the end every "
+        f"position error ≤ {s['position_m'] * 1000:.0f} mm and alignment error ≤ {s['alignment']}.",
+        "",
+        "| method | episodes | success (95 % CI) | violation (95 % CI) | worst margin | median margin | converged | "
+        "time to converge, median (95 % CI) | α total variation, median | infeasible ticks | retried | failed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, m in summary["methods"].items():
+        sc, vc, tc = m["success_ci95"], m["violation_ci95"], m["time_to_converge_ci95_s"]
+        lines.append(
+            f"| {name} | {m['completed']}/{m['episodes']} | {_pct(m['success_rate'])} ({_pct(sc[0])}-{_pct(sc[1])}) | "
+            f"{_pct(m['violation_rate'])} ({_pct(vc[0])}-{_pct(vc[1])}) | {m['worst_margin_m'] * 1000:+.1f} mm | "
+            f"{m['median_margin_m'] * 1000:+.1f} mm | {_pct(m['converged_fraction'])} | "
+            f"{m['time_to_converge_median_s']:.2f} s ({tc[0]:.2f}-{tc[1]:.2f}) | "
+            f"{m['alpha_total_variation_median']:.1f} | "
+            f"{100 * m['infeasible_tick_rate']:.2f} % | {m['retried']} | {m['failed']} |"
+        )
+    lines += ["", "![margin CDF](margin_cdf.png) ![success](success.png)", ""]
+    for name, m in summary["methods"].items():
+        for err in m["errors"]:
+            lines.append(f"- `{name}` failed episodes: {err}")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")

@@ -1,0 +1,128 @@
+"""Campaigns on Dask: same results as serial, no lost work, resume, recorded failures."""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from softprio.campaign import load_campaign, run_campaign, summarize_campaign
+from softprio.campaign.spec import episode_overrides
+from softprio.campaign.summary import load_rows, wilson
+from softprio.errors import ScenarioError
+
+SPEC = """
+name: test-campaign
+base: paper-static
+episodes: 8
+seed: 3
+duration: 0.6
+vary:
+  world.obstacles.ball.motion.position: {type: uniform, low: [0.55, -0.22, 0.40], high: [0.60, -0.18, 0.45]}
+  start.q: {type: normal, mean: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0], std: 0.02}
+methods:
+  qp: {set: [tuner.method=qp]}
+  fixed: {set: [tuner.method=fixed]}
+"""
+COMPARED = ["method", "episode", "seed", "status", "min_margin_m", "violation", "success", "final_position_m",
+            "final_alignment", "alpha_total_variation", "alpha_max_step", "infeasible_rate"]  # fmt: skip
+
+
+@pytest.fixture
+def spec_file(tmp_path: Path) -> Path:
+    path = tmp_path / "campaign.yaml"
+    path.write_text(SPEC)
+    return path
+
+
+def test_episode_draws_are_reproducible_and_shared_by_methods(spec_file: Path) -> None:
+    spec = load_campaign(str(spec_file))
+    a, b = episode_overrides(spec, 5, "qp"), episode_overrides(spec, 5, "fixed")
+    assert a[1][:3] == b[1][:3]  # same scene draws and seed for both methods
+    assert episode_overrides(spec, 5, "qp") == a
+    assert episode_overrides(spec, 6, "qp")[1][0] != a[1][0]
+
+
+def test_local_cluster_matches_serial(spec_file: Path, tmp_path: Path) -> None:
+    spec = load_campaign(str(spec_file))
+    serial = load_rows(run_campaign(spec, tmp_path / "serial", workers=0, progress=False))
+    dask = load_rows(run_campaign(spec, tmp_path / "dask", workers=2, progress=False))
+    assert len(serial) == len(dask) == 16
+    pd.testing.assert_frame_equal(serial[COMPARED], dask[COMPARED])
+
+
+def test_killed_worker_loses_no_episode(spec_file: Path, tmp_path: Path) -> None:
+    spec = load_campaign(str(spec_file))
+    killed = []
+
+    def kill_one(row: dict, client: object) -> None:
+        if not killed and client is not None:
+            worker = sorted(client.scheduler_info()["workers"])[0]
+            pid = client.run(os.getpid, workers=[worker])[worker]
+            os.kill(pid, signal.SIGKILL)  # the worker process dies mid-campaign
+            killed.append(pid)
+
+    out = run_campaign(spec, tmp_path / "killed", workers=2, progress=False, on_result=kill_one)
+    rows = load_rows(out)
+    assert killed and len(rows) == 16 and (rows["status"] == "ok").all()
+    summary = summarize_campaign(out)
+    assert sum(m["retried"] for m in summary["methods"].values()) >= 1
+
+
+def test_resume_skips_finished_episodes(spec_file: Path, tmp_path: Path) -> None:
+    spec = load_campaign(str(spec_file))
+    out = tmp_path / "resume"
+
+    def interrupt(row: dict, client: object) -> None:
+        if len(list((out / "episodes").glob("*/*.parquet"))) >= 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(spec, out, workers=0, progress=False, on_result=interrupt)
+    done = {p: p.stat().st_mtime_ns for p in (out / "episodes").glob("*/*.parquet")}
+    assert len(done) == 5
+    run_campaign(spec, out, workers=0, progress=False)
+    rows = load_rows(out)
+    assert len(rows) == 16 and (rows["attempts"] == 1).all()
+    assert all(p.stat().st_mtime_ns == t for p, t in done.items())
+
+
+def test_failing_episode_is_recorded(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(SPEC.replace("fixed: {set: [tuner.method=fixed]}", "broken: {set: [tasks.0.frame=nope]}"))
+    out = run_campaign(load_campaign(str(path)), tmp_path / "bad", episodes=2, workers=0, progress=False)
+    summary = summarize_campaign(out)
+    assert summary["methods"]["broken"]["failed"] == 2
+    assert "nope" in summary["methods"]["broken"]["errors"][0]
+    assert summary["methods"]["qp"]["completed"] == 2
+    report = (out / "report.md").read_text()
+    assert "broken" in report and (out / "margin_cdf.png").is_file() and (out / "success.png").is_file()
+
+
+def test_spec_errors_name_the_field(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(SPEC.replace("episodes: 8", "episodes: lots"))
+    with pytest.raises(ScenarioError, match="field 'episodes'"):
+        load_campaign(str(path))
+    with pytest.raises(ScenarioError, match="no built-in campaign"):
+        load_campaign("nope")
+
+
+def test_wilson_interval() -> None:
+    lo, hi = wilson(8, 10)
+    assert lo == pytest.approx(0.490, abs=1e-3) and hi == pytest.approx(0.943, abs=1e-3)
+    assert wilson(0, 5)[0] == 0.0 and np.isnan(wilson(0, 0)[0])
+
+
+def test_builtin_campaigns_load() -> None:
+    from softprio.campaign import builtin_campaigns
+
+    assert builtin_campaigns() == ["moving-obstacle", "moving-target", "static-placements"]
+    for name in builtin_campaigns():
+        spec = load_campaign(name)
+        for method in spec.methods:
+            episode_overrides(spec, 0, method)
