@@ -113,8 +113,9 @@ def _plots(frame, methods: dict, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 3.4))
     names = list(methods)
     rates = [methods[m]["success_rate"] for m in names]
-    lo = [r - methods[m]["success_ci95"][0] for r, m in zip(rates, names, strict=True)]
-    hi = [methods[m]["success_ci95"][1] - r for r, m in zip(rates, names, strict=True)]
+    # max(0, ·): rounding can put a bound a hair inside the rate at 0 % or 100 %.
+    lo = [max(0.0, r - methods[m]["success_ci95"][0]) for r, m in zip(rates, names, strict=True)]
+    hi = [max(0.0, methods[m]["success_ci95"][1] - r) for r, m in zip(rates, names, strict=True)]
     ax.bar(names, rates, yerr=[lo, hi], capsize=6, color="tab:blue", alpha=0.8)
     ax.set(ylabel="success rate (95 % CI)", ylim=(0, 1.05), title="Success by method")
     ax.grid(alpha=0.3, axis="y")
@@ -124,6 +125,10 @@ def _plots(frame, methods: dict, out: Path) -> None:
 
 def _pct(x: float) -> str:
     return "—" if x != x else f"{100 * x:.0f} %"
+
+
+def _interval_s(median: float, ci: tuple[float, float]) -> str:
+    return "—" if median != median else f"{median:.2f} s ({ci[0]:.2f}-{ci[1]:.2f})"  # NaN: none converged
 
 
 def _report(summary: dict, spec: dict, out: Path) -> None:
@@ -149,7 +154,7 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"| {name} | {m['completed']}/{m['episodes']} | {_pct(m['success_rate'])} ({_pct(sc[0])}-{_pct(sc[1])}) | "
             f"{_pct(m['violation_rate'])} ({_pct(vc[0])}-{_pct(vc[1])}) | {m['worst_margin_m'] * 1000:+.1f} mm | "
             f"{m['median_margin_m'] * 1000:+.1f} mm | {_pct(m['converged_fraction'])} | "
-            f"{m['time_to_converge_median_s']:.2f} s ({tc[0]:.2f}-{tc[1]:.2f}) | "
+            f"{_interval_s(m['time_to_converge_median_s'], tc)} | "
             f"{m['alpha_total_variation_median']:.1f} | "
             f"{100 * m['infeasible_tick_rate']:.2f} % | {m['retried']} | {m['failed']} |"
         )
