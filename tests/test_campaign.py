@@ -126,3 +126,14 @@ def test_builtin_campaigns_load() -> None:
         spec = load_campaign(name)
         for method in spec.methods:
             episode_overrides(spec, 0, method)
+
+
+def test_campaign_cli(spec_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from softprio.cli import main
+
+    assert (
+        main(["campaign", str(spec_file), "--episodes", "2", "--workers", "0", "--out", str(tmp_path), "--quiet"]) == 0
+    )
+    out = capsys.readouterr().out
+    assert "qp" in out and "success" in out and (tmp_path / "report.md").is_file()
+    assert main(["campaign", "no-such-campaign", "--quiet"]) == 2
