@@ -70,3 +70,11 @@ def test_bad_weights_file_is_named(tmp_path: Path) -> None:
 
     with pytest.raises(ScenarioError, match="weights for 2 tasks, the scenario has 3"):
         build_episode(load_scenario("paper-static", ["tuner.method=learned", f"tuner.weights_file={tmp_path}/w.json"]))
+
+
+def test_parallel_generation_evaluation_gives_the_same_result() -> None:
+    sc = load_scenario("paper-static", ["tuner.method=fixed", "control.duration=1.0"])
+    serial = learn(sc, "constant", population=4, generations=2, seed=3)
+    parallel = learn(sc, "constant", population=4, generations=2, seed=3, workers=2)
+    assert parallel.curve == serial.curve
+    assert parallel.schedule.params == serial.schedule.params

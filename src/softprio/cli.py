@@ -83,7 +83,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         overrides.append(f"control.duration={args.duration}")
     scenario = load_scenario(args.scenario, overrides)
     result = learn(
-        scenario, args.param, args.basis, args.population, args.generations, args.seed, progress=not args.quiet
+        scenario, args.param, args.basis, args.population, args.generations, args.seed, not args.quiet, args.workers
     )
     weights = save_learning(result, scenario, Path(args.out))
     first, last = result.curve[0]["best"], result.curve[-1]["best_so_far"]
@@ -162,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.add_argument("--population", type=int, default=8)
     lrn.add_argument("--generations", type=int, default=10)
     lrn.add_argument("--seed", type=int, default=0)
+    lrn.add_argument("--workers", type=int, default=0, help="evaluate each generation on a Dask LocalCluster")
     lrn.add_argument("--duration", type=float, help="episode length [s]")
     lrn.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     lrn.add_argument("--quiet", action="store_true")

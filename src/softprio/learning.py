@@ -7,7 +7,8 @@ A whole episode is one fitness evaluation (Modugno et al. 2016 style):
 
 with e_j the reported objective errors (distance [m], g_o2 + 1). CMA-ES (the ``cma``
 package) searches the schedule parameters in [0, 1]; each generation's episodes are
-evaluated one after the other.
+evaluated in parallel on a Dask LocalCluster (the campaign machinery) when ``workers`` > 0,
+else one after the other. Fitness is deterministic, so the result does not depend on it.
 """
 
 from __future__ import annotations
@@ -56,11 +57,36 @@ def evaluate(scenario: Scenario, schedule: WeightSchedule) -> float:
     return episode_fitness(result.arrays, result.meta, lim.q_min, lim.q_max)
 
 
+def _evaluate_json(scenario_json: str, schedule_json: str) -> float:
+    """:func:`evaluate` on serialised arguments (for Dask workers)."""
+    sched = json.loads(schedule_json)
+    return evaluate(Scenario.model_validate_json(scenario_json), WeightSchedule(**sched))
+
+
 def learn(
     scenario: Scenario, parameterisation: str = "rbf", basis: int = 4, population: int = 8, generations: int = 10,
-    seed: int = 0, progress: bool = False,
+    seed: int = 0, progress: bool = False, workers: int = 0,
 ) -> LearnResult:  # fmt: skip
-    """CMA-ES over the schedule parameters; the best evaluated schedule is returned."""
+    """CMA-ES over the schedule parameters; the best evaluated schedule is returned.
+    ``workers`` > 0 evaluates each generation on a Dask LocalCluster of that many processes."""
+    client = cluster = None
+    if workers > 0:
+        from dask.distributed import Client, LocalCluster
+
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None, silence_logs=40)
+        client = Client(cluster)
+    try:
+        return _learn(scenario, parameterisation, basis, population, generations, seed, progress, client)
+    finally:
+        if client is not None:
+            client.close()
+            cluster.close()
+
+
+def _learn(
+    scenario: Scenario, parameterisation: str, basis: int, population: int, generations: int, seed: int,
+    progress: bool, client: object,
+) -> LearnResult:  # fmt: skip
     import cma
 
     if population < 2 or generations < 1:
@@ -75,17 +101,30 @@ def learn(
     curve = []
     for generation in tqdm(range(generations), desc="generations", disable=not progress, leave=False):
         candidates = es.ask()
-        fitness = []
-        for x in candidates:
-            params = np.clip(x, 0.0, 1.0).tolist()
-            f = evaluate(scenario, WeightSchedule(parameterisation, n_tasks, duration, params, basis))
-            fitness.append(f)
+        schedules = [
+            WeightSchedule(parameterisation, n_tasks, duration, np.clip(x, 0.0, 1.0).tolist(), basis)
+            for x in candidates
+        ]
+        if client is None:
+            fitness = [evaluate(scenario, sched) for sched in schedules]
+        else:
+            payload = scenario.model_dump_json()
+            futures = [client.submit(_evaluate_json, payload, json.dumps(_fields(s)), pure=False) for s in schedules]
+            fitness = client.gather(futures)
+        for sched, f in zip(schedules, fitness, strict=True):
             if f < best[0]:
-                best = (f, params)
+                best = (f, sched.params)
         es.tell(candidates, fitness)
         curve.append({"generation": generation, "best": float(min(fitness)), "mean": float(np.mean(fitness)),
                       "best_so_far": best[0]})  # fmt: skip
     return LearnResult(WeightSchedule(parameterisation, n_tasks, duration, best[1], basis), best[0], curve)
+
+
+def _fields(schedule: WeightSchedule) -> dict:
+    return {
+        "parameterisation": schedule.parameterisation, "n_tasks": schedule.n_tasks, "duration": schedule.duration,
+        "params": schedule.params, "basis": schedule.basis,
+    }  # fmt: skip
 
 
 def save_learning(result: LearnResult, scenario: Scenario, out: Path) -> Path:

@@ -33,6 +33,14 @@ def bootstrap_median(x: np.ndarray, seed: int = 0, draws: int = 2000) -> tuple[f
     return float(np.median(x)), float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5))
 
 
+def _quantiles(x: np.ndarray) -> dict[str, float]:
+    """10th, 50th and 90th percentile of the finite values (NaN when none)."""
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return {"p10": float("nan"), "p50": float("nan"), "p90": float("nan")}
+    return {f"p{q}": float(np.percentile(x, q)) for q in (10, 50, 90)}
+
+
 def load_rows(out: Path):
     """Every episode row written so far, with the number of attempts of each."""
     import pandas as pd
@@ -72,6 +80,7 @@ def summarize_campaign(out: Path) -> dict:
             "worst_margin_m": float(ok["min_margin_m"].min()) if n else float("nan"),
             "median_margin_m": float(ok["min_margin_m"].median()) if n else float("nan"),
             "time_to_converge_median_s": ttc[0],
+            "time_to_converge_quantiles_s": _quantiles(ok["time_to_converge_s"].to_numpy(dtype=float)),
             "time_to_converge_ci95_s": ttc[1:],
             "converged_fraction": float(np.isfinite(ok["time_to_converge_s"].to_numpy(dtype=float)).mean())
             if n
