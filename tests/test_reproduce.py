@@ -42,6 +42,7 @@ def test_report_has_every_section(quick_report: Path) -> None:
         assert heading in text
     for exp in EXPERIMENTS:
         assert (quick_report / "runs" / exp.key / "summary.json").is_file()
+        assert f"runs/{exp.key}/view.html" in text and (quick_report / "runs" / exp.key / "view.html").is_file()
         for fig in ("alpha.png", "objectives.png"):
             assert f"runs/{exp.key}/{fig}" in text and (quick_report / "runs" / exp.key / fig).is_file()
     for scene in SCENES:

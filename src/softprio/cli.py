@@ -57,6 +57,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = run_episode(scenario, progress=not args.quiet)
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{scenario.tuner.method}"
     write_run(result, scenario, out, figures=not args.no_figures)
+    if args.view:
+        from softprio.view import write_replay
+
+        write_replay(out)
     print(_headline(result.summary))
     print(
         f"wrote {out}/ (run.npz, summary.json, scenario.yaml{'' if args.no_figures else ', alpha.png, objectives.png'})"
@@ -71,6 +75,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     written = run_suites(args.suite, args.quick, Path(args.out))
     print(f"wrote {', '.join(str(p) for p in written)} (and .json next to each)")
+    return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from softprio.view import write_replay
+
+    out = write_replay(Path(args.run_dir), Path(args.out) if args.out else None)
+    print(f"wrote {out} (open it in a browser; it needs no server or network)")
     return 0
 
 
@@ -144,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--json", action="store_true", help="also print summary.json")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--view", action="store_true", help="also write view.html, a 3-D replay of the run")
     run.set_defaults(func=_cmd_run)
 
     from softprio.bench.runner import SUITES
@@ -153,6 +166,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="few ticks: a smoke run, not a measurement")
     bench.add_argument("--out", default="benchmarks/results", help="folder for <suite>.json and <suite>.md")
     bench.set_defaults(func=_cmd_bench)
+
+    view = sub.add_parser("view", help="write a self-contained HTML 3-D replay of a run folder")
+    view.add_argument("run_dir", help="a folder written by softprio run")
+    view.add_argument("--out", help="HTML file (default RUN_DIR/view.html)")
+    view.set_defaults(func=_cmd_view)
 
     lrn = sub.add_parser("learn", help="learn task weights offline with CMA-ES; writes weights.json")
     lrn.add_argument("scenario", help="built-in name or YAML file")

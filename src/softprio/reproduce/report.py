@@ -17,6 +17,7 @@ from softprio.runs import RunResult, run_episode, write_run
 from softprio.runs.figures import objectives_ylim, plot_alpha, plot_comparison, plot_objectives
 from softprio.runs.recorder import atomic_write_text
 from softprio.scenario import load_scenario
+from softprio.view import write_replay
 
 #: Tolerances of the verdicts [m]: a constraint "holds" with margin ≥ −1 mm.
 HOLD_TOLERANCE = 1e-3
@@ -208,6 +209,7 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     for exp in tqdm(EXPERIMENTS, desc="experiments", disable=not progress, leave=False):
         result, scenario = _run(exp, quick, weights)
         write_run(result, scenario, out / "runs" / exp.key, figures=False)
+        write_replay(out / "runs" / exp.key)
         results[exp.key] = (exp, result)
     figures: dict[str, list[str]] = {}
     for scene in SCENES:
@@ -250,7 +252,8 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
         lines += [f"![comparison]({figures[scene][0]})", ""]
         for exp, _ in [(e, r) for e, r in results.values() if e.scene == scene]:
             lines += [
-                f"**{exp.label}** (`{exp.scenario}`, method `{exp.method}`)", "",
+                f"**{exp.label}** (`{exp.scenario}`, method `{exp.method}`; "
+                f"[3-D replay](runs/{exp.key}/view.html))", "",
                 f"![alpha](runs/{exp.key}/alpha.png) ![objectives](runs/{exp.key}/objectives.png)", "",
             ]  # fmt: skip
     lines += ["## Table I", "", table1_table(table1).markdown(), ""]

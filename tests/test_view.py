@@ -1,0 +1,75 @@
+"""The 3-D replay: self-contained HTML with every frame, checked in a real headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from softprio.cli import main
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+#: XML namespace identifiers inside the inlined three.js/meshcat code: names, never fetched.
+NAMESPACES = {"http://www.w3.org/1999/xhtml", "http://www.w3.org/2000/svg", "http://www.w3.org/1999/xlink"}
+BROWSER_ARGS = [
+    "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--disable-quic",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def replay(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    run_dir = tmp_path_factory.mktemp("run")
+    assert main(["run", "paper-static", "--duration", "2.0", "--out", str(run_dir), "--quiet", "--view"]) == 0
+    return run_dir / "view.html", json.loads((run_dir / "summary.json").read_text())
+
+
+def test_html_has_every_frame_and_no_external_url(replay: tuple[Path, dict]) -> None:
+    html_path, summary = replay
+    html = html_path.read_text()
+    run = json.loads(re.search(r'<script id="softprio-run" type="application/json">(.*?)</script>', html, re.S)[1])
+    assert len(run["times"]) == len(run["q"]) == summary["ticks"]
+    # A URL needs a host; meshcat's `ws://${location.host}` template (live-server mode only) has none.
+    urls = set(re.findall(r"(?:https?|wss?)://[A-Za-z0-9][A-Za-z0-9._~:/?#@!$&'()*+,;=%-]*", html)) - NAMESPACES
+    assert urls == set(), urls
+
+
+def test_view_command_and_bad_folder(
+    replay: tuple[Path, dict], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "again.html"
+    assert main(["view", str(replay[0].parent), "--out", str(out)]) == 0
+    assert out.stat().st_size > 1_000_000
+    assert main(["view", str(tmp_path)]) == 2
+    assert "not a run folder" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium installed (Debian package 'chromium'; make test installs it)")
+def test_replay_renders_in_headless_chromium(replay: tuple[Path, dict], tmp_path: Path) -> None:
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=BROWSER_ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 800})
+        page.goto(replay[0].resolve().as_uri())
+        page.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0", timeout=90_000)
+        page.evaluate("window.softprioSeek(0.0)")
+        page.wait_for_timeout(1500)
+        page.screenshot(path=str(tmp_path / "t0.png"))
+        page.evaluate("window.softprioSeek(1.9)")
+        page.wait_for_timeout(1000)
+        page.screenshot(path=str(tmp_path / "t1.png"))
+        browser.close()
+    a = np.asarray(Image.open(tmp_path / "t0.png").convert("RGB"), dtype=float)[:, :860]  # the 3-D pane
+    b = np.asarray(Image.open(tmp_path / "t1.png").convert("RGB"), dtype=float)[:, :860]
+    assert a.std() > 10  # not a blank canvas
+    # The UR5's meshes are light grey; the background is a blue gradient.
+    grey = (np.abs(a[..., 0] - a[..., 2]) < 12) & (a.min(axis=2) > 150)
+    assert grey.sum() > 2000
+    assert np.abs(a - b).mean() > 0.5 and (np.abs(a - b).max(axis=2) > 40).sum() > 500  # the slider moved the arm
