@@ -77,3 +77,11 @@ def test_limits_from_model(ur5: Robot) -> None:
     np.testing.assert_allclose(ur5.limits.v_max, [3.15] * 3 + [3.2] * 3)
     np.testing.assert_allclose(ur5.limits.tau_max, [150.0] * 3 + [28.0] * 3)
     assert np.all(ur5.limits.a_max == 10.0)
+
+
+def test_joints_by_name(ur5: Robot) -> None:
+    from softprio.errors import UnknownFrameError
+
+    assert ur5.joint_names[2] == "elbow_joint" and ur5.joint_index("elbow_joint") == 2
+    with pytest.raises(UnknownFrameError, match="no joint 'knee'"):
+        ur5.joint_index("knee")

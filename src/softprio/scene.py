@@ -21,14 +21,6 @@ class Scene:
     targets: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     obstacles: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
-    def target(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Position [m] and velocity [m/s] of a target."""
-        return self.targets[name]
-
-    def obstacle(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """Position [m] and velocity [m/s] of an obstacle's centre."""
-        return self.obstacles[name]
-
     def is_finite(self) -> bool:
         """True when every position and velocity is finite."""
         return all(
