@@ -32,6 +32,7 @@ CASES = {
     ),
     "repulsion+fixed-Q": ("paper-static", [REPULSION, "tuner.q_rule=fixed", "tuner.smoothing=0.05"]),
     "dynamic-obstacle": ("paper-dynamic-obstacle-improved", []),
+    "whole-arm": ("paper-static-whole-arm", []),
     "infeasible": (
         "paper-static",
         ["world.obstacles.ball.motion={type: linear, position: [0.575, -0.2, 0.425], velocity: [0.0, 3.0, 0.0]}"],

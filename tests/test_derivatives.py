@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from softprio.objectives import AxisAlignment, Clearance, GlobalFunction, TargetDistance
+from softprio.objectives import AxisAlignment, Clearance, GlobalFunction, SegmentClearance, TargetDistance
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks import (
@@ -105,6 +105,8 @@ FUNCTIONS: list[tuple[str, GlobalFunction]] = [
     ("alignment", AxisAlignment("tool0", "x", [0.0, -1.0, 0.0])),
     ("clearance_tool", Clearance("tool0", "ball")),
     ("clearance_joint4", Clearance("wrist_1_joint", "ball")),
+    ("segment_forearm", SegmentClearance("elbow_joint", "wrist_1_joint", "ball", radius=0.05)),
+    ("segment_wrist", SegmentClearance("wrist_2_joint", "tool0", "ball")),
 ]
 
 

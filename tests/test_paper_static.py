@@ -53,3 +53,28 @@ def test_improved_settings_converge_and_are_smoother(faithful_qp: dict, improved
     assert improved_qp["alpha"]["total_variation"] < 0.5 * faithful_qp["alpha"]["total_variation"]
     pos = improved_qp["objectives"]["distance_tool0_goal"]["final_error"]
     assert pos < 5e-3
+
+
+def test_whole_arm_clearance_protects_every_link() -> None:
+    """Constraining only the tool lets the wrist capsule 9-10 cm into the safety sphere;
+    with capsule constraints on the forearm and wrist every link keeps its distance."""
+    import numpy as np
+
+    from softprio.objectives import SegmentClearance
+    from softprio.robot import Robot
+    from softprio.scene import Scene
+
+    whole = summary("paper-static-whole-arm")
+    assert len(whole["constraints"]) == 4
+    assert all(c["min_margin_m"] >= -1e-3 for c in whole["constraints"].values())
+    assert whole["time_to_converge_s"] is not None
+    tool_only = run_episode(load_scenario("paper-static-improved")).arrays["q"]
+    robot = Robot.from_name("ur5")
+    scene = Scene({}, {"ball": (np.array([0.575, -0.2, 0.425]), np.zeros(3))})
+    wrist = SegmentClearance("wrist_2_joint", "tool0", "ball", 0.045)
+    wrist.bind(robot, scene)
+    worst = np.inf
+    for q in tool_only[::5]:
+        robot.update(q, np.zeros(6))
+        worst = min(worst, wrist.error(robot, scene) - 0.1)
+    assert worst < -0.05

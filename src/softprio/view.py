@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from softprio.errors import SoftprioError
+from softprio.objectives.base import CLEARANCE_KINDS
 from softprio.runs.recorder import atomic_write_text, load_run
 
 ROBOT_PATH = "softprio/robot"
@@ -68,7 +69,7 @@ def _figure(arrays: dict[str, np.ndarray], meta: dict) -> tuple[str, dict[str, f
     top.set(ylabel="task priority α", ylim=(-0.05, 1.05))
     top.legend(fontsize=7, loc="upper right")
     for j, c in enumerate(meta["constraints"]):
-        if c["type"] == "clearance":
+        if c["type"] in CLEARANCE_KINDS:
             bottom.plot(t, -c["bound"] + arrays["margin_true"][:, j], lw=1.1, label=c["name"])
             bottom.axhline(-c["bound"], color="k", ls="--", lw=0.8)
     bottom.set(xlabel="time [s]", ylabel="clearance [m]")
@@ -111,7 +112,7 @@ def build_replay(run_dir: Path) -> str:
     root = vis[ROBOT_PATH]
     for geom in vmodel.geometryObjects:
         _add_geometry(root[geom.name], geom, g)
-    safety = {c["obstacle"]: -c["bound"] for c in meta["constraints"] if c["type"] == "clearance" and c["obstacle"]}
+    safety = {c["obstacle"]: -c["bound"] for c in meta["constraints"] if c["type"] in CLEARANCE_KINDS and c["obstacle"]}
     for k, (name, info) in enumerate(meta["obstacles"].items()):
         vis[f"softprio/obstacles/{name}/body"].set_object(
             g.Sphere(max(info["radius"], 0.01)), g.MeshLambertMaterial(color=COLOURS["obstacle"])

@@ -23,7 +23,7 @@ from softprio.controller import ACC_SLACK_WEIGHT, SoftPriorityController, TickOu
 from softprio.errors import MeasurementError, NotCompilableError
 from softprio.fast import kernel
 from softprio.limits import joint_limit_rows
-from softprio.objectives import AxisAlignment, Clearance, TargetDistance
+from softprio.objectives import AxisAlignment, Clearance, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
 from softprio.scene import Scene
 from softprio.tasks import AxisAlignmentTask, FramePositionTask, JointDampingTask, PostureTask, RepulsionTask
@@ -36,6 +36,9 @@ def _encode_function(fn: GlobalFunction, targets: list[str], obstacles: list[str
         return (kernel.FUN_DISTANCE, slot[fn.frame], targets.index(fn.target), 0), form, (0.0, 0.0, 0.0)
     if isinstance(fn, AxisAlignment):
         return (kernel.FUN_ALIGNMENT, slot[fn.frame], 0, fn.axis), 0.0, tuple(fn.direction)
+    if isinstance(fn, SegmentClearance):
+        ints = (kernel.FUN_SEGMENT, slot[fn.frame_a], obstacles.index(fn.obstacle), slot[fn.frame_b])
+        return ints, 0.0, (fn.radius, 0.0, 0.0)
     if isinstance(fn, Clearance):
         return (kernel.FUN_CLEARANCE, slot[fn.frame], obstacles.index(fn.obstacle), 0), 0.0, (0.0, 0.0, 0.0)
     raise NotCompilableError(f"global function {type(fn).__name__} ({fn.name!r}) has no compiled implementation")

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING = 0, 1, 2, 3, 4
-FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE = 0, 1, 2
+FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT = 0, 1, 2, 3
 BIG = 1e30
 
 
@@ -218,8 +218,26 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
 
 @njit(cache=True)
 def _evaluate(kind, k, obj, axis, form, nd, pos, rot, jac, tgt, obs, grad):
-    """Value, ∂g/∂t and reported error of a global function; ∂g/∂q written into grad."""
+    """Value, ∂g/∂t and reported error of a global function; ∂g/∂q written into grad.
+    For FUN_SEGMENT, ``axis`` is the second frame's slot and nd[0] the capsule radius."""
     nv = grad.size
+    if kind == FUN_SEGMENT:
+        ab = pos[axis] - pos[k]
+        ao = obs[obj, :3] - pos[k]
+        denom = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]
+        s = 0.0 if denom < 1e-18 else min(max((ao[0] * ab[0] + ao[1] * ab[1] + ao[2] * ab[2]) / denom, 0.0), 1.0)
+        dx = pos[k, 0] + s * ab[0] - obs[obj, 0]
+        dy = pos[k, 1] + s * ab[1] - obs[obj, 1]
+        dz = pos[k, 2] + s * ab[2] - obs[obj, 2]
+        d = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / max(d, 1e-12)
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        for c in range(nv):
+            ja = nx * jac[k, 0, c] + ny * jac[k, 1, c] + nz * jac[k, 2, c]
+            jb = nx * jac[axis, 0, c] + ny * jac[axis, 1, c] + nz * jac[axis, 2, c]
+            grad[c] = -((1.0 - s) * ja + s * jb)
+        rate = nx * obs[obj, 3] + ny * obs[obj, 4] + nz * obs[obj, 5]
+        return -(d - nd[0]), rate, d - nd[0]
     if kind == FUN_ALIGNMENT:
         ax = rot[k, :, axis]
         cx = ax[1] * nd[2] - ax[2] * nd[1]

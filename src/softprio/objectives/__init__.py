@@ -3,6 +3,7 @@
 from softprio.objectives.axis_alignment import AxisAlignment
 from softprio.objectives.base import Constraint, Evaluation, GlobalFunction, Objective
 from softprio.objectives.clearance import Clearance
+from softprio.objectives.segment_clearance import SegmentClearance
 from softprio.objectives.target_distance import TargetDistance
 
 __all__ = [
@@ -12,5 +13,6 @@ __all__ = [
     "Evaluation",
     "GlobalFunction",
     "Objective",
+    "SegmentClearance",
     "TargetDistance",
 ]

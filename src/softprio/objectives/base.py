@@ -16,6 +16,9 @@ import numpy as np
 from softprio.robot import Robot
 from softprio.scene import Scene
 
+#: Kinds of global function that measure a distance to an obstacle (drawn against the safety distance).
+CLEARANCE_KINDS = ("clearance", "segment_clearance")
+
 
 class Evaluation(NamedTuple):
     """g, ∂g/∂q (nv,) and ∂g/∂t of a global function at one tick."""

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from softprio.objectives.base import CLEARANCE_KINDS
 from softprio.runs.recorder import atomic_write_bytes
 
 
@@ -46,7 +47,7 @@ def objectives_ylim(runs: list[tuple[dict[str, np.ndarray], dict]]) -> tuple[flo
     for arrays, meta in runs:
         top = max(top, float(np.max(arrays["objective_error"], initial=0.0)))
         for j, c in enumerate(meta["constraints"]):
-            if c["type"] == "clearance":
+            if c["type"] in CLEARANCE_KINDS:
                 top = max(top, float(np.max(-c["bound"] + arrays["margin_true"][:, j])))
     return (-0.02 * top, 1.05 * top)
 
@@ -61,7 +62,7 @@ def plot_objectives(
         label = f"{o['name']} (g+1)" if o["type"] == "axis_alignment" else f"{o['name']} [m]"
         ax.plot(t, arrays["objective_error"][:, j], label=label, lw=1.2)
     for j, c in enumerate(meta["constraints"]):
-        if c["type"] == "clearance":
+        if c["type"] in CLEARANCE_KINDS:
             safety = -c["bound"]
             ax.plot(t, safety + arrays["margin_true"][:, j], label=f"{c['name']} distance [m]", lw=1.4)
             ax.axhline(safety, color="k", ls="--", lw=1, label=f"safety distance {safety:.3f} m")
@@ -83,7 +84,7 @@ def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: P
     for label, arrays, meta in runs:
         t = arrays["t"]
         for j, c in enumerate(meta["constraints"]):
-            if c["type"] == "clearance":
+            if c["type"] in CLEARANCE_KINDS:
                 safety = -c["bound"]
                 top.plot(t, safety + arrays["margin_true"][:, j], label=label, lw=1.2)
                 break

@@ -10,7 +10,7 @@ import pinocchio as pin
 from softprio.controller import SoftPriorityController
 from softprio.errors import ScenarioError
 from softprio.limits import LimitSettings
-from softprio.objectives import AxisAlignment, Clearance, Constraint, Objective, TargetDistance
+from softprio.objectives import AxisAlignment, Clearance, Constraint, Objective, SegmentClearance, TargetDistance
 from softprio.robot import Robot
 from softprio.scenario import schema as s
 from softprio.sim import (
@@ -103,9 +103,11 @@ def build_task(spec: s.TaskSpec) -> Task:
 
 
 def build_function(
-    spec: s.TargetDistanceSpec | s.AxisAlignmentSpec | s.ClearanceSpec,
-) -> TargetDistance | AxisAlignment | Clearance:
+    spec: s.TargetDistanceSpec | s.AxisAlignmentSpec | s.ClearanceSpec | s.SegmentClearanceSpec,
+) -> TargetDistance | AxisAlignment | Clearance | SegmentClearance:
     """A global function g from its spec."""
+    if isinstance(spec, s.SegmentClearanceSpec):
+        return SegmentClearance(spec.frame_a, spec.frame_b, spec.obstacle, spec.radius)
     if isinstance(spec, s.TargetDistanceSpec):
         return TargetDistance(spec.frame, spec.target, spec.form)
     if isinstance(spec, s.AxisAlignmentSpec):

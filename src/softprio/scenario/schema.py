@@ -193,6 +193,14 @@ class ClearanceSpec(Strict):
     obstacle: str
 
 
+class SegmentClearanceSpec(Strict):
+    type: Literal["segment_clearance"]
+    frame_a: str
+    frame_b: str
+    obstacle: str
+    radius: float = Field(0.0, ge=0, description="capsule radius of the link [m]")
+
+
 class ObjectiveTargetDistance(TargetDistanceSpec):
     weight: float = Field(1.0, ge=0, description="ε")
 
@@ -237,6 +245,17 @@ class BoundRequired(ConstraintFields):
         return self
 
 
+class ConstraintSegmentClearance(SegmentClearanceSpec, ConstraintFields):
+    safety_distance: float = Field(gt=0, description="[m] from the obstacle centre to the capsule surface")
+
+    @model_validator(mode="after")
+    def _bound(self) -> ConstraintSegmentClearance:
+        if self.bound is not None and not np.isclose(self.bound, -self.safety_distance):
+            raise ValueError("bound must equal -safety_distance")
+        self.bound = -self.safety_distance
+        return self
+
+
 class ConstraintTargetDistance(TargetDistanceSpec, BoundRequired):
     pass
 
@@ -246,7 +265,7 @@ class ConstraintAxisAlignment(AxisAlignmentSpec, BoundRequired):
 
 
 ConstraintSpec = Annotated[
-    Union[ConstraintClearance, ConstraintTargetDistance, ConstraintAxisAlignment],
+    Union[ConstraintClearance, ConstraintSegmentClearance, ConstraintTargetDistance, ConstraintAxisAlignment],
     Field(discriminator="type"),
 ]
 

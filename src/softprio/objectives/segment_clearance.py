@@ -1,0 +1,62 @@
+"""Clearance of a link, modelled as a capsule between two frames, from a spherical obstacle.
+
+Constraining one point per obstacle (the paper) leaves the rest of the arm unprotected: in
+paper-static the wrist passes 5-8 cm into the safety sphere while the tool keeps its
+distance. A capsule per link closes that gap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softprio.errors import UnknownFrameError
+from softprio.objectives.base import Evaluation, GlobalFunction
+from softprio.robot import Robot
+from softprio.scene import Scene
+
+
+def closest_on_segment(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, float]:
+    """The point of segment [a, b] closest to p, and its parameter s ∈ [0, 1]."""
+    ab = b - a
+    denom = float(ab @ ab)
+    s = 0.0 if denom < 1e-18 else min(max(float((p - a) @ ab) / denom, 0.0), 1.0)
+    return a + s * ab, s
+
+
+class SegmentClearance(GlobalFunction):
+    """g = −(‖c − p_o‖ − r) [m] with c the point of the segment between the origins of
+    ``frame_a`` and ``frame_b`` closest to the obstacle centre p_o and r the capsule radius.
+
+    With n = (c − p_o)/‖c − p_o‖ and s the segment parameter of c:
+    ∂g/∂q = −nᵀ((1 − s) J_a + s J_b) (the change of s does not count: at an interior
+    minimum n ⟂ b − a, at an end s is fixed) and ∂g/∂t = nᵀ ṗ_o.
+    """
+
+    kind = "segment_clearance"
+
+    def __init__(self, frame_a: str, frame_b: str, obstacle: str, radius: float = 0.0, name: str | None = None) -> None:
+        if radius < 0:
+            raise ValueError("segment clearance: radius must be ≥ 0 m")
+        self.frame_a, self.frame_b, self.obstacle, self.radius = frame_a, frame_b, obstacle, float(radius)
+        self.frame = frame_a  # for run meta and the replay's trail
+        self.name = name or f"clearance_{frame_a}_{frame_b}_{obstacle}"
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        self._ka, self._kb = robot.track(self.frame_a), robot.track(self.frame_b)
+        if self.obstacle not in scene.obstacles:
+            raise UnknownFrameError(f"{self.name}: the world has no obstacle {self.obstacle!r}")
+
+    def _closest(self, robot: Robot, scene: Scene) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+        p_o, v_o = scene.obstacles[self.obstacle]
+        c, s = closest_on_segment(robot.position[self._ka], robot.position[self._kb], p_o)
+        return c - p_o, s, p_o, v_o
+
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        diff, s, _, v_o = self._closest(robot, scene)
+        d = float(np.linalg.norm(diff))
+        n = diff / max(d, 1e-12)
+        jac = (1.0 - s) * robot.jacobian[self._ka, :3] + s * robot.jacobian[self._kb, :3]
+        return Evaluation(-(d - self.radius), -(n @ jac), float(n @ v_o))
+
+    def error(self, robot: Robot, scene: Scene) -> float:
+        return float(np.linalg.norm(self._closest(robot, scene)[0])) - self.radius
