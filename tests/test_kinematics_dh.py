@@ -85,3 +85,17 @@ def test_joints_by_name(ur5: Robot) -> None:
     assert ur5.joint_names[2] == "elbow_joint" and ur5.joint_index("elbow_joint") == 2
     with pytest.raises(UnknownFrameError, match="no joint 'knee'"):
         ur5.joint_index("knee")
+
+
+def test_urdf_path_is_recorded_and_reloads(ur5_model: Robot) -> None:
+    from pathlib import Path
+
+    path = Path(ur5_model.urdf_path).resolve()
+    assert path.is_file() and path.suffix == ".urdf"
+    # package://example-robot-data/... resolves against the folder holding example-robot-data/.
+    again = Robot.from_urdf(path, path.parents[4])
+    assert again.nv == 6
+    q = np.array([0.3, -0.7, 1.2, -2.0, 0.9, 2.5])
+    np.testing.assert_allclose(
+        again.frame_placement(q, "tool0").homogeneous, ur5_model.frame_placement(q, "tool0").homogeneous, atol=1e-12
+    )

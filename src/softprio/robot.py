@@ -44,15 +44,15 @@ class JointLimits:
 
 
 @functools.lru_cache(maxsize=16)
-def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray]:
+def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray, str]:
     """example-robot-data's models of a robot, parsed once per process (≈ 0.5 s each).
 
     The models are only read afterwards (each Robot has its own Data), so sharing is safe.
     """
     from example_robot_data.robots_loader import load_full
 
-    wrapper, q_ref, _, _ = load_full(name)
-    return wrapper.model, wrapper.visual_model, wrapper.collision_model, q_ref
+    wrapper, q_ref, urdf_path, _ = load_full(name)
+    return wrapper.model, wrapper.visual_model, wrapper.collision_model, q_ref, str(urdf_path)
 
 
 def available_robots() -> list[str]:
@@ -133,7 +133,7 @@ class Robot:
             close = [r for r in ROBOTS if name.lower()[:2] in r][:6]
             hint = f" (did you mean one of {close}?)" if close else ""
             raise UnknownRobotError(f"unknown robot {name!r}{hint}; see softprio.available_robots()")
-        model, visual, collision, q_ref = _load_models(name)
+        model, visual, collision, q_ref, urdf_path = _load_models(name)
         if locked_joints:
             names = list(model.names)[1:]
             ids = []
@@ -143,7 +143,7 @@ class Robot:
                     raise UnknownFrameError(f"robot {name!r}: no joint matches {pattern!r}; joints: {names}")
                 ids += [model.getJointId(n) for n in matched]
             model, (collision, visual) = pin.buildReducedModel(model, [collision, visual], sorted(set(ids)), q_ref)
-        return cls(model, name, acceleration_limit, visual, collision, getattr(ROBOTS[name], "urdf_path", None))
+        return cls(model, name, acceleration_limit, visual, collision, urdf_path)
 
     @classmethod
     def from_urdf(
