@@ -7,6 +7,11 @@ At acceleration level (eq. 12-13) the predicted rate of g is ∂g/∂q (q̇ + U 
 so c = Δt Σ ε_i ∂g_oi/∂q U and a constraint row is ∂g/∂q U Δt α ≤ −k(g − b) − ∂g/∂t −
 ∂g/∂q q̇. At velocity level (eq. 23) q̇ = U α and the row is ∂g/∂q U α ≤ −k(g − b) − ∂g/∂t,
 with c = Δt Σ ε_i ∂g_oi/∂q U.
+
+At torque level the columns, objectives and rows are those of the acceleration level, and
+the command is the inverse dynamics of q̈* = U α: τ = M(q) U α + h(q, q̇) (RNEA, plus the
+model's viscous joint damping). τ is affine in α, so the effort limits are the rows
+−τ_max − h ≤ M U α ≤ τ_max − h.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from softprio.scene import Scene
 from softprio.tasks.base import Task
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 
-Level = Literal["acceleration", "velocity"]
+Level = Literal["acceleration", "velocity", "torque"]
 
 #: Relative slack penalty of acceleration-limit rows in infeasible ticks (see QPTuner).
 ACC_SLACK_WEIGHT = 1e-2
@@ -36,7 +41,10 @@ class TickOutput:
     """What one tick produced.
 
     Attributes:
-        command: joint accelerations [rad/s²] or velocities [rad/s] (nv,), always finite.
+        command: joint accelerations [rad/s²], velocities [rad/s] or torques [N·m] (nv,), by
+            control level; always finite.
+        acceleration: the commanded joint accelerations q̈* = U α [rad/s²] at acceleration and
+            torque level; the commanded velocities at velocity level.
         alpha: task weights (n_t,).
         result: the tuner's result (status, slack, solve time).
         objective_values: g_o (n_o,) and objective_errors (distance [m], g + 1, ...).
@@ -55,6 +63,7 @@ class TickOutput:
     constraint_margins: np.ndarray
     scene_fallback: bool
     tick_time: float
+    acceleration: np.ndarray | None = None
 
 
 class Controller(Protocol):
@@ -83,8 +92,13 @@ class SoftPriorityController:
             raise ValueError("the controller needs at least one task")
         if not dt > 0:
             raise ValueError(f"dt must be > 0 s, got {dt}")
-        if level not in ("acceleration", "velocity"):
-            raise ValueError(f"control level must be 'acceleration' or 'velocity', got {level!r}")
+        if level not in ("acceleration", "velocity", "torque"):
+            raise ValueError(f"control level must be 'acceleration', 'velocity' or 'torque', got {level!r}")
+        if level == "torque":
+            tau = robot.limits.tau_max
+            if not (np.all(tau > 0) and np.all(np.isfinite(tau))):
+                bad = [robot.joint_names[j] for j in np.flatnonzero(~((tau > 0) & np.isfinite(tau)))]
+                raise ValueError(f"torque level needs finite effort limits > 0; the model has none for joints {bad}")
         names = [t.name for t in tasks]
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
@@ -95,6 +109,8 @@ class SoftPriorityController:
         self.tuner = tuner
         self.dt = float(dt)
         self.level = level
+        #: The level of the task columns and kinematic rows (torque shares acceleration's).
+        self.motion_level: Literal["acceleration", "velocity"] = "velocity" if level == "velocity" else "acceleration"
         self.limits = limits or LimitSettings()
         self.alpha = np.ones(len(tasks))
         self.columns = np.zeros((robot.nv, len(tasks)))
@@ -129,9 +145,9 @@ class SoftPriorityController:
 
     def compute_columns(self, scene: Scene) -> np.ndarray:
         """U = [q̈_1 … q̈_nt] (or [q̇_i]) at the current kinematics, (nv, n_t)."""
-        U, robot = self.columns, self.robot
+        U, robot, velocity = self.columns, self.robot, self.motion_level == "velocity"
         for i, task in enumerate(self.tasks):
-            U[:, i] = task.acceleration(robot, scene) if self.level == "acceleration" else task.velocity(robot, scene)
+            U[:, i] = task.velocity(robot, scene) if velocity else task.acceleration(robot, scene)
         return U
 
     def build_problem(self, scene: Scene) -> tuple[WeightProblem, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -158,7 +174,7 @@ class SoftPriorityController:
             con_values[j] = ev.value
             margins[j] = con.margin(ev.value)
             rhs = -con.gain * (ev.value - con.enforced_bound) - ev.rate
-            if self.level == "acceleration":
+            if self.motion_level == "acceleration":
                 rows[j] = dt * (ev.gradient @ U)
                 rhs -= ev.gradient @ v
             else:
@@ -167,7 +183,11 @@ class SoftPriorityController:
             if con.kind == "equality":
                 lower[j] = rhs
 
-        A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(U, q, v, robot.limits, dt, self.level, self.limits)
+        A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(U, q, v, robot.limits, dt, self.motion_level, self.limits)
+        if self.level == "torque":
+            A_tau, lo_tau, up_tau, tau_names = self.torque_rows(U)
+            A_lim, lim_names = np.vstack([A_lim, A_tau]), lim_names + tau_names
+            lo_lim, up_lim = np.concatenate([lo_lim, lo_tau]), np.concatenate([up_lim, up_tau])
         problem = WeightProblem(
             cost=cost,
             matrix=np.vstack([rows, A_lim]),
@@ -181,6 +201,14 @@ class SoftPriorityController:
             ),
         )
         return problem, obj_values, obj_errors, con_values, margins
+
+    def torque_rows(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        """Effort limits as rows in α at the current state: −τ_max − h ≤ M U α ≤ τ_max − h."""
+        robot = self.robot
+        robot.update_dynamics()
+        tau = robot.limits.tau_max
+        names = [f"tau[{j}]" for j in range(robot.nv)]
+        return robot.mass_matrix @ U, -tau - robot.bias, tau - robot.bias, names
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """Compute the command for joint state (q [rad], q̇ [rad/s]) and the measured scene."""
@@ -207,7 +235,8 @@ class SoftPriorityController:
             alpha = np.clip(self.alpha, 0.0, 1.0)
             result.status = "fallback"
         self.alpha = alpha
-        command = U @ alpha
+        acceleration = U @ alpha
+        command = self.robot.inverse_dynamics(acceleration) if self.level == "torque" else acceleration
         if not np.isfinite(command).all():
             raise SoftprioError(
                 f"non-finite command from task columns {self.task_names}; inputs were finite, "
@@ -215,5 +244,5 @@ class SoftPriorityController:
             )
         return TickOutput(
             command, alpha.copy(), result, obj_values, obj_errors, con_values, margins, fallback,
-            time.perf_counter() - start,
+            time.perf_counter() - start, acceleration,
         )  # fmt: skip

@@ -47,7 +47,7 @@ class Forecast:
         self.evaluations += 1
         ctrl, lim = self.controller, self.robot.limits
         cmd = self.U @ alpha
-        if ctrl.level == "acceleration":
+        if ctrl.motion_level == "acceleration":
             q1 = self.q + self.v * horizon + 0.5 * cmd * horizon**2
             v1 = self.v + cmd * horizon
             acc = cmd

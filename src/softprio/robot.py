@@ -33,7 +33,7 @@ class JointLimits:
         q_min, q_max: position limits [rad] (or [m] for prismatic joints).
         v_max: symmetric velocity limit [rad/s].
         a_max: symmetric acceleration limit [rad/s²].
-        tau_max: symmetric effort limit [N·m].
+        tau_max: symmetric effort limit [N·m] (or [N] for prismatic joints).
     """
 
     q_min: np.ndarray
@@ -106,6 +106,8 @@ class Robot:
             a_max=a_max,
             tau_max=model.effortLimit.copy(),
         )
+        self.mass_matrix = np.zeros((model.nv, model.nv))
+        self.bias = np.zeros(model.nv)
         self._tracked: dict[str, int] = {}
         self._frame_ids: list[int] = []
         self._zero = np.zeros(model.nv)
@@ -143,6 +145,8 @@ class Robot:
                     raise UnknownFrameError(f"robot {name!r}: no joint matches {pattern!r}; joints: {names}")
                 ids += [model.getJointId(n) for n in matched]
             model, (collision, visual) = pin.buildReducedModel(model, [collision, visual], sorted(set(ids)), q_ref)
+        else:  # the cached model is shared; each Robot may change its own (e.g. joint damping)
+            model = pin.Model(model)
         return cls(model, name, acceleration_limit, visual, collision, urdf_path)
 
     @classmethod
@@ -220,6 +224,35 @@ class Robot:
             self.jacobian[k] = pin.getFrameJacobian(m, d, fid, _LWA)
             self.velocity[k] = pin.getFrameVelocity(m, d, fid, _LWA).vector
             self.drift[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).vector
+
+    # ------------------------------------------------------------------ dynamics
+    @property
+    def joint_damping(self) -> np.ndarray:
+        """Viscous joint damping D [N·m·s/rad] of the model (the URDF's ``<dynamics damping>``,
+        or set with :meth:`set_joint_damping`); part of the bias forces."""
+        return self.model.damping.copy()
+
+    def set_joint_damping(self, damping: float | np.ndarray) -> None:
+        """Set the viscous joint damping D [N·m·s/rad], scalar or one value per joint."""
+        d = np.broadcast_to(np.asarray(damping, dtype=float), (self.model.nv,)).copy()
+        if np.any(~np.isfinite(d)) or np.any(d < 0):
+            raise ValueError(f"joint damping must be finite and >= 0 N·m·s/rad, got {d}")
+        self.model.damping = d
+
+    def update_dynamics(self) -> None:
+        """Joint-space dynamics at the state of the last :meth:`update`:
+        ``mass_matrix`` M(q) [kg·m²] (CRBA) and ``bias`` h(q, q̇) = C(q, q̇) q̇ + g(q) + D q̇ [N·m]
+        (RNEA at zero acceleration plus viscous damping), so that τ = M q̈ + h."""
+        m, d = self.model, self.data
+        self.mass_matrix[:] = pin.crba(m, d, self.q)
+        self.bias[:] = pin.nonLinearEffects(m, d, self.q, self.v)
+        self.bias += m.damping * self.v
+
+    def inverse_dynamics(self, acceleration: np.ndarray) -> np.ndarray:
+        """Joint torques τ [N·m] that produce ``acceleration`` q̈ [rad/s²] at the state of the
+        last :meth:`update`: RNEA plus viscous damping, τ = M q̈ + C q̇ + g + D q̇."""
+        m = self.model
+        return pin.rnea(m, self.data, self.q, self.v, acceleration) + m.damping * self.v
 
     def frame_placement(self, q: np.ndarray, frame: str) -> pin.SE3:
         """Placement of a frame at configuration ``q`` (a separate pass; not for the hot loop)."""

@@ -58,6 +58,8 @@ class CompiledController:
                 raise NotCompilableError(f"QP solver {tuner.solver!r}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
+        if ctrl.level == "torque":
+            raise NotCompilableError("torque level has no compiled implementation yet")
         ctrl.bind(scene)
         robot = ctrl.robot
         self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt

@@ -60,7 +60,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         converged &= err <= tol
     status = arrays["status"]
     slack = arrays["slack"]
-    return {
+    summary = {
         "scenario": meta["scenario"],
         "method": meta["method"],
         "level": meta["level"],
@@ -94,4 +94,47 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
                 arrays["solve_time"][(status != STATUS_CODES["fixed"]) & (status != STATUS_CODES["held"])]
             ),
         },
+    }
+    if meta["level"] == "torque":
+        summary["torque"] = _torque_metrics(arrays, meta)
+    if "mujoco_margin" in arrays:
+        summary["physics"] = _physics_metrics(arrays, meta)
+    return summary
+
+
+def _torque_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
+    """Commanded torques against the model's effort limits."""
+    tau, limit = np.abs(arrays["command"]), np.asarray(meta["torque_limits"])
+    ratio = tau / limit if len(tau) else np.zeros((0, limit.size))
+    return {
+        "max_ratio_to_limit": float(ratio.max()) if ratio.size else 0.0,
+        "max_abs_Nm": {j: float(tau[:, i].max()) if len(tau) else 0.0 for i, j in enumerate(meta["joints"])},
+        "ticks_over_limit": int(np.sum(np.any(ratio > 1.0 + 1e-9, axis=1))),
+    }
+
+
+def _physics_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
+    """What MuJoCo measured: clearances, contacts, applied torques."""
+    mj, true_m = arrays["mujoco_margin"], arrays["margin_true"]
+    per_con = {}
+    for j, c in enumerate(meta["constraints"]):
+        col = mj[:, j]
+        if len(col) and np.isfinite(col).all():
+            per_con[c["name"]] = {
+                "min_margin_m": float(col.min()),
+                "max_abs_difference_to_controller_m": float(np.abs(col - true_m[:, j]).max()),
+            }
+    mesh = arrays["mesh_clearance"]
+    applied, command = arrays["applied_torque"], arrays["command"]
+    return {
+        "engine": "mujoco",
+        "timestep_s": meta["plant"]["timestep"],
+        "constraints": per_con,
+        "min_margin_m": min((c["min_margin_m"] for c in per_con.values()), default=None),
+        "min_mesh_clearance_m": {
+            name: float(mesh[:, k].min()) if len(mesh) and np.isfinite(mesh[:, k]).all() else None
+            for k, name in enumerate(meta["obstacles"])
+        },
+        "contact_ticks": int(np.sum(arrays["contacts"] > 0)),
+        "saturated_ticks": int(np.sum(np.any(np.abs(applied - command) > 1e-9 * (1 + np.abs(command)), axis=1))),
     }

@@ -24,10 +24,23 @@ class Recorder:
     the measured scene), ``margin_true`` (b − g from the true scene), ``status``
     (:data:`STATUS_CODES`), ``slack``, ``solve_time`` [s], ``tick_time`` [s],
     ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]).
+
+    ``extra`` adds columns by name and per-tick shape, filled from :meth:`record`'s
+    ``extra``: on MuJoCo ``mujoco_margin`` [m] (per constraint), ``mesh_clearance`` [m]
+    (per obstacle), ``contacts`` and ``applied_torque`` [N·m]; at torque level
+    ``acceleration`` (q̈* [rad/s²]).
     """
 
     def __init__(
-        self, ticks: int, nv: int, n_tasks: int, n_obj: int, n_con: int, n_obstacles: int, n_targets: int
+        self,
+        ticks: int,
+        nv: int,
+        n_tasks: int,
+        n_obj: int,
+        n_con: int,
+        n_obstacles: int,
+        n_targets: int,
+        extra: dict[str, tuple[int, ...]] | None = None,
     ) -> None:
         self.n = 0
         z = np.zeros
@@ -50,6 +63,11 @@ class Recorder:
             "obstacles": z((ticks, n_obstacles, 3)),
             "targets": z((ticks, n_targets, 3)),
         }
+        self.extra = dict(extra or {})
+        for name, shape in self.extra.items():
+            if name in self.data:
+                raise ValueError(f"extra column {name!r} clashes with a standard column")
+            self.data[name] = z((ticks, *shape))
 
     def record(
         self,
@@ -60,8 +78,9 @@ class Recorder:
         margin_true: np.ndarray,
         obstacles: np.ndarray,
         targets: np.ndarray,
+        extra: dict[str, np.ndarray | float] | None = None,
     ) -> None:
-        """Store one tick."""
+        """Store one tick (``extra`` must give every extra column)."""
         k, d = self.n, self.data
         d["t"][k] = t
         d["q"][k], d["v"][k], d["command"][k] = q, v, out.command
@@ -74,6 +93,11 @@ class Recorder:
         d["solve_time"][k], d["tick_time"][k] = out.result.solve_time, out.tick_time
         d["scene_fallback"][k] = out.scene_fallback
         d["obstacles"][k], d["targets"][k] = obstacles, targets
+        if self.extra:
+            if extra is None or set(extra) != set(self.extra):
+                raise ValueError(f"record needs the extra columns {sorted(self.extra)}")
+            for name, value in extra.items():
+                d[name][k] = value
         self.n += 1
 
     def arrays(self) -> dict[str, np.ndarray]:

@@ -96,26 +96,38 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
                 f"the start state violates constraint {c.function.name!r} by {-m * 1000:.1f} mm "
                 "(e.g. it starts inside the safety sphere); move q0 or the obstacle"
             )
+    physics = hasattr(plant, "clearances")  # the MuJoCo plant measures clearance itself
+    nv, n_con, n_obs = ep.robot.nv, len(ep.controller.constraints), len(world.obstacles)
+    extra: dict[str, tuple[int, ...]] = {}
+    if ep.controller.level == "torque":
+        extra["acceleration"] = (nv,)
+    if physics:
+        extra |= {"mujoco_margin": (n_con,), "mesh_clearance": (n_obs,), "contacts": (), "applied_torque": (nv,)}
+    exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     rec = Recorder(
-        ticks,
-        ep.robot.nv,
-        len(ep.controller.tasks),
-        len(ep.controller.objectives),
-        len(ep.controller.constraints),
-        len(world.obstacles),
-        len(world.targets),
+        ticks, nv, len(ep.controller.tasks), len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra
     )
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
     for k in range(ticks):
         t = k * dt
         q, v = plant.q.copy(), plant.v.copy()
-        out = ctrl.tick(q, v, sensor.measure(t))
+        q_seen, v_seen = plant.measure()
+        out = ctrl.tick(q_seen, v_seen, sensor.measure(t))
         truth = world.scene(t)
-        if sensor.ideal:
+        if sensor.ideal and exact_state:
             margins = out.constraint_margins
-        else:  # the controller saw a noisy/delayed scene: measure the truth separately
+        else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
             ep.robot.update(q, v)
             margins = _true_margins(ep, truth)
+        values: dict[str, np.ndarray | float] = {}
+        if "acceleration" in extra:
+            values["acceleration"] = out.acceleration
+        if physics:
+            seen_by_mujoco = plant.clearances()
+            values |= {"mujoco_margin": seen_by_mujoco.margin, "mesh_clearance": seen_by_mujoco.mesh}
+        plant.step(out.command)
+        if physics:
+            values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
         rec.record(
             t,
             q,
@@ -124,12 +136,14 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
             margins,
             np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
             np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
+            values,
         )
-        plant.step(out.command)
         bar.update()
     bar.close()
     arrays, meta = rec.arrays(), _meta(ep)
     meta["implementation"] = implementation
+    meta["plant"] = scenario.plant.model_dump() if physics else {"type": "kinematic"}
+    meta["torque_limits"] = ep.robot.limits.tau_max.tolist()
     return RunResult(arrays, meta, summarize(arrays, meta))
 
 

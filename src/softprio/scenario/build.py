@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -35,6 +36,9 @@ from softprio.tasks import (
 )
 from softprio.tuners import make_tuner
 
+if TYPE_CHECKING:
+    from softprio.sim.mujoco_plant import MujocoPlant
+
 
 @dataclass
 class Episode:
@@ -43,7 +47,7 @@ class Episode:
     scenario: s.Scenario
     robot: Robot
     controller: SoftPriorityController
-    plant: KinematicPlant
+    plant: KinematicPlant | MujocoPlant
     world: World
     sensor: SceneSensor
 
@@ -51,8 +55,14 @@ class Episode:
 def build_robot(spec: s.RobotSpec) -> Robot:
     """The scenario's robot."""
     if spec.urdf is not None:
-        return Robot.from_urdf(spec.urdf, spec.mesh_dir, np.asarray(spec.acceleration_limit))
-    return Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit), spec.locked_joints or None)
+        robot = Robot.from_urdf(spec.urdf, spec.mesh_dir, np.asarray(spec.acceleration_limit))
+    else:
+        robot = Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit), spec.locked_joints or None)
+    if spec.joint_damping is not None:
+        if isinstance(spec.joint_damping, list):
+            _check_length(spec.joint_damping, robot.nv, "robot.joint_damping")
+        robot.set_joint_damping(np.asarray(spec.joint_damping))
+    return robot
 
 
 def build_motion(spec: s.MotionSpec, seed: int) -> Motion:
@@ -192,5 +202,17 @@ def build_episode(scenario: s.Scenario) -> Episode:
         window=scenario.sensor.window,
     )
     v0 = np.zeros(nv) if scenario.start.v is None else np.asarray(scenario.start.v)
-    plant = KinematicPlant(np.asarray(scenario.start.q), v0, control.dt, control.level)
+    if scenario.plant.type == "mujoco":
+        from softprio.sim.mujoco_plant import MujocoPlant
+
+        ps = scenario.plant
+        n_sub = control.dt / ps.timestep
+        if ps.timestep > control.dt or abs(n_sub - round(n_sub)) > 1e-9 * n_sub:
+            raise ScenarioError(f"field 'plant.timestep': {ps.timestep} s must divide control.dt = {control.dt} s")
+        plant: KinematicPlant | MujocoPlant = MujocoPlant(
+            robot, np.asarray(scenario.start.q), v0, control.dt, world, constraints, ps.timestep,
+            ps.q_noise_std, ps.v_noise_std, seed=scenario.seed + 2,
+        )  # fmt: skip
+    else:
+        plant = KinematicPlant(np.asarray(scenario.start.q), v0, control.dt, control.level)
     return Episode(scenario, robot, controller, plant, world, sensor)

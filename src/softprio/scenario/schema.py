@@ -31,6 +31,9 @@ class RobotSpec(Strict):
     locked_joints: list[str] = Field(
         [], description="joints (or glob patterns) fixed at the SRDF reference posture; root_joint = fixed base"
     )
+    joint_damping: float | list[float] | None = Field(
+        None, description="viscous joint damping [N·m·s/rad]; null = the URDF's; used by inverse dynamics and MuJoCo"
+    )
 
     @model_validator(mode="after")
     def _one_source(self) -> RobotSpec:
@@ -42,12 +45,23 @@ class RobotSpec(Strict):
 
 
 class ControlSpec(Strict):
-    level: Literal["acceleration", "velocity"] = "acceleration"
+    level: Literal["acceleration", "velocity", "torque"] = Field(
+        "acceleration", description="command: joint accelerations, velocities or torques (torque needs plant mujoco)"
+    )
     dt: float = Field(0.01, gt=0, description="control period [s]")
     duration: float = Field(8.0, gt=0, description="episode length [s]")
     implementation: Literal["auto", "compiled", "reference"] = Field(
         "auto", description="compiled tick (Numba) or the plain reference; auto = compiled where supported"
     )
+
+
+class PlantSpec(Strict):
+    """What the command drives: an exact kinematic integrator or MuJoCo rigid-body physics."""
+
+    type: Literal["kinematic", "mujoco"] = "kinematic"
+    timestep: float = Field(0.001, gt=0, le=0.01, description="MuJoCo simulation step [s]; divides control.dt")
+    q_noise_std: float = Field(0.0, ge=0, description="MuJoCo: noise of the measured joint positions [rad]")
+    v_noise_std: float = Field(0.0, ge=0, description="MuJoCo: noise of the measured joint velocities [rad/s]")
 
 
 class StartSpec(Strict):
@@ -307,6 +321,7 @@ class Scenario(Strict):
     seed: int = 0
     robot: RobotSpec = RobotSpec()
     control: ControlSpec = ControlSpec()
+    plant: PlantSpec = PlantSpec()
     start: StartSpec
     world: WorldSpec = WorldSpec()
     sensor: SensorSpec = SensorSpec()
@@ -315,3 +330,12 @@ class Scenario(Strict):
     constraints: list[ConstraintSpec] = []
     limits: LimitsSpec = LimitsSpec()
     tuner: TunerSpec = TunerSpec()
+
+    @model_validator(mode="after")
+    def _level_matches_plant(self) -> Scenario:
+        torque, mujoco = self.control.level == "torque", self.plant.type == "mujoco"
+        if torque and not mujoco:
+            raise ValueError("control.level torque needs plant.type mujoco (a kinematic plant takes motion commands)")
+        if mujoco and not torque:
+            raise ValueError("plant.type mujoco needs control.level torque (MuJoCo is driven by joint torques)")
+        return self

@@ -22,6 +22,10 @@ class KinematicPlant:
         self.dt = float(dt)
         self.level = level
 
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """The joint state the controller sees (exact: this plant has no sensor noise)."""
+        return self.q.copy(), self.v.copy()
+
     def step(self, command: np.ndarray) -> None:
         """Advance the state by one control period under ``command``."""
         dt = self.dt

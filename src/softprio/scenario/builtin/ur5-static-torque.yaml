@@ -1,0 +1,45 @@
+# The paper's static scene (as paper-static-whole-arm: tool point plus forearm and wrist
+# capsules kept 0.1 m from the obstacle centre) on MuJoCo rigid-body physics at torque level.
+# The controller computes q̈* = U α as at acceleration level and commands
+# τ = M(q) q̈* + h(q, q̇) (Pinocchio RNEA plus the joint damping it knows); the UR5's effort
+# limits (150/150/150/28/28/28 N·m) are rows of the QP. MuJoCo simulates at 2 kHz with the
+# controller at 500 Hz, with gravity and 0.5 N·m·s/rad of viscous damping per joint; the
+# obstacle is a mocap sphere of 5 cm radius that the robot can physically hit.
+#
+# Conflict by construction (DESIGN.md §3): with example-robot-data frames the authors'
+# obstacle (0.3, -0.25, 0.19) m lies 4.7 cm outside the fixed-weight path, so there would be
+# nothing to tune. We start at the preferred posture q* (tool0 at (0.601, 0.011, 0.567) m)
+# and put the obstacle at (0.575, -0.2, 0.425) m, on the straight way to p*: with fixed
+# weights alpha = 1 the tool enters the 0.1 m safety sphere by several centimetres.
+# Orientation: at q* the tool z axis points away from the goal direction, so the objective
+# uses the tool x axis with n_d = (0, -1, 0): g_o2 = x^T n_d -> -1 when x = (0, 1, 0).
+name: ur5-static-torque
+description: the paper's static scene on MuJoCo physics at torque level (tau = M q̈* + h), whole-arm clearance, effort limits as QP rows
+seed: 0
+robot: {name: ur5, acceleration_limit: 10.0, joint_damping: 0.5}
+control: {level: torque, dt: 0.002, duration: 8.0}
+plant: {type: mujoco, timestep: 0.0005, q_noise_std: 0.0, v_noise_std: 0.0}
+start:
+  q: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0]
+  v: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+world:
+  targets:
+    goal: {motion: {type: static, position: [0.6, -0.5, 0.11]}}
+  obstacles:
+    ball: {radius: 0.05, motion: {type: static, position: [0.575, -0.2, 0.425]}}
+sensor: {rate: null, noise_std: 0.0, latency: 0.0}
+tasks:
+  - {type: frame_position, name: position, frame: tool0, target: goal, kp: 25.0, kd: 10.0}
+  - {type: axis_alignment, name: orientation, frame: tool0, axis: x, direction: [0.0, 1.0, 0.0], kp: 25.0, kd: 10.0}
+  - {type: posture, name: posture, q: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0], mask: [true, true, true, false, false, false], kp: 25.0, kd: 10.0}
+  - {type: damping, name: damping, kd: 10.0}
+objectives:
+  - {type: target_distance, frame: tool0, target: goal, form: half_squared, weight: 1.0}
+  - {type: axis_alignment, frame: tool0, axis: x, direction: [0.0, -1.0, 0.0], weight: 0.39}
+constraints:
+  - {type: clearance, frame: tool0, obstacle: ball, safety_distance: 0.1, gain: 4.0}
+  - {type: segment_clearance, frame_a: elbow_joint, frame_b: wrist_1_joint, obstacle: ball, radius: 0.05, safety_distance: 0.1, gain: 4.0}
+  - {type: segment_clearance, frame_a: wrist_1_joint, frame_b: wrist_2_joint, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
+  - {type: segment_clearance, frame_a: wrist_2_joint, frame_b: tool0, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
+limits: {position: true, velocity: true, acceleration: true, viability: true}
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}

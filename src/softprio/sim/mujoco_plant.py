@@ -1,0 +1,309 @@
+"""MuJoCo plant: the robot's own URDF simulated under joint torques.
+
+The model is built from the same URDF that Pinocchio loaded (collision meshes only; MuJoCo
+takes their convex hulls), with
+
+- one torque motor per joint, ``ctrlrange`` = ± the URDF effort limit (MuJoCo clamps, the
+  plant counts it),
+- gravity (0, 0, −9.81) m/s², the robot's viscous joint damping, no armature,
+- robot-robot contacts off (the URDF's meshes overlap at the joints) and robot-obstacle
+  contacts on, so that a collision is a physical event that the plant counts,
+- one mocap body per obstacle (a sphere of the obstacle's physical radius), moved by the
+  world model at every simulation step,
+- a site at every frame a clearance constraint protects, so that clearance is measured from
+  MuJoCo's own kinematics, independently of Pinocchio.
+
+Frames: MuJoCo's world frame is the robot's world frame. Units: m, rad, s, N·m.
+The integrator is MuJoCo's default (semi-implicit Euler, implicit in the joint damping).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from softprio.errors import SoftprioError
+from softprio.objectives import Clearance, Constraint, SegmentClearance
+from softprio.objectives.segment_clearance import closest_on_segment
+from softprio.robot import Robot
+from softprio.sim.world import World
+
+#: Robot geoms collide with obstacles (contype 1 & conaffinity 1) but not with each other.
+_ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 1, 0
+_OBSTACLE_CONTYPE, _OBSTACLE_CONAFFINITY = 0, 1
+#: Frames of MuJoCo and Pinocchio must agree this well at the start [m].
+FRAME_AGREEMENT = 1e-6
+
+
+def _mujoco():
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise SoftprioError("the MuJoCo plant needs the 'physics' extra: pip install 'softprio[physics]'") from exc
+    return mujoco
+
+
+def _resolve_package_uri(uri: str, urdf: Path) -> str:
+    """A ``package://pkg/rest`` mesh path as an absolute file path, searched upward from the URDF."""
+    pkg, _, rest = uri[len("package://") :].partition("/")
+    for folder in urdf.resolve().parents:
+        for candidate in (folder / rest if folder.name == pkg else None, folder / pkg / rest):
+            if candidate is not None and candidate.is_file():
+                return str(candidate)
+    raise SoftprioError(f"MuJoCo plant: cannot find mesh {uri!r} above {urdf}")
+
+
+def urdf_for_mujoco(urdf_path: str | Path) -> str:
+    """The URDF text with absolute collision mesh paths and MuJoCo's compiler options.
+
+    MuJoCo does not resolve ``package://``; visual meshes (often ``.dae``, which MuJoCo cannot
+    read) are discarded, and fixed links stay separate bodies so every frame has a body.
+    """
+    urdf = Path(urdf_path)
+    if not urdf.is_file():
+        raise SoftprioError(f"MuJoCo plant: URDF file not found: {urdf}")
+    text = urdf.read_text()
+    text = re.sub(
+        r'filename="(package://[^"]+)"',
+        lambda m: f'filename="{_resolve_package_uri(m.group(1), urdf) if "collision" in m.group(1) else m.group(1)}"',
+        text,
+    )
+    options = '<mujoco><compiler strippath="false" discardvisual="true" fusestatic="false"/></mujoco>'
+    text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + options, text, count=1)
+    if n != 1:
+        raise SoftprioError(f"MuJoCo plant: {urdf} has no <robot> element")
+    return text
+
+
+@dataclass(frozen=True)
+class Clearances:
+    """Clearances MuJoCo measures at the current state.
+
+    Attributes:
+        margin: per controller constraint, b − g [m] from MuJoCo's kinematics (NaN for
+            constraints that are not clearances).
+        mesh: per obstacle, the smallest distance [m] between any robot collision mesh and
+            the obstacle's physical sphere (MuJoCo's ``mj_geomDistance``, capped at 1 m; NaN
+            for an obstacle of radius 0).
+    """
+
+    margin: np.ndarray
+    mesh: np.ndarray
+
+
+class MujocoPlant:
+    """The robot in MuJoCo, commanded by joint torques [N·m] held over each control period.
+
+    Args:
+        robot: the Pinocchio robot; its URDF, joint damping and effort limits build the model.
+        q0, v0: start state [rad], [rad/s] in Pinocchio's joint order.
+        control_dt: control period [s]; an integer multiple of ``timestep``.
+        world: moves the obstacles' mocap bodies.
+        constraints: the controller's constraints; clearances are measured for each.
+        timestep: simulation step [s] (≤ 1 ms for a ≥ 1 kHz simulation).
+        q_noise_std, v_noise_std: Gaussian noise of the measured joint state [rad], [rad/s].
+        seed: seed of the measurement noise.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        control_dt: float,
+        world: World,
+        constraints: list[Constraint] | None = None,
+        timestep: float = 0.001,
+        q_noise_std: float = 0.0,
+        v_noise_std: float = 0.0,
+        seed: int = 0,
+    ) -> None:
+        mujoco = self._mj = _mujoco()
+        if robot.urdf_path is None:
+            raise SoftprioError(f"MuJoCo plant: robot {robot.name!r} was not loaded from a URDF")
+        if robot.model.nq != robot.model.njoints - 1:
+            raise SoftprioError("MuJoCo plant: only robots with one-DoF joints are supported")
+        if not 0 < timestep <= control_dt:
+            raise ValueError(f"timestep must be in (0, control_dt = {control_dt}] s, got {timestep}")
+        n_sub = round(control_dt / timestep)
+        if abs(n_sub * timestep - control_dt) > 1e-9 * control_dt:
+            raise ValueError(f"control_dt {control_dt} s is not a multiple of the timestep {timestep} s")
+        self.robot, self.world, self.dt, self.timestep, self.substeps = robot, world, control_dt, timestep, n_sub
+        self.constraints = list(constraints or [])
+        spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot.urdf_path))
+        spec.option.timestep = timestep
+        spec.option.gravity = [0.0, 0.0, -9.81]
+        mj_joints = {j.name: j for j in spec.joints}
+        missing = [n for n in robot.joint_names if n not in mj_joints]
+        extra = [n for n in mj_joints if n not in robot.joint_names]
+        if missing or extra:
+            raise SoftprioError(
+                f"MuJoCo plant: joints differ from the Pinocchio model (missing {missing}, extra {extra}); "
+                "locked joints are not supported on MuJoCo"
+            )
+        tau_max = robot.limits.tau_max
+        for j, name in enumerate(robot.joint_names):
+            act = spec.add_actuator()
+            act.name, act.target = name, name
+            act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+            act.gainprm[0] = 1.0
+            if np.isfinite(tau_max[j]) and tau_max[j] > 0:
+                act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                act.ctrlrange = [-tau_max[j], tau_max[j]]
+        for geom in spec.geoms:
+            geom.contype, geom.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
+        self.obstacle_names = list(world.obstacles)
+        for name, obstacle in world.obstacles.items():
+            body = spec.worldbody.add_body(name=f"obstacle/{name}", mocap=True)
+            if obstacle.radius > 0:
+                body.add_geom(
+                    name=f"obstacle/{name}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[obstacle.radius, 0, 0],
+                    contype=_OBSTACLE_CONTYPE, conaffinity=_OBSTACLE_CONAFFINITY, rgba=[0.9, 0.2, 0.2, 0.6],
+                )  # fmt: skip
+        self._sites: dict[str, str] = {}
+        for frame in self._protected_frames():
+            self._add_site(spec, frame)
+        self.spec = spec
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        jids = [m.joint(n).id for n in robot.joint_names]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
+        self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
+        self._act = np.array([m.actuator(n).id for n in robot.joint_names])
+        m.dof_damping[self._vadr] = robot.joint_damping
+        self._mocap = [m.body_mocapid[m.body(f"obstacle/{n}").id] for n in self.obstacle_names]
+        self._obstacle_geoms = [
+            m.geom(f"obstacle/{n}").id if world.obstacles[n].radius > 0 else -1 for n in self.obstacle_names
+        ]
+        self._robot_geoms = [g for g in range(m.ngeom) if g not in self._obstacle_geoms]
+        self._site_ids = {frame: m.site(site).id for frame, site in self._sites.items()}
+        self._rng = np.random.default_rng(seed)
+        self.q_noise_std, self.v_noise_std = float(q_noise_std), float(v_noise_std)
+        self.time = 0.0
+        #: Robot-obstacle contacts in the last control period (the most at any simulation step).
+        self.period_contacts = 0
+        #: Joint torques MuJoCo applied in the last period [N·m] (clamped to the effort limits).
+        self.applied_torque = np.zeros(robot.nv)
+        self.set_state(np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))
+        self._check_frames()
+
+    # ------------------------------------------------------------------ construction helpers
+    def _protected_frames(self) -> list[str]:
+        frames: list[str] = []
+        for c in self.constraints:
+            fn = c.function
+            names = [fn.frame_a, fn.frame_b] if isinstance(fn, SegmentClearance) else [fn.frame]
+            if isinstance(fn, (Clearance, SegmentClearance)):
+                frames += [n for n in names if n not in frames]
+        return frames
+
+    def _add_site(self, spec, frame: str) -> None:
+        """A site at a Pinocchio frame: its placement relative to its parent joint, which is
+        the frame of the joint's child body in a URDF-built MuJoCo model."""
+        import pinocchio as pin
+
+        model = self.robot.model
+        f = model.frames[self.robot.frame_id(frame)]
+        parent = spec.worldbody if f.parentJoint == 0 else spec.joint(model.names[f.parentJoint]).parent
+        quat = pin.Quaternion(f.placement.rotation)
+        site = parent.add_site(
+            name=f"softprio/{frame}", pos=f.placement.translation.tolist(), quat=[quat.w, quat.x, quat.y, quat.z]
+        )
+        self._sites[frame] = site.name
+
+    def _check_frames(self) -> None:
+        robot = self.robot
+        data = robot.model.createData()
+        import pinocchio as pin
+
+        pin.framesForwardKinematics(robot.model, data, self.q)
+        for frame, sid in self._site_ids.items():
+            err = np.linalg.norm(self.data.site_xpos[sid] - data.oMf[robot.frame_id(frame)].translation)
+            if err > FRAME_AGREEMENT:
+                raise SoftprioError(
+                    f"MuJoCo plant: frame {frame!r} is {err * 1000:.3f} mm away from Pinocchio's; "
+                    "the URDF import placed its body differently"
+                )
+
+    # ------------------------------------------------------------------ state
+    @property
+    def q(self) -> np.ndarray:
+        """True joint positions [rad] (Pinocchio order)."""
+        return self.data.qpos[self._qadr].copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """True joint velocities [rad/s] (Pinocchio order)."""
+        return self.data.qvel[self._vadr].copy()
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Set the joint state and update MuJoCo's kinematics (no time passes)."""
+        if q.shape != (self.robot.nv,) or v.shape != (self.robot.nv,):
+            raise ValueError(f"q and v must have {self.robot.nv} entries, got {q.shape} and {v.shape}")
+        self.data.qpos[self._qadr], self.data.qvel[self._vadr] = q, v
+        self._move_obstacles(self.time)
+        self._mj.mj_forward(self.model, self.data)
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """The joint state the controller sees: the true state plus the configured noise."""
+        q, v = self.q, self.v
+        if self.q_noise_std > 0:
+            q += self._rng.normal(0.0, self.q_noise_std, q.shape)
+        if self.v_noise_std > 0:
+            v += self._rng.normal(0.0, self.v_noise_std, v.shape)
+        return q, v
+
+    def _move_obstacles(self, t: float) -> None:
+        scene = self.world.scene(t)
+        for name, mid in zip(self.obstacle_names, self._mocap, strict=True):
+            self.data.mocap_pos[mid] = scene.obstacles[name][0]
+
+    def _obstacle_contacts(self) -> int:
+        d, obstacles = self.data, self._obstacle_geoms
+        return sum(1 for i in range(d.ncon) if d.contact.geom1[i] in obstacles or d.contact.geom2[i] in obstacles)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, command: np.ndarray) -> None:
+        """Apply joint torques ``command`` [N·m] for one control period."""
+        command = np.asarray(command, dtype=float)
+        if command.shape != (self.robot.nv,) or not np.isfinite(command).all():
+            raise SoftprioError(f"MuJoCo plant: torque command must be {self.robot.nv} finite values, got {command}")
+        mj, m, d = self._mj, self.model, self.data
+        d.ctrl[self._act] = command
+        self.period_contacts = 0
+        for _ in range(self.substeps):
+            self._move_obstacles(self.time)
+            mj.mj_step(m, d)
+            self.time += self.timestep
+            self.period_contacts = max(self.period_contacts, self._obstacle_contacts())
+        self.applied_torque = d.actuator_force[self._act].copy()
+        self._move_obstacles(self.time)
+        mj.mj_kinematics(m, d)
+
+    def clearances(self) -> Clearances:
+        """Clearances at the current state, from MuJoCo's kinematics and distance queries."""
+        mj, m, d = self._mj, self.model, self.data
+        scene = self.world.scene(self.time)
+        margin = np.full(len(self.constraints), np.nan)
+        for j, c in enumerate(self.constraints):
+            fn = c.function
+            if isinstance(fn, SegmentClearance):
+                a, b = d.site_xpos[self._site_ids[fn.frame_a]], d.site_xpos[self._site_ids[fn.frame_b]]
+                p_o = scene.obstacles[fn.obstacle][0]
+                point, _ = closest_on_segment(a, b, p_o)
+                margin[j] = c.margin(-(np.linalg.norm(point - p_o) - fn.radius))
+            elif isinstance(fn, Clearance):
+                p_o = scene.obstacles[fn.obstacle][0]
+                margin[j] = c.margin(-np.linalg.norm(d.site_xpos[self._site_ids[fn.frame]] - p_o))
+        mesh = np.full(len(self.obstacle_names), np.nan)
+        fromto = np.zeros(6)
+        for k, g_obs in enumerate(self._obstacle_geoms):
+            if g_obs >= 0:
+                mesh[k] = min(mj.mj_geomDistance(m, d, g, g_obs, 1.0, fromto) for g in self._robot_geoms)
+        return Clearances(margin, mesh)

@@ -1,0 +1,198 @@
+"""Torque level and the MuJoCo plant, checked against MuJoCo's independent dynamics."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+import mujoco
+
+from softprio.controller import SoftPriorityController
+from softprio.errors import ScenarioError, SoftprioError
+from softprio.objectives import Clearance, Constraint, Objective, SegmentClearance, TargetDistance
+from softprio.robot import Robot
+from softprio.runs.runner import run_episode
+from softprio.scenario import build_episode, load_scenario
+from softprio.sim.mujoco_plant import MujocoPlant
+from softprio.sim.world import Obstacle, StaticMotion, World
+from softprio.tasks import FramePositionTask, JointDampingTask, PostureTask
+from softprio.tuners import make_tuner
+
+Q0 = np.array([-2.8, -2.0, -1.15, 0.0, 0.0, 0.0])
+BALL = [0.575, -0.2, 0.425]
+
+
+def _robot(damping: float = 0.0) -> Robot:
+    robot = Robot.from_name("ur5")
+    robot.set_joint_damping(damping)
+    return robot
+
+
+def _random_states(robot: Robot, rng: np.random.Generator, n: int):
+    lim = robot.limits
+    for _ in range(n):
+        q = rng.uniform(np.maximum(lim.q_min, -3.0), np.minimum(lim.q_max, 3.0))
+        yield q, rng.uniform(-1.5, 1.5, robot.nv), rng.uniform(-5.0, 5.0, robot.nv)
+
+
+def test_inverse_dynamics_reproduces_the_acceleration_in_mujoco(rng):
+    """τ = RNEA(q, q̇, q̈*) + D q̇ applied in MuJoCo gives back q̈*.
+
+    MuJoCo's forward dynamics (its own CRBA/RNE on its own URDF import) must return q̈* to
+    1e-8 rad/s² (relative to |q̈*| + 1). One simulation step at 0.5 ms must give
+    (q̇⁺ − q̇)/h = q̈* to 2 % + 1e-3 rad/s²: the step is implicit in the damping, so it differs
+    from the explicit q̈* by about h D M⁻¹ q̈*.
+    """
+    robot = _robot(damping=0.5)
+    world = World({}, {})
+    plant = MujocoPlant(robot, Q0, np.zeros(6), 0.0005, world, [], timestep=0.0005)
+    worst_fwd, worst_step = 0.0, 0.0
+    for q, v, a in _random_states(robot, rng, 30):
+        robot.update(q, v)
+        tau = robot.inverse_dynamics(a)
+        robot.update_dynamics()
+        np.testing.assert_allclose(robot.mass_matrix @ a + robot.bias, tau, atol=1e-9)
+        if np.any(np.abs(tau) > robot.limits.tau_max):
+            continue  # MuJoCo would clamp: not an inverse-dynamics check
+        plant.set_state(q, v)
+        plant.data.ctrl[plant._act] = tau
+        mujoco.mj_forward(plant.model, plant.data)
+        qacc = plant.data.qacc[plant._vadr]
+        worst_fwd = max(worst_fwd, np.max(np.abs(qacc - a) / (np.abs(a) + 1.0)))
+        plant.step(tau)
+        step_acc = (plant.v - v) / plant.timestep
+        assert np.all(np.abs(step_acc - a) <= 0.02 * np.abs(a) + 1e-3 + 0.02 * np.abs(a).max()), (step_acc, a)
+        worst_step = max(worst_step, np.max(np.abs(step_acc - a)))
+    assert worst_fwd < 1e-8
+    assert worst_step > 0  # the states were really stepped
+
+
+def test_mujoco_sites_follow_pinocchio_frames(rng):
+    robot = _robot()
+    world = World({}, {"ball": Obstacle(StaticMotion(BALL), 0.05)})
+    cons = [
+        Constraint(Clearance("tool0", "ball"), -0.1, 4.0, "inequality", 0.0),
+        Constraint(SegmentClearance("elbow_joint", "wrist_1_joint", "ball", 0.05), -0.1, 4.0, "inequality", 0.0),
+    ]
+    plant = MujocoPlant(robot, Q0, np.zeros(6), 0.002, world, cons, timestep=0.001)
+    scene = world.scene(0.0)
+    for c in cons:
+        c.function.bind(robot, scene)
+    for q, v, _ in _random_states(robot, rng, 10):
+        plant.set_state(q, v)
+        robot.update(q, v)
+        expected = [c.margin(c.function.evaluate(robot, scene).value) for c in cons]
+        np.testing.assert_allclose(plant.clearances().margin, expected, atol=1e-12)
+
+
+def test_contact_with_the_obstacle_is_counted():
+    """An obstacle placed on the forearm under zero torque: MuJoCo reports contact."""
+    robot = _robot()
+    robot.update(Q0, np.zeros(6))
+    k = robot.track("wrist_1_joint")
+    robot.update(Q0, np.zeros(6))
+    world = World({}, {"ball": Obstacle(StaticMotion(robot.position[k] + [0.0, 0.0, 0.06]), 0.05)})
+    plant = MujocoPlant(robot, Q0, np.zeros(6), 0.01, world, [], timestep=0.001)
+    assert plant.clearances().mesh[0] < 0
+    plant.step(np.zeros(6))
+    assert plant.period_contacts > 0
+
+
+def test_torque_rows_bound_the_commanded_torque():
+    """With effort limits cut to (5, 40, 20, 2, 2, 2) N·m (gravity alone needs 34 and 16 N·m at
+    the shoulder and elbow) and a stiff reaching objective, the torque rows bind on most ticks
+    and keep every |τ| within its limit, where the same tick with all weights at 1 would not."""
+    robot = _robot()
+    tau_max = np.array([5.0, 40.0, 20.0, 2.0, 2.0, 2.0])
+    robot.limits = dataclasses.replace(robot.limits, tau_max=tau_max)
+    world = World({"goal": StaticMotion([0.6, -0.5, 0.11])}, {})
+    tasks = [
+        FramePositionTask("position", "tool0", "goal", kp=400.0, kd=40.0),
+        PostureTask("posture", Q0, kp=25.0, kd=10.0),
+        JointDampingTask("damping", 10.0),
+    ]
+    objectives = [Objective(TargetDistance("tool0", "goal"), 1.0)]
+    ctrl = SoftPriorityController(robot, tasks, objectives, [], make_tuner("fixed"), 0.002, "torque")
+    out = ctrl.tick(Q0, np.zeros(6), world.scene(0.0))
+    assert np.any(np.abs(out.command) > tau_max)
+    # The command is the inverse dynamics of the commanded acceleration.
+    robot.update(Q0, np.zeros(6))
+    np.testing.assert_allclose(out.command, robot.inverse_dynamics(out.acceleration), atol=1e-10)
+
+    ctrl = SoftPriorityController(robot, tasks, objectives, [], make_tuner("qp"), 0.002, "torque")
+    plant = MujocoPlant(robot, Q0, np.zeros(6), 0.002, world, [], timestep=0.001)
+    active = []
+    for _ in range(300):
+        out = ctrl.tick(plant.q, plant.v, world.scene(plant.time))
+        assert out.result.status == "optimal"
+        assert np.all(np.abs(out.command) <= tau_max + 1e-6)
+        active.append(np.any(np.abs(out.command) > tau_max - 1e-6))
+        plant.step(out.command)
+        np.testing.assert_allclose(plant.applied_torque, out.command)  # MuJoCo did not need to clamp
+    assert np.mean(active) > 0.5  # the limit is active, not idle
+
+
+def test_ur5_static_torque_meets_the_acceptance():
+    """The paper's static scene on MuJoCo at torque level: every protected link keeps its
+    clearance as MuJoCo measures it (≥ −1 mm), no robot-obstacle contact, |τ| within the
+    effort limits at every tick, and the tool converges to 5 mm."""
+    result = run_episode(load_scenario("ur5-static-torque"))
+    s, a = result.summary, result.arrays
+    assert s["physics"]["min_margin_m"] >= -1e-3
+    assert set(s["physics"]["constraints"]) == {c["name"] for c in result.meta["constraints"]}
+    assert s["physics"]["contact_ticks"] == 0 and s["physics"]["saturated_ticks"] == 0
+    assert s["physics"]["min_mesh_clearance_m"]["ball"] > 0
+    tau_max = np.array([150, 150, 150, 28, 28, 28.0])
+    assert np.all(np.abs(a["command"]) <= tau_max + 1e-9)
+    assert s["torque"]["ticks_over_limit"] == 0
+    assert s["objectives"]["distance_tool0_goal"]["final_error"] <= 5e-3
+    assert s["time_to_converge_s"] is not None
+    # MuJoCo's clearance and the controller's agree (same geometry, independent kinematics).
+    np.testing.assert_allclose(a["mujoco_margin"], a["margin_true"], atol=1e-9)
+
+
+def test_fixed_weights_hit_the_obstacle_on_mujoco():
+    sc = load_scenario("ur5-static-torque", ["tuner.method=fixed", "control.duration=3.0"])
+    s = run_episode(sc).summary
+    assert s["physics"]["min_margin_m"] < -0.05
+    assert s["physics"]["contact_ticks"] > 0
+
+
+def test_measurement_noise_reaches_the_controller_not_the_record():
+    sc = load_scenario("ur5-static-torque", ["plant.q_noise_std=0.001", "control.duration=0.1"])
+    ep = build_episode(sc)
+    q_seen, _ = ep.plant.measure()
+    assert 0 < np.abs(q_seen - ep.plant.q).max() < 0.01
+    result = run_episode(sc)
+    np.testing.assert_allclose(result.arrays["q"][0], Q0, atol=1e-12)  # the true state is recorded
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        (["plant.type=kinematic"], "torque needs plant.type mujoco"),
+        (["control.level=acceleration"], "mujoco needs control.level torque"),
+        (["plant.timestep=0.0007"], "plant.timestep"),
+        (["robot.joint_damping=[0.1, 0.2]"], "robot.joint_damping"),
+    ],
+)
+def test_bad_physics_settings_are_named(overrides, field):
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        build_episode(load_scenario("ur5-static-torque", overrides))
+
+
+def test_torque_level_refuses_a_model_without_effort_limits():
+    robot = _robot()
+    robot.limits = dataclasses.replace(robot.limits, tau_max=np.zeros(6))
+    with pytest.raises(ValueError, match="effort limits"):
+        SoftPriorityController(robot, [JointDampingTask("d", 1.0)], [], [], make_tuner("fixed"), 0.01, "torque")
+
+
+def test_mujoco_plant_refuses_a_non_finite_torque():
+    robot = _robot()
+    plant = MujocoPlant(robot, Q0, np.zeros(6), 0.002, World({}, {}), [], timestep=0.001)
+    with pytest.raises(SoftprioError, match="finite"):
+        plant.step(np.array([0, np.nan, 0, 0, 0, 0.0]))
