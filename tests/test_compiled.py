@@ -14,6 +14,11 @@ from softprio.scenario import build_episode, load_scenario
 REPULSION = (
     "tasks.2={type: repulsion, name: repel, frame: wrist_1_joint, obstacle: ball, distance: 0.3, kp: 25, kd: 10}"
 )
+GAZE = [
+    "tasks.1={type: gaze, name: look, frame: upper_arm_link, axis: x, target: goal}",
+    "objectives.1={type: gaze_alignment, frame: upper_arm_link, axis: x, target: goal, weight: 0.3}",
+    "world.targets.goal.motion={type: linear, position: [0.6, -0.5, 0.11], velocity: [0.0, 0.03, 0.01]}",
+]
 CASES = {
     "paper-static": ("paper-static", []),
     "fixed": ("paper-static", ["tuner.method=fixed"]),
@@ -33,6 +38,11 @@ CASES = {
     "repulsion+fixed-Q": ("paper-static", [REPULSION, "tuner.q_rule=fixed", "tuner.smoothing=0.05"]),
     "dynamic-obstacle": ("paper-dynamic-obstacle-improved", []),
     "whole-arm": ("paper-static-whole-arm", []),
+    "gaze": ("paper-static", GAZE),
+    "gaze-velocity": ("paper-static", [*GAZE, "control.level=velocity"]),
+    "panda-static": ("panda-static", []),
+    "torque-mujoco": ("ur5-static-torque", []),
+    "talos-moving": ("talos-moving-obstacle", []),
     "infeasible": (
         "paper-static",
         ["world.obstacles.ball.motion={type: linear, position: [0.575, -0.2, 0.425], velocity: [0.0, 3.0, 0.0]}"],
@@ -65,8 +75,14 @@ def lockstep(name: str, overrides: list[str], seconds: float = 3.0) -> tuple[flo
 @pytest.mark.parametrize("case", list(CASES))
 def test_compiled_matches_reference(case: str) -> None:
     d_alpha, d_cmd, statuses = lockstep(*CASES[case])
+    if case == "talos-moving":
+        # 20 DoF and 10 tasks: the adaptive Q (Q_ii = 0.5|c_i| + 1e-10) is nearly flat, so
+        # DAQP fixes α only to ~1e-9 in some directions, and Talos' columns reach tens of
+        # rad/s² per unit weight; the command then agrees to ~2e-8 rad/s².
+        assert d_cmd < 1e-7 and d_alpha < 1e-8
+        return
     assert d_cmd < 1e-9
-    if case in ("velocity", "infeasible", "dynamic-obstacle"):
+    if case in ("velocity", "infeasible", "dynamic-obstacle", "gaze-velocity", "talos-moving"):
         # Relaxed ticks: the slack QP's α is determined only up to ~1e-7 in directions
         # that do not change the command (Q_ii = 0.5|c_i| + 1e-10 is nearly flat there).
         assert "relaxed" in statuses

@@ -7,12 +7,20 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from softprio.objectives import AxisAlignment, Clearance, GlobalFunction, SegmentClearance, TargetDistance
+from softprio.objectives import (
+    AxisAlignment,
+    Clearance,
+    GazeAlignment,
+    GlobalFunction,
+    SegmentClearance,
+    TargetDistance,
+)
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks import (
     AxisAlignmentTask,
     FramePositionTask,
+    GazeTask,
     OrientationTask,
     PostureTask,
     RepulsionTask,
@@ -44,11 +52,12 @@ def make_tasks(robot: Robot) -> list[Task]:
         OrientationTask("orient", "tool0", target_rot, 1.0, 1.0),
         PostureTask("posture", np.array([0.1, -1.0, 1.0, 0.0, 0.5, 0.0]), 1.0, 1.0, mask=[1, 1, 0, 1, 0, 1]),
         RepulsionTask("repel", "wrist_1_joint", "ball", distance=10.0, kp=1.0, kd=1.0),
+        GazeTask("gaze", "tool0", "z", "goal", 1.0, 1.0),
     ]
 
 
 def task_ids() -> list[str]:
-    return ["pos", "pos_joint", "axis", "axis_z", "orient", "posture", "repel"]
+    return ["pos", "pos_joint", "axis", "axis_z", "orient", "posture", "repel", "gaze"]
 
 
 def _terms(task: Task, robot: Robot, q: np.ndarray, v: np.ndarray, s: float) -> TaskTerms:
@@ -57,7 +66,7 @@ def _terms(task: Task, robot: Robot, q: np.ndarray, v: np.ndarray, s: float) -> 
     return TaskTerms(*(np.array(x) for x in task.terms(robot, scene_at(s))))
 
 
-@pytest.mark.parametrize("index", range(7), ids=task_ids())
+@pytest.mark.parametrize("index", range(8), ids=task_ids())
 def test_task_jacobian(ur5: Robot, rng: np.random.Generator, index: int) -> None:
     task = make_tasks(ur5)[index]
     task.bind(ur5, scene_at(0.0))
@@ -68,7 +77,9 @@ def test_task_jacobian(ur5: Robot, rng: np.random.Generator, index: int) -> None
         np.testing.assert_allclose(jac @ dq, fd, atol=1e-6)
 
 
-@pytest.mark.parametrize("index", [0, 1, 2, 3, 5, 6], ids=["pos", "pos_joint", "axis", "axis_z", "posture", "repel"])
+@pytest.mark.parametrize(
+    "index", [0, 1, 2, 3, 5, 6, 7], ids=["pos", "pos_joint", "axis", "axis_z", "posture", "repel", "gaze"]
+)
 def test_task_drift_and_time_derivative(ur5: Robot, rng: np.random.Generator, index: int) -> None:
     """d/dt ė along q(s) = q + v s with q̈ = 0 equals the drift; ∂e/∂t by time differences."""
     task = make_tasks(ur5)[index]
@@ -107,6 +118,7 @@ FUNCTIONS: list[tuple[str, GlobalFunction]] = [
     ("clearance_joint4", Clearance("wrist_1_joint", "ball")),
     ("segment_forearm", SegmentClearance("elbow_joint", "wrist_1_joint", "ball", radius=0.05)),
     ("segment_wrist", SegmentClearance("wrist_2_joint", "tool0", "ball")),
+    ("gaze", GazeAlignment("tool0", "z", "goal")),
 ]
 
 

@@ -15,6 +15,7 @@ from softprio.sim import KinematicPlant
 from softprio.tasks import (
     AxisAlignmentTask,
     FramePositionTask,
+    GazeTask,
     JointDampingTask,
     OrientationTask,
     PostureTask,
@@ -105,6 +106,26 @@ def test_axis_alignment_converges(ur5: Robot) -> None:
     # follows the k_p/k_d response only approximately (within 4 % of θ₀ here).
     assert np.abs(theta - ref).max() < 0.04 * 0.8
     assert theta[-1] < 1e-4
+
+
+def test_gaze_tracks_a_moving_target(ur5: Robot) -> None:
+    """The tool's z axis turns to a point 0.6 m away and keeps looking at it while the
+    point moves at 5 cm/s (the law's ∂e/∂t feed-forward), to 1e-3 of the chord."""
+    tool = ur5.frame_placement(Q0, "tool0")
+    side = tool.rotation[:, 0]
+    start = tool.translation + 0.6 * (0.8 * tool.rotation[:, 2] + 0.6 * side)
+    velocity = np.array([0.0, 0.05, 0.0])
+    task = GazeTask("gaze", "tool0", "z", "goal", 25.0, 10.0, damping=1e-4)
+    ctrl = SoftPriorityController(ur5, [task], [], [], FixedWeights(), DT, "acceleration", NO_LIMITS)
+    plant = KinematicPlant(Q0, np.zeros(6), DT, "acceleration")
+    errors = []
+    for k in range(3001):
+        scene = Scene({"goal": (start + velocity * k * DT, velocity)}, {})
+        out = ctrl.tick(plant.q.copy(), plant.v.copy(), scene)
+        errors.append(np.linalg.norm(task.terms(ur5, scene).error))
+        plant.step(out.command)
+    assert errors[0] > 0.5  # starts ~37° off
+    assert max(errors[-1000:]) < 1e-3
 
 
 def test_orientation_second_order(ur5: Robot) -> None:

@@ -7,7 +7,9 @@ buffers, and DAQP is called natively. Infeasible ticks go through the reference 
 relaxation, so statuses, slack and α match the reference path.
 
 Supported: the built-in tasks except ``orientation``, the built-in objectives and
-constraints, the QP tuner with the ``daqp`` solver, and fixed weights.
+constraints, all three control levels (at torque level the effort rows and the inverse
+dynamics are Pinocchio calls after the kernel), the QP tuner with the ``daqp`` solver, and
+fixed weights.
 :func:`compile_controller` says exactly why when something is not supported.
 """
 
@@ -23,10 +25,10 @@ from softprio.controller import ACC_SLACK_WEIGHT, SoftPriorityController, TickOu
 from softprio.errors import MeasurementError, NotCompilableError
 from softprio.fast import kernel
 from softprio.limits import joint_limit_rows
-from softprio.objectives import AxisAlignment, Clearance, SegmentClearance, TargetDistance
+from softprio.objectives import AxisAlignment, Clearance, GazeAlignment, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
 from softprio.scene import Scene
-from softprio.tasks import AxisAlignmentTask, FramePositionTask, JointDampingTask, PostureTask, RepulsionTask
+from softprio.tasks import AxisAlignmentTask, FramePositionTask, GazeTask, JointDampingTask, PostureTask, RepulsionTask
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
@@ -36,6 +38,8 @@ def _encode_function(fn: GlobalFunction, targets: list[str], obstacles: list[str
         return (kernel.FUN_DISTANCE, slot[fn.frame], targets.index(fn.target), 0), form, (0.0, 0.0, 0.0)
     if isinstance(fn, AxisAlignment):
         return (kernel.FUN_ALIGNMENT, slot[fn.frame], 0, fn.axis), 0.0, tuple(fn.direction)
+    if isinstance(fn, GazeAlignment):
+        return (kernel.FUN_GAZE, slot[fn.frame], targets.index(fn.target), fn.axis), 0.0, (0.0, 0.0, 0.0)
     if isinstance(fn, SegmentClearance):
         ints = (kernel.FUN_SEGMENT, slot[fn.frame_a], obstacles.index(fn.obstacle), slot[fn.frame_b])
         return ints, 0.0, (fn.radius, 0.0, 0.0)
@@ -58,12 +62,11 @@ class CompiledController:
                 raise NotCompilableError(f"QP solver {tuner.solver!r}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
-        if ctrl.level == "torque":
-            raise NotCompilableError("torque level has no compiled implementation yet")
         ctrl.bind(scene)
         robot = ctrl.robot
         self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt
-        self.level = 0 if ctrl.level == "acceleration" else 1
+        self.level = 1 if ctrl.motion_level == "velocity" else 0
+        self.torque = ctrl.level == "torque"
         self.targets, self.obstacles = list(scene.targets), list(scene.obstacles)
         slot = robot._tracked
         nv, nt = robot.nv, len(ctrl.tasks)
@@ -86,6 +89,8 @@ class CompiledController:
                 self.task_f[i, 3] = task.distance
             elif isinstance(task, JointDampingTask):
                 self.task_i[i, 0] = kernel.TASK_DAMPING
+            elif isinstance(task, GazeTask):
+                self.task_i[i] = kernel.TASK_GAZE, slot[task.frame], self.targets.index(task.target), task.axis
             else:
                 raise NotCompilableError(f"task {task.name!r} ({type(task).__name__}) has no compiled implementation")
         no, nc = len(ctrl.objectives), len(ctrl.constraints)
@@ -100,8 +105,12 @@ class CompiledController:
         lim = ctrl.limits
         self.lim_flags = np.array([lim.position, lim.velocity, lim.acceleration, lim.viability], dtype=np.int64)
         _, _, _, lim_names = joint_limit_rows(
-            np.zeros((nv, nt)), np.zeros(nv), np.zeros(nv), robot.limits, ctrl.dt, ctrl.level, lim
+            np.zeros((nv, nt)), np.zeros(nv), np.zeros(nv), robot.limits, ctrl.dt, ctrl.motion_level, lim
         )
+        #: First row of the effort-limit block (torque level), after the kernel's rows.
+        self._tau_row = nc + len(lim_names)
+        if self.torque:
+            lim_names = lim_names + [f"tau[{j}]" for j in range(nv)]
         self.row_names = [c.function.name for c in ctrl.constraints] + lim_names
         m = len(self.row_names)
         self.slack_weights = np.concatenate(
@@ -145,6 +154,7 @@ class CompiledController:
         self._jw, self._djw = data.J, data.dJ
         lim = robot.limits
         self._lim = (lim.q_min, lim.q_max, lim.v_max, lim.a_max)
+        self._tau_max = lim.tau_max.copy()
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
         m, d = self._model, self._data
@@ -194,13 +204,31 @@ class CompiledController:
         else:
             self._fresh, self._valid = self._valid, self._fresh
         self._have_scene = True
+        if self.torque:
+            self._torque_rows(q, v)
         result, command = self._solve()
         self.alpha = result.alpha
+        acceleration = command
+        if self.torque:
+            tau = pin.rnea(self._model, self._data, q, v, acceleration)
+            command = tau + self._model.damping * v
         obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
         return TickOutput(
             command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
-            time.perf_counter() - start,
+            time.perf_counter() - start, acceleration,
         )  # fmt: skip
+
+    def _torque_rows(self, q: np.ndarray, v: np.ndarray) -> None:
+        """−τ_max − h ≤ M U α ≤ τ_max − h, as the reference's torque_rows (runs after the
+        kernel, which has consumed this tick's Jacobians)."""
+        m, d = self._model, self._data
+        mass = pin.crba(m, d, q)
+        bias = pin.nonLinearEffects(m, d, q, v) + m.damping * v
+        r, n = self._tau_row, self.U.shape[1]
+        tau = self._tau_max
+        self.A[r:] = mass @ self.U
+        self.bl[n + r :] = -tau - bias
+        self.bu[n + r :] = tau - bias
 
     def _solve(self) -> tuple[TuningResult, np.ndarray]:
         """The tuner's result and the command U α."""

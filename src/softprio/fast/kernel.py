@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING = 0, 1, 2, 3, 4
-FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT = 0, 1, 2, 3
+TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE = 0, 1, 2, 3, 4, 5
+FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT, FUN_GAZE = 0, 1, 2, 3, 4
 BIG = 1e30
 
 
@@ -124,6 +124,45 @@ def all_finite(a, b, c, d):
 
 
 @njit(cache=True)
+def _gaze_rows(level, kd, kp, ax, p, jac, vel, drift, tgt, v, jm, rhs):
+    """J (into jm) and the law's right-hand side (into rhs) of :class:`GazeTask`."""
+    nv = v.size
+    r = tgt[:3] - p
+    rho = max(np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-6)
+    u = r / rho
+    pr = np.zeros((3, 3))
+    for a in range(3):
+        for b in range(3):
+            pr[a, b] = ((1.0 if a == b else 0.0) - u[a] * u[b]) / rho
+    tmp = np.zeros(3)
+    for c in range(nv):
+        _cross(ax, jac[3:, c], tmp)
+        for a in range(3):
+            jm[a, c] = -tmp[a] + pr[a, 0] * jac[0, c] + pr[a, 1] * jac[1, c] + pr[a, 2] * jac[2, c]
+    r_dot = tgt[3:] - vel[:3]
+    u_dot = pr @ r_dot
+    rho_dot = u[0] * r_dot[0] + u[1] * r_dot[1] + u[2] * r_dot[2]
+    udr = u_dot[0] * r_dot[0] + u_dot[1] * r_dot[1] + u_dot[2] * r_dot[2]
+    w = vel[3:]
+    wa, wwa, a_dw = np.zeros(3), np.zeros(3), np.zeros(3)
+    _cross(w, ax, wa)
+    _cross(w, wa, wwa)
+    _cross(ax, drift[3:], a_dw)
+    los_drift = pr @ drift[:3]
+    de_dt = -(pr @ tgt[3:])
+    for a in range(3):
+        e = ax[a] - u[a]
+        if level == 0:
+            jv = 0.0
+            for c in range(nv):
+                jv += jm[a, c] * v[c]
+            d = -a_dw[a] + wwa[a] + los_drift[a] + (2.0 * rho_dot * u_dot[a] + udr * u[a]) / rho
+            rhs[a] = d + kd * (jv + de_dt[a]) + kp * e
+        else:
+            rhs[a] = kp * e + de_dt[a]
+
+
+@njit(cache=True)
 def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task_f, post_ref, post_mask, U):
     nv, nt = U.shape
     jm = np.zeros((3, nv))
@@ -179,6 +218,8 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
                     rhs[a] = (-tmp[a] + tmp2[a]) + kd * jv + kp * e
                 else:
                     rhs[a] = kp * e
+        elif kind == TASK_GAZE:
+            _gaze_rows(level, kd, kp, rot[k, :, axis], pos[k], jac[k], vel[k], drift[k], tgt[obj], v, jm, rhs)
         else:  # TASK_REPULSION
             m = 1
             d2 = 0.0
@@ -238,6 +279,22 @@ def _evaluate(kind, k, obj, axis, form, nd, pos, rot, jac, tgt, obs, grad):
             grad[c] = -((1.0 - s) * ja + s * jb)
         rate = nx * obs[obj, 3] + ny * obs[obj, 4] + nz * obs[obj, 5]
         return -(d - nd[0]), rate, d - nd[0]
+    if kind == FUN_GAZE:  # g = −aᵀu (GazeAlignment)
+        ax = rot[k, :, axis]
+        r = tgt[obj, :3] - pos[k]
+        rho = max(np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-6)
+        u = r / rho
+        au = ax[0] * u[0] + ax[1] * u[1] + ax[2] * u[2]
+        perp = (ax - au * u) / rho
+        cx = ax[1] * u[2] - ax[2] * u[1]
+        cy = ax[2] * u[0] - ax[0] * u[2]
+        cz = ax[0] * u[1] - ax[1] * u[0]
+        for c in range(nv):
+            grad[c] = -(cx * jac[k, 3, c] + cy * jac[k, 4, c] + cz * jac[k, 5, c]) + (
+                perp[0] * jac[k, 0, c] + perp[1] * jac[k, 1, c] + perp[2] * jac[k, 2, c]
+            )
+        rate = -(perp[0] * tgt[obj, 3] + perp[1] * tgt[obj, 4] + perp[2] * tgt[obj, 5])
+        return -au, rate, 1.0 - au
     if kind == FUN_ALIGNMENT:
         ax = rot[k, :, axis]
         cx = ax[1] * nd[2] - ax[2] * nd[1]

@@ -3,6 +3,7 @@
 from softprio.objectives.axis_alignment import AxisAlignment
 from softprio.objectives.base import Constraint, Evaluation, GlobalFunction, Objective
 from softprio.objectives.clearance import Clearance
+from softprio.objectives.gaze_alignment import GazeAlignment
 from softprio.objectives.segment_clearance import SegmentClearance
 from softprio.objectives.target_distance import TargetDistance
 
@@ -11,6 +12,7 @@ __all__ = [
     "Clearance",
     "Constraint",
     "Evaluation",
+    "GazeAlignment",
     "GlobalFunction",
     "Objective",
     "SegmentClearance",

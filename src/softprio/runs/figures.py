@@ -59,7 +59,7 @@ def plot_objectives(
     fig, ax = plt.subplots(figsize=(7, 3.6))
     t = arrays["t"]
     for j, o in enumerate(meta["objectives"]):
-        label = f"{o['name']} (g+1)" if o["type"] == "axis_alignment" else f"{o['name']} [m]"
+        label = f"{o['name']} (g+1)" if o["type"] in ("axis_alignment", "gaze_alignment") else f"{o['name']} [m]"
         ax.plot(t, arrays["objective_error"][:, j], label=label, lw=1.2)
     for j, c in enumerate(meta["constraints"]):
         if c["type"] in CLEARANCE_KINDS:

@@ -11,7 +11,15 @@ import pinocchio as pin
 from softprio.controller import SoftPriorityController
 from softprio.errors import ScenarioError
 from softprio.limits import LimitSettings
-from softprio.objectives import AxisAlignment, Clearance, Constraint, Objective, SegmentClearance, TargetDistance
+from softprio.objectives import (
+    AxisAlignment,
+    Clearance,
+    Constraint,
+    GazeAlignment,
+    Objective,
+    SegmentClearance,
+    TargetDistance,
+)
 from softprio.robot import Robot
 from softprio.scenario import schema as s
 from softprio.sim import (
@@ -28,6 +36,7 @@ from softprio.sim import (
 from softprio.tasks import (
     AxisAlignmentTask,
     FramePositionTask,
+    GazeTask,
     JointDampingTask,
     OrientationTask,
     PostureTask,
@@ -107,15 +116,19 @@ def build_task(spec: s.TaskSpec) -> Task:
     if isinstance(spec, s.OrientationSpec):
         rot = pin.rpy.rpyToMatrix(*spec.rpy)
         return OrientationTask(spec.name, spec.frame, rot, damping=spec.damping, **common)
+    if isinstance(spec, s.GazeSpec):
+        return GazeTask(spec.name, spec.frame, spec.axis, spec.target, damping=spec.damping, **common)
     if isinstance(spec, s.PostureSpec):
         return PostureTask(spec.name, np.asarray(spec.q), mask=spec.mask, **common)
     return RepulsionTask(spec.name, spec.frame, spec.obstacle, spec.distance, damping=spec.damping, **common)
 
 
 def build_function(
-    spec: s.TargetDistanceSpec | s.AxisAlignmentSpec | s.ClearanceSpec | s.SegmentClearanceSpec,
-) -> TargetDistance | AxisAlignment | Clearance | SegmentClearance:
+    spec: s.TargetDistanceSpec | s.AxisAlignmentSpec | s.ClearanceSpec | s.SegmentClearanceSpec | s.GazeAlignmentSpec,
+) -> TargetDistance | AxisAlignment | Clearance | SegmentClearance | GazeAlignment:
     """A global function g from its spec."""
+    if isinstance(spec, s.GazeAlignmentSpec):
+        return GazeAlignment(spec.frame, spec.axis, spec.target)
     if isinstance(spec, s.SegmentClearanceSpec):
         return SegmentClearance(spec.frame_a, spec.frame_b, spec.obstacle, spec.radius)
     if isinstance(spec, s.TargetDistanceSpec):

@@ -154,6 +154,13 @@ class OrientationSpec(TaskBase):
     rpy: Vec3 = Field(description="target roll-pitch-yaw in world [rad]")
 
 
+class GazeSpec(TaskBase):
+    type: Literal["gaze"]
+    frame: str = Field(description="the camera frame")
+    axis: Literal["x", "y", "z"] = Field("z", description="its optical axis")
+    target: str = Field(description="the target to look at")
+
+
 class PostureSpec(TaskBase):
     type: Literal["posture"]
     q: list[float]
@@ -178,6 +185,7 @@ TaskSpec = Annotated[
         FramePositionSpec,
         AxisAlignmentTaskSpec,
         OrientationSpec,
+        GazeSpec,
         PostureSpec,
         RepulsionSpec,
         DampingSpec,
@@ -199,6 +207,13 @@ class AxisAlignmentSpec(Strict):
     frame: str
     axis: Literal["x", "y", "z"]
     direction: Vec3
+
+
+class GazeAlignmentSpec(Strict):
+    type: Literal["gaze_alignment"]
+    frame: str = Field(description="the camera frame")
+    axis: Literal["x", "y", "z"] = "z"
+    target: str
 
 
 class ClearanceSpec(Strict):
@@ -223,7 +238,13 @@ class ObjectiveAxisAlignment(AxisAlignmentSpec):
     weight: float = Field(1.0, ge=0, description="ε")
 
 
-ObjectiveSpec = Annotated[Union[ObjectiveTargetDistance, ObjectiveAxisAlignment], Field(discriminator="type")]
+class ObjectiveGazeAlignment(GazeAlignmentSpec):
+    weight: float = Field(1.0, ge=0, description="ε")
+
+
+ObjectiveSpec = Annotated[
+    Union[ObjectiveTargetDistance, ObjectiveAxisAlignment, ObjectiveGazeAlignment], Field(discriminator="type")
+]
 
 
 class ConstraintFields(Strict):
@@ -278,8 +299,18 @@ class ConstraintAxisAlignment(AxisAlignmentSpec, BoundRequired):
     pass
 
 
+class ConstraintGazeAlignment(GazeAlignmentSpec, BoundRequired):
+    """g = −aᵀu ≤ bound; bound = −cos θ keeps the target in a cone of half-angle θ."""
+
+
 ConstraintSpec = Annotated[
-    Union[ConstraintClearance, ConstraintSegmentClearance, ConstraintTargetDistance, ConstraintAxisAlignment],
+    Union[
+        ConstraintClearance,
+        ConstraintSegmentClearance,
+        ConstraintTargetDistance,
+        ConstraintAxisAlignment,
+        ConstraintGazeAlignment,
+    ],
     Field(discriminator="type"),
 ]
 

@@ -4,6 +4,7 @@ from softprio.tasks.axis_alignment import AxisAlignmentTask
 from softprio.tasks.base import Task, TaskTerms
 from softprio.tasks.damping import JointDampingTask
 from softprio.tasks.frame_position import FramePositionTask
+from softprio.tasks.gaze import GazeTask
 from softprio.tasks.orientation import OrientationTask
 from softprio.tasks.posture import PostureTask
 from softprio.tasks.repulsion import RepulsionTask
@@ -11,6 +12,7 @@ from softprio.tasks.repulsion import RepulsionTask
 __all__ = [
     "AxisAlignmentTask",
     "FramePositionTask",
+    "GazeTask",
     "JointDampingTask",
     "OrientationTask",
     "PostureTask",

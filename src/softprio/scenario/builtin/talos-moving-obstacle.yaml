@@ -1,0 +1,44 @@
+# As talos-static, with moving obstacles and a moving left goal. Talos upper body (fixed base: the floating root and both legs locked at the SRDF posture;
+# torso 2 + arms 2x7 + grippers 2 + head 2 = 20 DoF) with 10 tasks: both hands' positions and
+# upright orientations, a gaze at the left goal, torso and whole-body postures, two
+# repulsions and joint damping. Each hand reaches a goal past an obstacle placed under its
+# fixed-weight path (DESIGN.md §3: the conflict is made by construction): with fixed weights
+# alpha = 1 the postures hold the hands low, where the hand capsules enter the 0.1 m safety
+# spheres. Clearance is kept for both hand points, forearm capsules and hand capsules.
+name: talos-moving-obstacle
+description: talos-static with the left obstacle circling and the right one drifting toward the body; the left goal (and the gaze) moves
+seed: 0
+robot: {name: talos, acceleration_limit: 10.0, locked_joints: [root_joint, "leg_*"]}
+control: {level: acceleration, dt: 0.01, duration: 10.0}
+start:
+  q: [0.0, 0.0068, 0.2585, 0.173, -0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, -0.2585, -0.173, 0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0]
+world:
+  targets:
+    left_goal: {motion: {type: linear, position: [0.45, 0.30, 1.0], velocity: [0.0, -0.01, 0.0]}}
+    right_goal: {motion: {type: static, position: [0.45, -0.2, 0.85]}}
+  obstacles:
+    ball_left: {radius: 0.05, motion: {type: circular, center: [0.22, 0.30, 0.72], radius: 0.06, rate: 0.8, normal: [0.0, 1.0, 0.0]}}
+    ball_right: {radius: 0.05, motion: {type: linear, position: [0.40, -0.32, 0.68], velocity: [-0.03, 0.0, 0.0]}}
+tasks:
+  - {type: frame_position, name: left_hand, frame: gripper_left_base_link, target: left_goal}
+  - {type: frame_position, name: right_hand, frame: gripper_right_base_link, target: right_goal}
+  - {type: axis_alignment, name: left_hand_upright, frame: gripper_left_base_link, axis: z, direction: [0.0, 0.0, 1.0]}
+  - {type: axis_alignment, name: right_hand_upright, frame: gripper_right_base_link, axis: z, direction: [0.0, 0.0, 1.0]}
+  - {type: gaze, name: gaze, frame: rgbd_optical_frame, axis: z, target: left_goal}
+  - {type: posture, name: torso_upright, q: [0.0, 0.0068, 0.2585, 0.173, -0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, -0.2585, -0.173, 0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0], mask: [true, true, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false]}
+  - {type: posture, name: posture, q: [0.0, 0.0068, 0.2585, 0.173, -0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, -0.2585, -0.173, 0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0]}
+  - {type: repulsion, name: left_hand_away, frame: gripper_left_base_link, obstacle: ball_left, distance: 0.2}
+  - {type: repulsion, name: right_hand_away, frame: gripper_right_base_link, obstacle: ball_right, distance: 0.2}
+  - {type: damping, name: damping, kd: 10.0}
+objectives:
+  - {type: target_distance, frame: gripper_left_base_link, target: left_goal, form: half_squared, weight: 1.0}
+  - {type: target_distance, frame: gripper_right_base_link, target: right_goal, form: half_squared, weight: 1.0}
+  - {type: gaze_alignment, frame: rgbd_optical_frame, axis: z, target: left_goal, weight: 0.05}
+constraints:
+  - {type: clearance, frame: gripper_left_base_link, obstacle: ball_left, safety_distance: 0.1}
+  - {type: clearance, frame: gripper_right_base_link, obstacle: ball_right, safety_distance: 0.1}
+  - {type: segment_clearance, frame_a: arm_left_4_joint, frame_b: arm_left_7_joint, obstacle: ball_left, radius: 0.06, safety_distance: 0.1}
+  - {type: segment_clearance, frame_a: arm_right_4_joint, frame_b: arm_right_7_joint, obstacle: ball_right, radius: 0.06, safety_distance: 0.1}
+  - {type: segment_clearance, frame_a: arm_left_7_joint, frame_b: gripper_left_base_link, obstacle: ball_left, radius: 0.05, safety_distance: 0.1}
+  - {type: segment_clearance, frame_a: arm_right_7_joint, frame_b: gripper_right_base_link, obstacle: ball_right, radius: 0.05, safety_distance: 0.1}
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}
