@@ -19,6 +19,8 @@ demo: $(STAMP)
 	$(BIN)/softprio run paper-static --method qp --out runs/demo/paper-static-qp
 	$(BIN)/softprio run paper-static --method fixed --out runs/demo/paper-static-fixed
 	$(BIN)/softprio run paper-static-improved --method qp --out runs/demo/paper-static-improved-qp
+	$(BIN)/softprio run ur5-static-torque --method qp --out runs/demo/ur5-static-torque-qp
+	$(BIN)/softprio run talos-static --method qp --out runs/demo/talos-static-qp
 	@echo "figures and summaries in runs/demo/"
 
 reproduce: $(STAMP)

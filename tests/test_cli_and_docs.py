@@ -103,8 +103,8 @@ def _keys(d: dict, prefix: str = "") -> set[str]:
     """Dotted keys of a summary, with per-name levels replaced by '*'."""
     out = set()
     for k, v in d.items():
-        name = "*" if prefix.rstrip(".") in {"constraints", "objectives"} else k
-        if prefix.endswith(("error_at_s.", "mean.", "final.")):
+        name = "*" if prefix.rstrip(".") in {"constraints", "objectives", "physics.constraints"} else k
+        if prefix.endswith(("error_at_s.", "mean.", "final.", "max_abs_Nm.", "min_mesh_clearance_m.")):
             continue
         key = f"{prefix}{name}"
         out.add(key)
@@ -113,10 +113,11 @@ def _keys(d: dict, prefix: str = "") -> set[str]:
     return out
 
 
-def test_every_summary_key_is_documented(tmp_path: Path) -> None:
-    assert main(["run", "paper-static", "--duration", "0.3", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
+@pytest.mark.parametrize("scenario", ["paper-static", "ur5-static-torque"])
+def test_every_summary_key_is_documented(tmp_path: Path, scenario: str) -> None:
+    assert main(["run", scenario, "--duration", "0.1", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    documented = set(re.findall(r"`([a-z_.*0-9]+)`", README))
+    documented = set(re.findall(r"`([A-Za-z_.*0-9]+)`", README))
     groups = {
         "constraints",
         "constraints.*",
@@ -127,6 +128,10 @@ def test_every_summary_key_is_documented(tmp_path: Path) -> None:
         "timing_us",
         "timing_us.tick",
         "timing_us.solve",
+        "torque",
+        "physics",
+        "physics.constraints",
+        "physics.constraints.*",
     }
     missing = sorted(k for k in _keys(summary) - groups if k not in documented)
     assert missing == []

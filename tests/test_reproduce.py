@@ -58,3 +58,19 @@ def test_claims_are_computed_from_the_runs(quick_report: Path) -> None:
     assert f"{s['min_margin_m'] * 1000:+.1f} mm" in line
     expected = s["min_margin_m"] < -1e-3 and s["time_to_converge_s"] is None
     assert ("| reproduced |" in line) == expected
+
+
+def test_beyond_the_paper_section_follows_the_runs(quick_report: Path) -> None:
+    from softprio.reproduce.beyond import METHODS
+    from softprio.reproduce.beyond import SCENES as BEYOND
+
+    text = (quick_report / "report.md").read_text()
+    assert "## Beyond the paper" in text
+    for scenario, _, _ in BEYOND:
+        assert (quick_report / "beyond" / f"compare-{scenario}.png").is_file()
+        for method in METHODS:
+            s = json.loads((quick_report / "beyond" / f"{scenario}-{method}" / "summary.json").read_text())
+            row = next(ln for ln in text.splitlines() if ln.startswith(f"| `{scenario}` | {method} |"))
+            assert f"{s['min_margin_m'] * 1000:+.1f} mm" in row
+    torque = json.loads((quick_report / "beyond" / "ur5-static-torque-qp" / "summary.json").read_text())
+    assert torque["level"] == "torque" and torque["physics"]["engine"] == "mujoco"

@@ -8,11 +8,17 @@ robot:
   mesh_dir: null
   acceleration_limit: 10.0
   locked_joints: []
+  joint_damping: null
 control:
   level: acceleration
   dt: 0.01
   duration: 15.0
   implementation: auto
+plant:
+  type: kinematic
+  timestep: 0.001
+  q_noise_std: 0.0
+  v_noise_std: 0.0
 start:
   q:
   - -2.8

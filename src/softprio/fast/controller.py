@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from softprio.controller import ACC_SLACK_WEIGHT, SoftPriorityController, TickOutput
 from softprio.errors import MeasurementError, NotCompilableError
-from softprio.fast import kernel
+from softprio.fast import daqp_native, kernel
 from softprio.limits import joint_limit_rows
 from softprio.objectives import AxisAlignment, Clearance, GazeAlignment, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
@@ -133,6 +133,9 @@ class CompiledController:
         # buffers swap, so `_valid` always holds the last finite scene without a copy.
         self._fresh = (np.zeros((len(self.targets), 6)), np.zeros((len(self.obstacles), 6)))
         self._valid = (np.zeros((len(self.targets), 6)), np.zeros((len(self.obstacles), 6)))
+        # Per buffer, (is target, name, position row, velocity row) views: writing through a
+        # prepared view is ~3x cheaper than a 2-D slice assignment.
+        self._slots = {id(buf[0]): self._scene_slots(buf) for buf in (self._fresh, self._valid)}
         self.alpha = np.ones(nt)
         self._have_scene = False
         self.scene_fallbacks = 0
@@ -144,6 +147,7 @@ class CompiledController:
         self._frame_ids = list(robot._frame_ids)
         nf = len(self._frame_ids)
         self.frame_h = np.zeros((nf, 4, 4))
+        self._frame_rows = list(self.frame_h)
         self.support = np.zeros((nf, nv))
         for k, fid in enumerate(self._frame_ids):
             for jid in model.supports[model.frames[fid].parentJoint][1:]:
@@ -155,23 +159,35 @@ class CompiledController:
         lim = robot.limits
         self._lim = (lim.q_min, lim.q_max, lim.v_max, lim.a_max)
         self._tau_max = lim.tau_max.copy()
+        # DAQP's C entry point on the buffers above where its layout is verified, else daqp.solve.
+        lib = daqp_native.load() if isinstance(tuner, QPTuner) else None
+        self._native = (
+            daqp_native.NativeQP(lib, self.H, self.f, self.A, self.bu, self.bl, self.sense) if lib is not None else None
+        )
+        #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
+        self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
+
+    def _scene_slots(self, buffers: tuple[np.ndarray, np.ndarray]) -> list[tuple[bool, str, np.ndarray, np.ndarray]]:
+        tgt, obs = buffers
+        return [(True, n, tgt[i, :3], tgt[i, 3:]) for i, n in enumerate(self.targets)] + [
+            (False, n, obs[i, :3], obs[i, 3:]) for i, n in enumerate(self.obstacles)
+        ]
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
         m, d = self._model, self._data
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
         pin.updateFramePlacements(m, d)
-        for k, fid in enumerate(self._frame_ids):
-            self.frame_h[k] = d.oMf[fid].homogeneous
+        placements = d.oMf
+        for h, fid in zip(self._frame_rows, self._frame_ids, strict=True):
+            h[:] = placements[fid].homogeneous
 
     def _load_scene(self, scene: Scene) -> None:
-        tgt, obs = self._fresh
+        targets, obstacles = scene.targets, scene.obstacles
         try:
-            for i, name in enumerate(self.targets):
-                p, v = scene.targets[name]
-                tgt[i, :3], tgt[i, 3:] = p, v
-            for i, name in enumerate(self.obstacles):
-                p, v = scene.obstacles[name]
-                obs[i, :3], obs[i, 3:] = p, v
+            for is_target, name, pos, vel in self._slots[id(self._fresh[0])]:
+                p, v = targets[name] if is_target else obstacles[name]
+                pos[:] = p
+                vel[:] = v
         except KeyError as exc:
             raise MeasurementError(f"the measured scene lacks {exc.args[0]!r}") from exc
 
@@ -236,10 +252,20 @@ class CompiledController:
             result = self.tuner.solve(self._problem())
             return result, self.U @ result.alpha
         t0 = time.perf_counter()
-        x, _, flag, info = daqp.solve(self.H, self.f, self.A, self.bu, self.bl, self.sense)
+        if self._native is not None:
+            nv, nt = self.U.shape
+            alpha, command = np.empty(nt), np.empty(nv)
+            flag, iterations = self._native.solve_and_mix(self.U, alpha, command)
+            elapsed = time.perf_counter() - t0
+            if flag in (1, 2):
+                return TuningResult(alpha, "optimal", 0.0, elapsed, iterations), command
+            x = self._native.x
+        else:
+            x, _, flag, info = daqp.solve(self.H, self.f, self.A, self.bu, self.bl, self.sense)
+            iterations = info["iterations"]
         elapsed = time.perf_counter() - t0
         if flag in (1, 2):
-            result = TuningResult(np.empty(x.size), "optimal", 0.0, elapsed, info["iterations"])
+            result = TuningResult(np.empty(x.size), "optimal", 0.0, elapsed, iterations)
         else:
             result = self.tuner.solve(self._problem())  # the reference relaxation path
             result.solve_time += elapsed

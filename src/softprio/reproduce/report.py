@@ -281,6 +281,9 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
         "![learning curve](learned/learning_curve.png)",
         "",
     ]
+    from softprio.reproduce.beyond import run_beyond
+
+    lines += run_beyond(out, quick, progress)
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines))
     return report

@@ -103,6 +103,31 @@ def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: P
     _save(fig, path)
 
 
+def plot_worst_margin_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: Path, title: str) -> None:
+    """Worst clearance margin over all constraints (b − g [m]; MuJoCo's, dashed, where measured)
+    and worst position error over all target-distance objectives of several runs of one scene."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    for label, arrays, meta in runs:
+        t = arrays["t"]
+        clear = [j for j, c in enumerate(meta["constraints"]) if c["type"] in CLEARANCE_KINDS]
+        if clear:
+            (line,) = top.plot(t, arrays["margin_true"][:, clear].min(axis=1), label=label, lw=1.2)
+            if "mujoco_margin" in arrays:
+                top.plot(t, arrays["mujoco_margin"][:, clear].min(axis=1), ls="--", lw=1.0, color=line.get_color(),
+                         label=f"{label}, MuJoCo")  # fmt: skip
+        dist = [j for j, o in enumerate(meta["objectives"]) if o["type"] == "target_distance"]
+        if dist:
+            bottom.plot(t, arrays["objective_error"][:, dist].max(axis=1), label=label, lw=1.2)
+    top.axhline(0.0, color="k", ls="--", lw=1, label="bound")
+    top.set(ylabel="worst clearance margin [m]", title=title)
+    bottom.set(xlabel="time [s]", ylabel="worst position error [m]")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def plot_learning_curve(curve: list[dict[str, float]], path: Path, title: str) -> None:
     """Best and mean fitness per CMA-ES generation (log scale)."""
     fig, ax = plt.subplots(figsize=(6, 3.4))

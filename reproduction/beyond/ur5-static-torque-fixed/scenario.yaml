@@ -1,0 +1,172 @@
+name: ur5-static-torque
+description: "the paper's static scene on MuJoCo physics at torque level (tau = M\
+  \ q\u0308* + h), whole-arm clearance, effort limits as QP rows"
+seed: 0
+robot:
+  name: ur5
+  urdf: null
+  mesh_dir: null
+  acceleration_limit: 10.0
+  locked_joints: []
+  joint_damping: 0.5
+control:
+  level: torque
+  dt: 0.002
+  duration: 8.0
+  implementation: auto
+plant:
+  type: mujoco
+  timestep: 0.0005
+  q_noise_std: 0.0
+  v_noise_std: 0.0
+start:
+  q:
+  - -2.8
+  - -2.0
+  - -1.15
+  - 0.0
+  - 0.0
+  - 0.0
+  v:
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+world:
+  targets:
+    goal:
+      motion:
+        type: static
+        position:
+        - 0.6
+        - -0.5
+        - 0.11
+  obstacles:
+    ball:
+      motion:
+        type: static
+        position:
+        - 0.575
+        - -0.2
+        - 0.425
+      radius: 0.05
+sensor:
+  rate: null
+  noise_std: 0.0
+  latency: 0.0
+  estimator: last
+  window: 6
+tasks:
+- name: position
+  kp: 25.0
+  kd: 10.0
+  damping: 0.01
+  type: frame_position
+  frame: tool0
+  target: goal
+- name: orientation
+  kp: 25.0
+  kd: 10.0
+  damping: 0.01
+  type: axis_alignment
+  frame: tool0
+  axis: x
+  direction:
+  - 0.0
+  - 1.0
+  - 0.0
+- name: posture
+  kp: 25.0
+  kd: 10.0
+  damping: 0.01
+  type: posture
+  q:
+  - -2.8
+  - -2.0
+  - -1.15
+  - 0.0
+  - 0.0
+  - 0.0
+  mask:
+  - true
+  - true
+  - true
+  - false
+  - false
+  - false
+- type: damping
+  name: damping
+  kd: 10.0
+objectives:
+- type: target_distance
+  frame: tool0
+  target: goal
+  form: half_squared
+  weight: 1.0
+- type: axis_alignment
+  frame: tool0
+  axis: x
+  direction:
+  - 0.0
+  - -1.0
+  - 0.0
+  weight: 0.39
+constraints:
+- kind: inequality
+  gain: 4.0
+  bound: -0.1
+  inflation: 0.0
+  type: clearance
+  frame: tool0
+  obstacle: ball
+  safety_distance: 0.1
+- kind: inequality
+  gain: 4.0
+  bound: -0.1
+  inflation: 0.0
+  type: segment_clearance
+  frame_a: elbow_joint
+  frame_b: wrist_1_joint
+  obstacle: ball
+  radius: 0.05
+  safety_distance: 0.1
+- kind: inequality
+  gain: 4.0
+  bound: -0.1
+  inflation: 0.0
+  type: segment_clearance
+  frame_a: wrist_1_joint
+  frame_b: wrist_2_joint
+  obstacle: ball
+  radius: 0.045
+  safety_distance: 0.1
+- kind: inequality
+  gain: 4.0
+  bound: -0.1
+  inflation: 0.0
+  type: segment_clearance
+  frame_a: wrist_2_joint
+  frame_b: tool0
+  obstacle: ball
+  radius: 0.045
+  safety_distance: 0.1
+limits:
+  position: true
+  velocity: true
+  acceleration: true
+  viability: true
+tuner:
+  method: fixed
+  solver: daqp
+  q_rule: adaptive
+  q_fixed: 0.001
+  smoothing: 0.1
+  slack_weight: 10000.0
+  fixed_weights: null
+  bo_evaluations: 20
+  bo_init_points: 5
+  bo_retune_rate: 10.0
+  bo_horizon: 0.15
+  weights_file: null
