@@ -133,3 +133,20 @@ def test_not_compilable_is_named_and_auto_falls_back_visibly() -> None:
     with pytest.raises(NotCompilableError):
         run_episode(load_scenario("paper-static", [orient, "control.implementation=compiled"]))
     assert run_episode(load_scenario("paper-static", ["control.duration=0.05"])).summary["implementation"] == "compiled"
+
+
+def test_frame_placements_that_cannot_be_read_in_place_are_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel reads Pinocchio's data.oMf in place; if that read disagrees with Pinocchio
+    (here: simulated by a reader that returns the identity), compiling is refused and auto
+    falls back to the reference path, saying why."""
+    from softprio.fast import kernel
+
+    def identity(addresses, frame_h):
+        frame_h[:] = np.eye(4)
+
+    monkeypatch.setattr(kernel, "read_placements", identity)
+    ep = build_episode(load_scenario("paper-static"))
+    with pytest.raises(NotCompilableError, match="in place"):
+        compile_controller(ep.controller, ep.world.scene(0.0))
+    s = run_episode(load_scenario("paper-static", ["control.duration=0.05"])).summary
+    assert s["implementation"].startswith("reference (") and "in place" in s["implementation"]

@@ -88,7 +88,36 @@ def run(quick: bool) -> list[Table]:
         f"{TARGET_P99_US:.0f} µs; measured {c['median_us']:.1f} / {c['p99_us']:.1f} µs — {'met' if met else 'NOT met'}."
     )
     whole.notes.append(
+        "The compiled tick solves its QP through DAQP's C entry point where the DAQP version's layout is "
+        "verified (softprio.fast.daqp_native), else through daqp.solve."
+    )
+    whole.notes.append(
         "Rows 'compiled' and 'reference' alternate tick by tick on the same recorded states in one process "
         "(each evicts the other from the caches); 'compiled, alone' runs back to back as in a control loop."
     )
-    return [whole, phases]
+    return [whole, phases, _torque_table(quick)]
+
+
+def _torque_table(quick: bool) -> Table:
+    """Torque level (``ur5-static-torque``, states of a MuJoCo episode): the same tick plus
+    CRBA, the bias forces, the effort rows and RNEA."""
+    table = Table(
+        "Torque level, ur5-static-torque (UR5 on MuJoCo, 4 tasks, 4 clearance constraints, effort rows)",
+        ["implementation", "median µs", "p95 µs", "p99 µs", "ticks", "reference / compiled"],
+    )
+    states, ep = recorded_states("ur5-static-torque", ["control.duration=1.0" if quick else "control.duration=4.0"])
+    ref_ep = build_episode(ep.scenario)
+    ref = ref_ep.controller
+    ref.bind(states[0][2])
+    fast = compile_controller(ep.controller, states[0][2])
+    times = alternate(
+        {"compiled": lambda i: fast.tick(*states[i]), "reference": lambda i: ref.tick(*states[i])}, len(states)
+    )
+    ratio = float(np.median(times["reference"]) / np.median(times["compiled"]))
+    for impl in ("compiled", "reference"):
+        st = stats_us(times[impl])
+        table.add(impl, st["median_us"], st["p95_us"], st["p99_us"], st["n"], ratio if impl == "compiled" else 1.0)
+    alone = stats_us(alternate({"compiled": lambda i: fast.tick(*states[i])}, len(states))["compiled"])
+    table.add("compiled, alone", alone["median_us"], alone["p95_us"], alone["p99_us"], alone["n"], "")
+    table.notes.append(f"QP solved through {fast.qp_path}.")
+    return table

@@ -147,13 +147,13 @@ class CompiledController:
         self._frame_ids = list(robot._frame_ids)
         nf = len(self._frame_ids)
         self.frame_h = np.zeros((nf, 4, 4))
-        self._frame_rows = list(self.frame_h)
         self.support = np.zeros((nf, nv))
         for k, fid in enumerate(self._frame_ids):
             for jid in model.supports[model.frames[fid].parentJoint][1:]:
                 self.support[k, model.joints[jid].idx_v] = 1.0
         self.pos, self.rot = np.zeros((nf, 3)), np.zeros((nf, 3, 3))
         self.jac, self.vel, self.drift = np.zeros((nf, 6, nv)), np.zeros((nf, 6)), np.zeros((nf, 6))
+        self._pack(nt, nv, no, nc, nf, m)
         self._kinematics(np.zeros(nv), np.zeros(nv))
         self._jw, self._djw = data.J, data.dJ
         lim = robot.limits
@@ -167,6 +167,48 @@ class CompiledController:
         #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
         self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
 
+    def _pack(self, nt: int, nv: int, no: int, nc: int, nf: int, m: int) -> None:
+        """Copy the encodings into the flat arrays of :func:`kernel.tick_packed` and re-point
+        every buffer at its block, so Python and the kernel share the same memory."""
+        lim = self.robot.limits
+        self._ci = np.concatenate([
+            kernel.int_header(self.level, self.q_rule, nt, nv, no, nc, nf, m),
+            self.task_i.ravel(), self.obj_i.ravel(), self.con_i.ravel(), self.lim_flags,
+            self._placement_addresses().ravel(),
+        ]).astype(np.int64)  # fmt: skip
+        self._cf = np.concatenate([
+            [self.dt, self.q_fixed, self.smoothing], self.task_f.ravel(), self.post_ref.ravel(),
+            self.post_mask.ravel(), self.obj_f.ravel(), self.con_f.ravel(), self.support.ravel(),
+            lim.q_min, lim.q_max, lim.v_max, lim.a_max,
+        ])  # fmt: skip
+        assert self._ci.size == kernel.HEADER + kernel.const_int_offsets(nt, no, nc, nf)[-1]
+        assert self._cf.size == kernel.const_float_offsets(nt, nv, no, nc, nf)[-1]
+        off = kernel.work_offsets(nt, nv, no, nc, nf, m)
+        self._work = np.zeros(off[-1])
+        names = ["U", "cost", "A", "bl", "bu", "H", "f", "obj_out", "con_out", "frame_h", "pos", "rot", "jac",
+                 "vel", "drift"]  # fmt: skip
+        for k, name in enumerate(names):
+            shape = getattr(self, name).shape
+            setattr(self, name, self._work[off[k] : off[k + 1]].reshape(shape))
+
+    def _placement_addresses(self) -> np.ndarray:
+        """(nf, 2) addresses of the rotation and translation of each tracked frame's
+        ``data.oMf`` entry, which the kernel reads in place; checked against Pinocchio."""
+        placements = self._data.oMf
+        out = np.array(
+            [(placements[f].rotation.ctypes.data, placements[f].translation.ctypes.data) for f in self._frame_ids],
+            dtype=np.int64,
+        ).reshape(-1, 2)
+        lo, hi = self._model.lowerPositionLimit, self._model.upperPositionLimit
+        q = np.where(np.isfinite(lo) & np.isfinite(hi), lo + 0.37 * (hi - lo), 0.37)  # a generic posture
+        pin.framesForwardKinematics(self._model, self._data, q)
+        got = np.zeros((len(self._frame_ids), 4, 4))
+        kernel.read_placements(out, got)
+        for h, fid in zip(got, self._frame_ids, strict=True):
+            if not np.array_equal(h, placements[fid].homogeneous):
+                raise NotCompilableError("cannot read Pinocchio's frame placements in place on this build")
+        return out
+
     def _scene_slots(self, buffers: tuple[np.ndarray, np.ndarray]) -> list[tuple[bool, str, np.ndarray, np.ndarray]]:
         tgt, obs = buffers
         return [(True, n, tgt[i, :3], tgt[i, 3:]) for i, n in enumerate(self.targets)] + [
@@ -176,10 +218,7 @@ class CompiledController:
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
         m, d = self._model, self._data
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
-        pin.updateFramePlacements(m, d)
-        placements = d.oMf
-        for h, fid in zip(self._frame_rows, self._frame_ids, strict=True):
-            h[:] = placements[fid].homogeneous
+        pin.updateFramePlacements(m, d)  # the kernel reads them in place (read_placements)
 
     def _load_scene(self, scene: Scene) -> None:
         targets, obstacles = scene.targets, scene.obstacles
@@ -192,14 +231,9 @@ class CompiledController:
             raise MeasurementError(f"the measured scene lacks {exc.args[0]!r}") from exc
 
     def _run_kernel(self, q: np.ndarray, v: np.ndarray, scene: tuple[np.ndarray, np.ndarray]) -> int:
-        q_min, q_max, v_max, a_max = self._lim
-        return kernel.tick_kernel(
-            self.level, self.dt, q, v, self._jw, self._djw, self.frame_h, self.support, self.pos,
-            self.rot, self.jac, self.vel, self.drift, scene[0], scene[1], self.task_i, self.task_f,
-            self.post_ref, self.post_mask, self.obj_i, self.obj_f, self.con_i, self.con_f, self.lim_flags,
-            q_min, q_max, v_max, a_max, self.q_rule, self.q_fixed, self.smoothing, self.alpha,
-            self.U, self.cost, self.A, self.bl, self.bu, self.H, self.f, self.obj_out, self.con_out,
-        )  # fmt: skip
+        return kernel.tick_packed(
+            q, v, self._jw, self._djw, scene[0], scene[1], self.alpha, self._ci, self._cf, self._work
+        )
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """Compute the command, exactly as :meth:`SoftPriorityController.tick` would."""

@@ -16,7 +16,8 @@ Encodings (built by :mod:`softprio.fast.encode`):
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import carray, farray, njit, types
+from numba.extending import intrinsic
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE = 0, 1, 2, 3, 4, 5
 FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT, FUN_GAZE = 0, 1, 2, 3, 4
@@ -449,3 +450,121 @@ def finish(x, U, alpha, command):
         for i in range(nt):
             s += U[c, i] * alpha[i]
         command[c] = s
+
+
+# ----------------------------------------------------------------------------- packed entry
+# Why packed: a call from Python into Numba costs ≈ 0.13 µs per array argument to unbox;
+# tick_kernel takes 41, so the tick enters through tick_packed, whose constants and buffers
+# are views into three flat arrays (ci: ints, cf: floats, work: outputs and scratch).
+# The block order below is shared with CompiledController, which allocates the arrays.
+
+
+def const_int_offsets(nt, no, nc, nf):
+    """Offsets in ci, after the header, of: task_i, obj_i, con_i, lim_flags, the frames'
+    placement addresses (nf × 2: rotation, translation), end (the first is 0)."""
+    sizes = np.array([0, 4 * nt, 4 * no, 4 * nc, 4, 2 * nf])
+    out = np.zeros(sizes.size + 1, dtype=np.int64)
+    out[1:] = np.cumsum(sizes)
+    return out
+
+
+def const_float_offsets(nt, nv, no, nc, nf):
+    """Offsets in cf of: scalars (dt, q_fixed, smoothing), task_f, post_ref, post_mask, obj_f,
+    con_f, support, limits (q_min, q_max, v_max, a_max), end."""
+    sizes = np.array([3, 7 * nt, nt * nv, nt * nv, 8 * no, 8 * nc, nf * nv, 4 * nv])
+    out = np.zeros(sizes.size + 1, dtype=np.int64)
+    out[1:] = np.cumsum(sizes)
+    return out
+
+
+def work_offsets(nt, nv, no, nc, nf, m):
+    """Offsets in work of: U, cost, A, bl, bu, H, f, obj_out, con_out, frame_h, pos, rot,
+    jac, vel, drift, end."""
+    sizes = np.array([nv * nt, nt, m * nt, nt + m, nt + m, nt * nt, nt, 2 * no, 2 * nc,
+                      16 * nf, 3 * nf, 9 * nf, 6 * nv * nf, 6 * nf, 6 * nf])  # fmt: skip
+    out = np.zeros(sizes.size + 1, dtype=np.int64)
+    out[1:] = np.cumsum(sizes)
+    return out
+
+
+@intrinsic
+def _as_float_pointer(typingctx, address):
+    """An int64 address as a float64 pointer."""
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return types.CPointer(types.float64)(types.int64), codegen
+
+
+@njit(cache=True)
+def read_placements(addresses, frame_h):
+    """frame_h[k] = [R t; 0 1], read in place from Pinocchio's ``data.oMf`` entries given the
+    addresses of their rotation (column-major, as Eigen stores it) and translation.
+
+    Why: fetching ``data.oMf[i].homogeneous`` from Python costs 2-4 µs per frame per tick;
+    the entries do not move for the life of the Data (checked by CompiledController)."""
+    for k in range(addresses.shape[0]):
+        R = farray(_as_float_pointer(addresses[k, 0]), (3, 3))
+        t = carray(_as_float_pointer(addresses[k, 1]), (3,))
+        for a in range(3):
+            for b in range(3):
+                frame_h[k, a, b] = R[a, b]
+            frame_h[k, a, 3] = t[a]
+            frame_h[k, 3, a] = 0.0
+        frame_h[k, 3, 3] = 1.0
+
+
+#: ci starts with HEADER ints: level, q_rule, nt, nv, no, nc, nf, m, then the 7 int, 9
+#: float and 16 work offsets (so that the tick computes none of them).
+HEADER = 8 + 7 + 9 + 16
+
+
+def int_header(level, q_rule, nt, nv, no, nc, nf, m):
+    """The first HEADER entries of ci."""
+    return np.concatenate([
+        [level, q_rule, nt, nv, no, nc, nf, m],
+        HEADER + const_int_offsets(nt, no, nc, nf), const_float_offsets(nt, nv, no, nc, nf),
+        work_offsets(nt, nv, no, nc, nf, m),
+    ]).astype(np.int64)  # fmt: skip
+
+
+@njit(cache=True)
+def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
+    """:func:`tick_kernel` on the packed arrays (see the block offsets above)."""
+    level, q_rule, nt, nv, no, nc, nf, m = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7]
+    oi, of, ow = ci[8:15], ci[15:24], ci[24:40]
+    task_i = ci[oi[1] : oi[2]].reshape((nt, 4))
+    obj_i = ci[oi[2] : oi[3]].reshape((no, 4))
+    con_i = ci[oi[3] : oi[4]].reshape((nc, 4))
+    lim_flags = ci[oi[4] : oi[5]]
+    placements = ci[oi[5] : oi[6]].reshape((nf, 2))
+    dt, q_fixed, smoothing = cf[0], cf[1], cf[2]
+    task_f = cf[of[1] : of[2]].reshape((nt, 7))
+    post_ref = cf[of[2] : of[3]].reshape((nt, nv))
+    post_mask = cf[of[3] : of[4]].reshape((nt, nv))
+    obj_f = cf[of[4] : of[5]].reshape((no, 8))
+    con_f = cf[of[5] : of[6]].reshape((nc, 8))
+    support = cf[of[6] : of[7]].reshape((nf, nv))
+    lim = cf[of[7] : of[8]].reshape((4, nv))
+    U = work[ow[0] : ow[1]].reshape((nv, nt))
+    cost = work[ow[1] : ow[2]]
+    A = work[ow[2] : ow[3]].reshape((m, nt))
+    bl, bu = work[ow[3] : ow[4]], work[ow[4] : ow[5]]
+    H = work[ow[5] : ow[6]].reshape((nt, nt))
+    f = work[ow[6] : ow[7]]
+    obj_out = work[ow[7] : ow[8]].reshape((no, 2))
+    con_out = work[ow[8] : ow[9]].reshape((nc, 2))
+    frame_h = work[ow[9] : ow[10]].reshape((nf, 4, 4))
+    pos = work[ow[10] : ow[11]].reshape((nf, 3))
+    rot = work[ow[11] : ow[12]].reshape((nf, 3, 3))
+    jac = work[ow[12] : ow[13]].reshape((nf, 6, nv))
+    vel = work[ow[13] : ow[14]].reshape((nf, 6))
+    drift = work[ow[14] : ow[15]].reshape((nf, 6))
+    read_placements(placements, frame_h)
+    return tick_kernel(
+        level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
+        task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
+        lim_flags, lim[0], lim[1], lim[2], lim[3], q_rule, q_fixed, smoothing, alpha_prev,
+        U, cost, A, bl, bu, H, f, obj_out, con_out,
+    )  # fmt: skip
