@@ -73,3 +73,23 @@ def test_replay_renders_in_headless_chromium(replay: tuple[Path, dict], tmp_path
     grey = (np.abs(a[..., 0] - a[..., 2]) < 12) & (a.min(axis=2) > 150)
     assert grey.sum() > 2000
     assert np.abs(a - b).mean() > 0.5 and (np.abs(a - b).max(axis=2) > 40).sum() > 500  # the slider moved the arm
+
+
+def test_replay_of_a_humanoid_with_primitive_shapes(tmp_path: Path) -> None:
+    """Talos' visual model has cylinders besides meshes: the replay builds, and a cylinder is
+    drawn with its coal length along its z axis (meshcat's cylinders lie along y)."""
+    import meshcat.geometry as g
+
+    from softprio.robot import Robot
+    from softprio.view import _primitive
+
+    assert main(["run", "talos-static", "--duration", "0.05", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
+    assert main(["view", str(tmp_path)]) == 0
+    assert (tmp_path / "view.html").stat().st_size > 1_000_000
+    talos = Robot.from_name("talos", locked_joints=["root_joint", "leg_*"])
+    cylinders = [o for o in talos.visual_model.geometryObjects if type(o.geometry).__name__ == "Cylinder"]
+    assert cylinders
+    shape, turn = _primitive(cylinders[0], g)
+    assert shape.lower({})["type"] == "CylinderGeometry"
+    assert shape.height == pytest.approx(2 * cylinders[0].geometry.halfLength)
+    np.testing.assert_allclose(turn[:3, :3] @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])

@@ -176,6 +176,12 @@ def _add_geometry(node, geom, g) -> None:
     colour = geom.meshColor
     rgb = int(colour[0] * 255) << 16 | int(colour[1] * 255) << 8 | int(colour[2] * 255)
     material = g.MeshLambertMaterial(color=rgb if colour[:3].any() else 0x999999)
+    primitive = _primitive(geom, g)
+    if primitive is not None:
+        shape, transform = primitive
+        node["mesh"].set_object(shape, material)
+        node["mesh"].set_transform(transform)
+        return
     path = Path(geom.meshPath)
     if path.suffix.lower() == ".dae":
         mesh = g.DaeMeshGeometry.from_file(str(path))
@@ -190,6 +196,21 @@ def _add_geometry(node, geom, g) -> None:
     scale = np.eye(4)
     scale[:3, :3] = np.diag(geom.meshScale)
     node["mesh"].set_transform(scale)
+
+
+def _primitive(geom, g):
+    """(meshcat shape, local transform) for a box, sphere or cylinder geometry, else None.
+    Cylinders: coal's axis is z, meshcat's is y, hence the quarter turn about x."""
+    shape, kind = geom.geometry, type(geom.geometry).__name__
+    if kind == "Box":
+        return g.Box((2.0 * np.asarray(shape.halfSide)).tolist()), np.eye(4)
+    if kind == "Sphere":
+        return g.Sphere(float(shape.radius)), np.eye(4)
+    if kind == "Cylinder":
+        turn = np.eye(4)
+        turn[1:3, 1:3] = [[0.0, -1.0], [1.0, 0.0]]
+        return g.Cylinder(2.0 * float(shape.halfLength), float(shape.radius)), turn
+    return None
 
 
 def write_replay(run_dir: Path, out: Path | None = None) -> Path:
