@@ -14,6 +14,7 @@ from softprio.scenario import build_episode, load_scenario
 REPULSION = (
     "tasks.2={type: repulsion, name: repel, frame: wrist_1_joint, obstacle: ball, distance: 0.3, kp: 25, kd: 10}"
 )
+ORIENT = "tasks.1={type: orientation, name: orient, frame: tool0, rpy: [1.2, -0.4, 2.0]}"
 GAZE = [
     "tasks.1={type: gaze, name: look, frame: upper_arm_link, axis: x, target: goal}",
     "objectives.1={type: gaze_alignment, frame: upper_arm_link, axis: x, target: goal, weight: 0.3}",
@@ -42,7 +43,7 @@ CASES = {
     "gaze-velocity": ("paper-static", [*GAZE, "control.level=velocity"]),
     "panda-static": ("panda-static", []),
     "torque-mujoco": ("ur5-static-torque", []),
-    "talos-moving": ("talos-moving-obstacle", []),
+    "orientation": ("paper-static", [ORIENT]),
     "infeasible": (
         "paper-static",
         ["world.obstacles.ball.motion={type: linear, position: [0.575, -0.2, 0.425], velocity: [0.0, 3.0, 0.0]}"],
@@ -75,14 +76,8 @@ def lockstep(name: str, overrides: list[str], seconds: float = 3.0) -> tuple[flo
 @pytest.mark.parametrize("case", list(CASES))
 def test_compiled_matches_reference(case: str) -> None:
     d_alpha, d_cmd, statuses = lockstep(*CASES[case])
-    if case == "talos-moving":
-        # 20 DoF and 10 tasks: the adaptive Q (Q_ii = 0.5|c_i| + 1e-10) is nearly flat, so
-        # DAQP fixes α only to ~1e-9 in some directions, and Talos' columns reach tens of
-        # rad/s² per unit weight; the command then agrees to ~2e-8 rad/s².
-        assert d_cmd < 1e-7 and d_alpha < 1e-8
-        return
     assert d_cmd < 1e-9
-    if case in ("velocity", "infeasible", "dynamic-obstacle", "gaze-velocity", "talos-moving"):
+    if case in ("velocity", "infeasible", "dynamic-obstacle", "gaze-velocity"):
         # Relaxed ticks: the slack QP's α is determined only up to ~1e-7 in directions
         # that do not change the command (Q_ii = 0.5|c_i| + 1e-10 is nearly flat there).
         assert "relaxed" in statuses
@@ -124,14 +119,14 @@ def test_compiled_scene_fallback_and_errors() -> None:
 
 
 def test_not_compilable_is_named_and_auto_falls_back_visibly() -> None:
-    orient = "tasks.1={type: orientation, name: orient, frame: tool0, rpy: [0, 0, 0]}"
-    ep = build_episode(load_scenario("paper-static", [orient]))
-    with pytest.raises(NotCompilableError, match="orient"):
+    other = "tuner.solver=quadprog"  # a qpsolvers backend: the compiled tick calls DAQP only
+    ep = build_episode(load_scenario("paper-static", [other]))
+    with pytest.raises(NotCompilableError, match="quadprog"):
         compile_controller(ep.controller, ep.world.scene(0.0))
-    s = run_episode(load_scenario("paper-static", [orient, "control.duration=0.05"])).summary
-    assert s["implementation"].startswith("reference (") and "orient" in s["implementation"]
+    s = run_episode(load_scenario("paper-static", [other, "control.duration=0.05"])).summary
+    assert s["implementation"].startswith("reference (") and "quadprog" in s["implementation"]
     with pytest.raises(NotCompilableError):
-        run_episode(load_scenario("paper-static", [orient, "control.implementation=compiled"]))
+        run_episode(load_scenario("paper-static", [other, "control.implementation=compiled"]))
     assert run_episode(load_scenario("paper-static", ["control.duration=0.05"])).summary["implementation"] == "compiled"
 
 
@@ -150,3 +145,54 @@ def test_frame_placements_that_cannot_be_read_in_place_are_refused(monkeypatch: 
         compile_controller(ep.controller, ep.world.scene(0.0))
     s = run_episode(load_scenario("paper-static", ["control.duration=0.05"])).summary
     assert s["implementation"].startswith("reference (") and "in place" in s["implementation"]
+
+
+def test_compiled_log3_and_jlog3_match_pinocchio(rng: np.random.Generator) -> None:
+    """Random rotations, tiny ones and ones within 1e-3…1e-7 rad of a half turn."""
+    import pinocchio as pin
+
+    from softprio.fast import kernel
+
+    vectors = [rng.normal(size=3) * s for s in (1.0, 2.0, 1e-3, 1e-6, 1e-9) for _ in range(20)]
+    for _ in range(20):
+        axis = rng.normal(size=3)
+        vectors += [axis / np.linalg.norm(axis) * (np.pi - eps) for eps in (1e-3, 1e-5, 1e-7)]
+    for w_true in vectors:
+        R = pin.exp3(w_true)
+        w = np.zeros(3)
+        theta = kernel.log3(R, w)
+        np.testing.assert_allclose(w, pin.log3(R), atol=1e-9)
+        assert theta == pytest.approx(np.linalg.norm(pin.log3(R)), abs=1e-9)
+        if theta < np.pi - 1e-4:  # Jlog3 grows as 1/(π − θ) at a half turn
+            jl = np.zeros((3, 3))
+            kernel.jlog3(theta, w, jl)
+            np.testing.assert_allclose(jl, pin.Jlog3(R), atol=1e-8)
+
+
+IDENTICAL = {
+    "orientation-acceleration": ("paper-static", [ORIENT]),
+    "orientation-velocity": ("paper-static", [ORIENT, "control.level=velocity"]),
+    "talos-moving": ("talos-moving-obstacle", ["control.duration=3.0"]),
+}
+
+
+@pytest.mark.parametrize("case", list(IDENTICAL))
+def test_compiled_matches_reference_on_identical_states(case: str) -> None:
+    """Columns, α and command of the compiled tick against the reference on the states of a
+    reference run. Closed-loop lockstep is not used here: with full orientation tasks (and on
+    Talos' 20 DoF) 1e-16 differences grow along the two trajectories (to 1e-3 rad/s² within
+    2 s on talos-moving), which would measure that divergence, not the tick."""
+    name, overrides = IDENTICAL[case]
+    sc = load_scenario(name, [*overrides, "control.implementation=reference"])
+    arrays = run_episode(sc).arrays
+    ref_ep, fast_ep = build_episode(sc), build_episode(sc)
+    fast = compile_controller(fast_ep.controller, fast_ep.world.scene(0.0))
+    ref = ref_ep.controller
+    for q, v, t in zip(arrays["q"], arrays["v"], arrays["t"], strict=True):
+        ref.alpha = fast.alpha = arrays["alpha"][max(round(t / sc.control.dt) - 1, 0)].copy()
+        a = ref.tick(q, v, ref_ep.world.scene(t))
+        b = fast.tick(q, v, fast_ep.world.scene(t))
+        np.testing.assert_allclose(fast.U, ref.columns, rtol=1e-9, atol=1e-9)
+        assert a.result.status == b.result.status
+        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
+        np.testing.assert_allclose(b.command, a.command, atol=1e-9)

@@ -69,9 +69,9 @@ world:
       motion:
         type: circular
         center:
-        - 0.22
-        - 0.3
-        - 0.72
+        - 0.19
+        - 0.31
+        - 0.75
         radius: 0.06
         rate: 0.8
         normal:
@@ -84,9 +84,9 @@ world:
       motion:
         type: linear
         position:
-        - 0.4
-        - -0.32
-        - 0.68
+        - 0.36
+        - -0.33
+        - 0.71
         velocity:
         - -0.03
         - 0.0
@@ -113,28 +113,26 @@ tasks:
   type: frame_position
   frame: gripper_right_base_link
   target: right_goal
-- name: left_hand_upright
+- name: left_hand_orientation
   kp: 25.0
   kd: 10.0
   damping: 0.01
-  type: axis_alignment
+  type: orientation
   frame: gripper_left_base_link
-  axis: z
-  direction:
-  - 0.0
-  - 0.0
-  - 1.0
-- name: right_hand_upright
+  rpy:
+  - 0.479
+  - -0.127
+  - -1.228
+- name: right_hand_orientation
   kp: 25.0
   kd: 10.0
   damping: 0.01
-  type: axis_alignment
+  type: orientation
   frame: gripper_right_base_link
-  axis: z
-  direction:
-  - 0.0
-  - 0.0
-  - 1.0
+  rpy:
+  - 0.246
+  - 0.129
+  - -2.001
 - name: gaze
   kp: 25.0
   kd: 10.0

@@ -98,28 +98,26 @@ tasks:
   type: frame_position
   frame: gripper_right_base_link
   target: right_goal
-- name: left_hand_upright
+- name: left_hand_orientation
   kp: 25.0
   kd: 10.0
   damping: 0.01
-  type: axis_alignment
+  type: orientation
   frame: gripper_left_base_link
-  axis: z
-  direction:
-  - 0.0
-  - 0.0
-  - 1.0
-- name: right_hand_upright
+  rpy:
+  - 0.479
+  - -0.127
+  - -1.228
+- name: right_hand_orientation
   kp: 25.0
   kd: 10.0
   damping: 0.01
-  type: axis_alignment
+  type: orientation
   frame: gripper_right_base_link
-  axis: z
-  direction:
-  - 0.0
-  - 0.0
-  - 1.0
+  rpy:
+  - 0.246
+  - 0.129
+  - -2.001
 - name: gaze
   kp: 25.0
   kd: 10.0

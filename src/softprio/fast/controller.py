@@ -6,10 +6,9 @@ matrices is one Numba kernel (:mod:`softprio.fast.kernel`) writing into prealloc
 buffers, and DAQP is called natively. Infeasible ticks go through the reference tuner's
 relaxation, so statuses, slack and α match the reference path.
 
-Supported: the built-in tasks except ``orientation``, the built-in objectives and
-constraints, all three control levels (at torque level the effort rows and the inverse
-dynamics are Pinocchio calls after the kernel), the QP tuner with the ``daqp`` solver, and
-fixed weights.
+Supported: every built-in task, objective and constraint, all three control levels (at
+torque level the effort rows and the inverse dynamics are Pinocchio calls after the
+kernel), the QP tuner with the ``daqp`` solver, and fixed weights.
 :func:`compile_controller` says exactly why when something is not supported.
 """
 
@@ -28,7 +27,15 @@ from softprio.limits import joint_limit_rows
 from softprio.objectives import AxisAlignment, Clearance, GazeAlignment, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
 from softprio.scene import Scene
-from softprio.tasks import AxisAlignmentTask, FramePositionTask, GazeTask, JointDampingTask, PostureTask, RepulsionTask
+from softprio.tasks import (
+    AxisAlignmentTask,
+    FramePositionTask,
+    GazeTask,
+    JointDampingTask,
+    OrientationTask,
+    PostureTask,
+    RepulsionTask,
+)
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
@@ -71,7 +78,7 @@ class CompiledController:
         slot = robot._tracked
         nv, nt = robot.nv, len(ctrl.tasks)
         self.task_i = np.zeros((nt, 4), dtype=np.int64)
-        self.task_f = np.zeros((nt, 7))
+        self.task_f = np.zeros((nt, kernel.TASK_F))
         self.post_ref = np.zeros((nt, nv))
         self.post_mask = np.zeros((nt, nv))
         for i, task in enumerate(ctrl.tasks):
@@ -89,6 +96,9 @@ class CompiledController:
                 self.task_f[i, 3] = task.distance
             elif isinstance(task, JointDampingTask):
                 self.task_i[i, 0] = kernel.TASK_DAMPING
+            elif isinstance(task, OrientationTask):
+                self.task_i[i] = kernel.TASK_ORIENTATION, slot[task.frame], 0, 0
+                self.task_f[i, 7:16] = task.target_rotation.ravel()
             elif isinstance(task, GazeTask):
                 self.task_i[i] = kernel.TASK_GAZE, slot[task.frame], self.targets.index(task.target), task.axis
             else:

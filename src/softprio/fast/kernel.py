@@ -8,7 +8,8 @@ arithmetic in a few µs. The math is exactly that of the reference classes
 that both give the same α and command to 1e-9.
 
 Encodings (built by :mod:`softprio.fast.encode`):
-- task_i[i] = (type, frame slot, object index, axis); task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z)
+- task_i[i] = (type, frame slot, object index, axis);
+  task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z, R*₀₀ … R*₂₂ row-major) — TASK_F columns
 - fun_i[j] = (type, frame slot, object index, axis);
   fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z, inflation)
 """
@@ -19,7 +20,9 @@ import numpy as np
 from numba import carray, farray, njit, types
 from numba.extending import intrinsic
 
-TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE = 0, 1, 2, 3, 4, 5
+TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
+#: Columns of task_f.
+TASK_F = 16
 FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT, FUN_GAZE = 0, 1, 2, 3, 4
 BIG = 1e30
 
@@ -125,6 +128,76 @@ def all_finite(a, b, c, d):
 
 
 @njit(cache=True)
+def log3(R, w):
+    """w = log₃(R) (rotation vector [rad]), as Pinocchio's ``log3``; returns θ = ‖w‖."""
+    c = min(max(0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0), -1.0), 1.0)
+    vx, vy, vz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    # atan2(sin θ, cos θ), with ‖v‖ = 2 sin θ: accurate at 0 and at π, where arccos is not.
+    theta = np.arctan2(0.5 * np.sqrt(vx * vx + vy * vy + vz * vz), c)
+    if theta < 1e-4:  # θ/(2 sin θ) by its series
+        f = 0.5 * (1.0 + theta * theta / 6.0 + 7.0 * theta**4 / 360.0)
+        w[0], w[1], w[2] = f * vx, f * vy, f * vz
+    elif theta < np.pi - 1e-3:
+        f = theta / (2.0 * np.sin(theta))
+        w[0], w[1], w[2] = f * vx, f * vy, f * vz
+    else:  # near π the antisymmetric part vanishes: the axis comes from R = c I + (1 − c) a aᵀ + sin θ [a]×
+        v = (vx, vy, vz)
+        for a in range(3):
+            w[a] = np.sqrt(max((R[a, a] - c) / (1.0 - c), 0.0))
+        big = 0 if w[0] >= w[1] and w[0] >= w[2] else (1 if w[1] >= w[2] else 2)
+        if v[big] < 0.0:
+            w[big] = -w[big]
+        for a in range(3):
+            if a != big:  # R_ab + R_ba = 2 (1 − c) a_a a_b fixes the relative signs
+                w[a] = (R[a, big] + R[big, a]) / (2.0 * (1.0 - c) * w[big])
+        norm = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        for a in range(3):
+            w[a] *= theta / norm
+    return theta
+
+
+@njit(cache=True)
+def jlog3(theta, w, out):
+    """Pinocchio's ``Jlog3`` at a rotation with log w: I + ½[w]× + k [w]×², with
+    k = 1/θ² − (1 + cos θ)/(2 θ sin θ)."""
+    if theta < 1e-4:
+        k = 1.0 / 12.0 + theta * theta / 720.0
+    else:
+        k = 1.0 / (theta * theta) - (1.0 + np.cos(theta)) / (2.0 * theta * np.sin(theta))
+    s = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    s2 = s @ s
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = (1.0 if a == b else 0.0) + 0.5 * s[a, b] + k * s2[a, b]
+
+
+@njit(cache=True)
+def _orientation_rows(level, kd, kp, R, target, jac, drift, v, jm, rhs):
+    """J (into jm) and the law's right-hand side of :class:`OrientationTask`: e = log₃(R R*ᵀ),
+    J = Jlog₃ R_eᵀ J_ω, drift Jlog₃ R_eᵀ (J̇_ω q̇)."""
+    nv = v.size
+    Rd = target.reshape((3, 3))
+    Re = R @ Rd.T
+    e = np.zeros(3)
+    theta = log3(Re, e)
+    jl = np.zeros((3, 3))
+    jlog3(theta, e, jl)
+    je = jl @ Re.T
+    for a in range(3):
+        for c in range(nv):
+            jm[a, c] = je[a, 0] * jac[3, c] + je[a, 1] * jac[4, c] + je[a, 2] * jac[5, c]
+    d = je @ drift[3:]
+    for a in range(3):
+        if level == 0:
+            jv = 0.0
+            for c in range(nv):
+                jv += jm[a, c] * v[c]
+            rhs[a] = d[a] + kd * jv + kp * e[a]
+        else:
+            rhs[a] = kp * e[a]
+
+
+@njit(cache=True)
 def _gaze_rows(level, kd, kp, ax, p, jac, vel, drift, tgt, v, jm, rhs):
     """J (into jm) and the law's right-hand side (into rhs) of :class:`GazeTask`."""
     nv = v.size
@@ -219,6 +292,8 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
                     rhs[a] = (-tmp[a] + tmp2[a]) + kd * jv + kp * e
                 else:
                     rhs[a] = kp * e
+        elif kind == TASK_ORIENTATION:
+            _orientation_rows(level, kd, kp, rot[k], task_f[i, 7:16], jac[k], drift[k], v, jm, rhs)
         elif kind == TASK_GAZE:
             _gaze_rows(level, kd, kp, rot[k, :, axis], pos[k], jac[k], vel[k], drift[k], tgt[obj], v, jm, rhs)
         else:  # TASK_REPULSION
@@ -471,7 +546,7 @@ def const_int_offsets(nt, no, nc, nf):
 def const_float_offsets(nt, nv, no, nc, nf):
     """Offsets in cf of: scalars (dt, q_fixed, smoothing), task_f, post_ref, post_mask, obj_f,
     con_f, support, limits (q_min, q_max, v_max, a_max), end."""
-    sizes = np.array([3, 7 * nt, nt * nv, nt * nv, 8 * no, 8 * nc, nf * nv, 4 * nv])
+    sizes = np.array([3, TASK_F * nt, nt * nv, nt * nv, 8 * no, 8 * nc, nf * nv, 4 * nv])
     out = np.zeros(sizes.size + 1, dtype=np.int64)
     out[1:] = np.cumsum(sizes)
     return out
@@ -540,7 +615,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
     lim_flags = ci[oi[4] : oi[5]]
     placements = ci[oi[5] : oi[6]].reshape((nf, 2))
     dt, q_fixed, smoothing = cf[0], cf[1], cf[2]
-    task_f = cf[of[1] : of[2]].reshape((nt, 7))
+    task_f = cf[of[1] : of[2]].reshape((nt, TASK_F))
     post_ref = cf[of[2] : of[3]].reshape((nt, nv))
     post_mask = cf[of[3] : of[4]].reshape((nt, nv))
     obj_f = cf[of[4] : of[5]].reshape((no, 8))

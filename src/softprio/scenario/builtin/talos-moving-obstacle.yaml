@@ -1,6 +1,6 @@
 # As talos-static, with moving obstacles and a moving left goal. Talos upper body (fixed base: the floating root and both legs locked at the SRDF posture;
-# torso 2 + arms 2x7 + grippers 2 + head 2 = 20 DoF) with 10 tasks: both hands' positions and
-# upright orientations, a gaze at the left goal, torso and whole-body postures, two
+# torso 2 + arms 2x7 + grippers 2 + head 2 = 20 DoF) with 10 tasks: both hands' positions and full
+# orientations (log3; a grasp orientation for each goal), a gaze at the left goal, torso and whole-body postures, two
 # repulsions and joint damping. Each hand reaches a goal past an obstacle placed under its
 # fixed-weight path (DESIGN.md §3: the conflict is made by construction): with fixed weights
 # alpha = 1 the postures hold the hands low, where the hand capsules enter the 0.1 m safety
@@ -17,13 +17,13 @@ world:
     left_goal: {motion: {type: linear, position: [0.45, 0.30, 1.0], velocity: [0.0, -0.01, 0.0]}}
     right_goal: {motion: {type: static, position: [0.45, -0.2, 0.85]}}
   obstacles:
-    ball_left: {radius: 0.05, motion: {type: circular, center: [0.22, 0.30, 0.72], radius: 0.06, rate: 0.8, normal: [0.0, 1.0, 0.0]}}
-    ball_right: {radius: 0.05, motion: {type: linear, position: [0.40, -0.32, 0.68], velocity: [-0.03, 0.0, 0.0]}}
+    ball_left: {radius: 0.05, motion: {type: circular, center: [0.19, 0.31, 0.75], radius: 0.06, rate: 0.8, normal: [0.0, 1.0, 0.0]}}
+    ball_right: {radius: 0.05, motion: {type: linear, position: [0.36, -0.33, 0.71], velocity: [-0.03, 0.0, 0.0]}}
 tasks:
   - {type: frame_position, name: left_hand, frame: gripper_left_base_link, target: left_goal}
   - {type: frame_position, name: right_hand, frame: gripper_right_base_link, target: right_goal}
-  - {type: axis_alignment, name: left_hand_upright, frame: gripper_left_base_link, axis: z, direction: [0.0, 0.0, 1.0]}
-  - {type: axis_alignment, name: right_hand_upright, frame: gripper_right_base_link, axis: z, direction: [0.0, 0.0, 1.0]}
+  - {type: orientation, name: left_hand_orientation, frame: gripper_left_base_link, rpy: [0.479, -0.127, -1.228]}
+  - {type: orientation, name: right_hand_orientation, frame: gripper_right_base_link, rpy: [0.246, 0.129, -2.001]}
   - {type: gaze, name: gaze, frame: rgbd_optical_frame, axis: z, target: left_goal}
   - {type: posture, name: torso_upright, q: [0.0, 0.0068, 0.2585, 0.173, -0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, -0.2585, -0.173, 0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0], mask: [true, true, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false, false]}
   - {type: posture, name: posture, q: [0.0, 0.0068, 0.2585, 0.173, -0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, -0.2585, -0.173, 0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0]}
