@@ -14,6 +14,7 @@ from softprio.campaign import load_campaign, run_campaign, summarize_campaign
 from softprio.campaign.spec import episode_overrides
 from softprio.campaign.summary import load_rows, wilson
 from softprio.errors import ScenarioError
+from softprio.scenario import load_scenario
 
 SPEC = """
 name: test-campaign
@@ -121,11 +122,14 @@ def test_wilson_interval() -> None:
 def test_builtin_campaigns_load() -> None:
     from softprio.campaign import builtin_campaigns
 
-    assert builtin_campaigns() == ["moving-obstacle", "moving-target", "static-placements"]
+    assert builtin_campaigns() == [
+        "moving-obstacle", "moving-target", "static-placements", "talos-placements", "torque-placements"
+    ]  # fmt: skip
     for name in builtin_campaigns():
         spec = load_campaign(name)
         for method in spec.methods:
-            episode_overrides(spec, 0, method)
+            scenario, overrides = episode_overrides(spec, 0, method)
+            load_scenario(scenario, overrides)  # every draw gives a valid scenario
 
 
 def test_campaign_cli(spec_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -60,7 +60,10 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
     violated = bool(margins) and worst < -s.max_violation_m
     converged_end = all(p <= s.position_m for p in pos) and all(a <= s.alignment for a in ali)
     ticks = max(summary["ticks"], 1)
+    physics = summary.get("physics", {})
     return {
+        "mujoco_min_margin_m": np.nan if physics.get("min_margin_m") is None else physics["min_margin_m"],
+        "contact_ticks": physics.get("contact_ticks", 0),
         "min_margin_m": worst,
         "violation": violated,
         "success": (not violated) and converged_end,

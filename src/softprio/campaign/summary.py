@@ -91,6 +91,11 @@ def summarize_campaign(out: Path) -> dict:
             "tick_median_us": float(ok["tick_median_us"].median()) if n else float("nan"),
             "errors": sorted(set(rows.loc[rows["status"] != "ok", "error"]))[:5],
         }
+        if n and "mujoco_min_margin_m" in ok and np.isfinite(ok["mujoco_min_margin_m"].to_numpy(dtype=float)).any():
+            methods[method]["physics"] = {
+                "worst_mujoco_margin_m": float(ok["mujoco_min_margin_m"].min()),
+                "episodes_with_contact": int((ok["contact_ticks"] > 0).sum()),
+            }
     summary = {"campaign": spec["name"], "episodes": spec["episodes"], "methods": methods}
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
     if not frame.empty:
@@ -167,6 +172,14 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"{m['alpha_total_variation_median']:.1f} | "
             f"{100 * m['infeasible_tick_rate']:.2f} % | {m['retried']} | {m['failed']} |"
         )
+    physics = {name: m["physics"] for name, m in summary["methods"].items() if "physics" in m}
+    if physics:
+        lines += ["", "Measured by MuJoCo (its own kinematics and collision detection):", ""]
+        lines += [
+            f"- `{name}`: worst clearance margin {p['worst_mujoco_margin_m'] * 1000:+.1f} mm; episodes with a "
+            f"robot-obstacle contact: {p['episodes_with_contact']}/{summary['methods'][name]['completed']}"
+            for name, p in physics.items()
+        ]
     lines += ["", "![margin CDF](margin_cdf.png) ![success](success.png)", ""]
     for name, m in summary["methods"].items():
         for err in m["errors"]:

@@ -198,9 +198,13 @@ class MujocoPlant:
         frames: list[str] = []
         for c in self.constraints:
             fn = c.function
-            names = [fn.frame_a, fn.frame_b] if isinstance(fn, SegmentClearance) else [fn.frame]
-            if isinstance(fn, (Clearance, SegmentClearance)):
-                frames += [n for n in names if n not in frames]
+            if isinstance(fn, SegmentClearance):
+                names = [fn.frame_a, fn.frame_b]
+            elif isinstance(fn, Clearance):
+                names = [fn.frame]
+            else:
+                continue
+            frames += [n for n in names if n not in frames]
         return frames
 
     def _add_site(self, spec, frame: str) -> None:
