@@ -70,14 +70,21 @@ def test_inverse_dynamics_reproduces_the_acceleration_in_mujoco(rng):
     assert worst_step > 0  # the states were really stepped
 
 
-def test_mujoco_sites_follow_pinocchio_frames(rng):
+def test_mujoco_clearance_matches_pinocchio(rng):
+    """MuJoCo's margins (distance queries between probe and safety geoms, or site positions)
+    equal the controller's on random states: the same geometry through independent code."""
     robot = _robot()
     world = World({}, {"ball": Obstacle(StaticMotion(BALL), 0.05)})
     cons = [
         Constraint(Clearance("tool0", "ball"), -0.1, 4.0, "inequality", 0.0),
         Constraint(SegmentClearance("elbow_joint", "wrist_1_joint", "ball", 0.05), -0.1, 4.0, "inequality", 0.0),
+        # Spans the elbow: not fixed to one body, so measured from MuJoCo's sites.
+        Constraint(
+            SegmentClearance("shoulder_lift_joint", "wrist_1_joint", "ball", 0.05), -0.1, 4.0, "inequality", 0.0
+        ),
     ]
     plant = MujocoPlant(robot, Q0, np.zeros(6), 0.002, world, cons, timestep=0.001)
+    assert [p is not None for p in plant._probes] == [True, True, False]  # distance queries, then sites
     scene = world.scene(0.0)
     for c in cons:
         c.function.bind(robot, scene)

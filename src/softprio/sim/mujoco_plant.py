@@ -10,8 +10,12 @@ takes their convex hulls), with
   contacts on, so that a collision is a physical event that the plant counts,
 - one mocap body per obstacle (a sphere of the obstacle's physical radius), moved by the
   world model at every simulation step,
-- a site at every frame a clearance constraint protects, so that clearance is measured from
-  MuJoCo's own kinematics, independently of Pinocchio.
+- for every clearance constraint, a probe geom on the protected link (a capsule of the
+  constraint's radius between its two frames, or a tiny sphere at its point) and a sphere of
+  the safety distance on the obstacle, neither colliding nor massive, so that MuJoCo's own
+  kinematics and distance query (``mj_geomDistance``) measure each margin independently of
+  Pinocchio. A capsule whose frames are not fixed to one body falls back to sites at both
+  frames and the segment distance computed from MuJoCo's site positions.
 
 Frames: MuJoCo's world frame is the robot's world frame. Units: m, rad, s, N·m.
 The integrator is MuJoCo's default (semi-implicit Euler, implicit in the joint damping).
@@ -35,8 +39,13 @@ from softprio.sim.world import World
 #: Robot geoms collide with obstacles (contype 1 & conaffinity 1) but not with each other.
 _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 1, 0
 _OBSTACLE_CONTYPE, _OBSTACLE_CONAFFINITY = 0, 1
+_PROBE_CONTYPE, _SAFETY_CONAFFINITY = 2, 4
 #: Frames of MuJoCo and Pinocchio must agree this well at the start [m].
 FRAME_AGREEMENT = 1e-6
+#: Radius of the sphere probing a point clearance [m] (added back to the measured distance).
+PROBE_RADIUS = 1e-6
+#: Distance queries are capped here [m]; clearances are far below.
+DISTMAX = 10.0
 
 
 def _mujoco():
@@ -168,6 +177,8 @@ class MujocoPlant:
         self._sites: dict[str, str] = {}
         for frame in self._protected_frames():
             self._add_site(spec, frame)
+        #: Per constraint: (probe geom name, safety geom name, probe radius) or None.
+        self._probe_names = [self._add_probe(spec, j, c) for j, c in enumerate(self.constraints)]
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -181,7 +192,11 @@ class MujocoPlant:
         self._obstacle_geoms = [
             m.geom(f"obstacle/{n}").id if world.obstacles[n].radius > 0 else -1 for n in self.obstacle_names
         ]
-        self._robot_geoms = [g for g in range(m.ngeom) if g not in self._obstacle_geoms]
+        self._robot_geoms = [g for g in range(m.ngeom) if not m.geom(g).name.startswith(("obstacle/", "softprio/"))]
+        self._probes = [
+            None if names is None else (m.geom(names[0]).id, m.geom(names[1]).id, names[2])
+            for names in self._probe_names
+        ]
         self._site_ids = {frame: m.site(site).id for frame, site in self._sites.items()}
         self._rng = np.random.default_rng(seed)
         self.q_noise_std, self.v_noise_std = float(q_noise_std), float(v_noise_std)
@@ -220,6 +235,56 @@ class MujocoPlant:
             name=f"softprio/{frame}", pos=f.placement.translation.tolist(), quat=[quat.w, quat.x, quat.y, quat.z]
         )
         self._sites[frame] = site.name
+
+    def _body_of(self, spec, frame: str):
+        model = self.robot.model
+        joint = model.frames[self.robot.frame_id(frame)].parentJoint
+        return joint, spec.worldbody if joint == 0 else spec.joint(model.names[joint]).parent
+
+    def _in_joint_frame(self, frame: str, joint: int, q: np.ndarray) -> np.ndarray:
+        """Origin of ``frame`` in the frame of ``joint`` (the MuJoCo body's frame) at q."""
+        import pinocchio as pin
+
+        model = self.robot.model
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMi[joint].actInv(data.oMf[self.robot.frame_id(frame)]).translation
+
+    def _add_probe(self, spec, j: int, c: Constraint):
+        """The probe and safety geoms of constraint j (None if it is not a clearance or the
+        capsule spans two bodies)."""
+        mujoco, fn = self._mj, c.function
+        if not isinstance(fn, (Clearance, SegmentClearance)):
+            return None
+        # Collision bits that match nothing (probe 2/0, safety 0/4): no contact, yet not "visual"
+        # geoms, which discardvisual would drop.
+        hidden = {"group": 5, "mass": 0.0, "rgba": [0.0, 0.0, 0.0, 0.0]}
+        probe_bits = {"contype": _PROBE_CONTYPE, "conaffinity": 0}
+        safety_bits = {"contype": 0, "conaffinity": _SAFETY_CONAFFINITY}
+        if isinstance(fn, SegmentClearance):
+            joint, body = self._body_of(spec, fn.frame_a)
+            lo, hi = self.robot.limits.q_min, self.robot.limits.q_max
+            qs = [np.where(np.isfinite(lo) & np.isfinite(hi), lo + s * (hi - lo), s) for s in (0.2, 0.5, 0.7)]
+            ends = [[self._in_joint_frame(f, joint, q) for q in qs] for f in (fn.frame_a, fn.frame_b)]
+            if any(np.abs(e[0] - e[k]).max() > 1e-9 for e in ends for k in (1, 2)):
+                return None  # the segment is not fixed in frame_a's body: measure it from sites
+            if fn.radius <= 0 or np.linalg.norm(ends[0][0] - ends[1][0]) < 1e-9:
+                return None
+            fromto = [*ends[0][0], *ends[1][0]]
+            body.add_geom(name=f"softprio/probe/{j}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=fromto,
+                          size=[fn.radius, 0, 0], **hidden, **probe_bits)  # fmt: skip
+            probe_radius = 0.0
+        else:
+            joint, body = self._body_of(spec, fn.frame)
+            f = self.robot.model.frames[self.robot.frame_id(fn.frame)]
+            body.add_geom(name=f"softprio/probe/{j}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          pos=f.placement.translation.tolist(), size=[PROBE_RADIUS, 0, 0], **hidden,
+                          **probe_bits)  # fmt: skip
+            probe_radius = PROBE_RADIUS
+        obstacle = spec.body(f"obstacle/{fn.obstacle}")
+        obstacle.add_geom(name=f"softprio/safety/{j}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                          size=[-c.bound, 0, 0], **hidden, **safety_bits)  # fmt: skip
+        return f"softprio/probe/{j}", f"softprio/safety/{j}", probe_radius
 
     def _check_frames(self) -> None:
         robot = self.robot
@@ -295,9 +360,14 @@ class MujocoPlant:
         mj, m, d = self._mj, self.model, self.data
         scene = self.world.scene(self.time)
         margin = np.full(len(self.constraints), np.nan)
+        fromto = np.zeros(6)
         for j, c in enumerate(self.constraints):
             fn = c.function
-            if isinstance(fn, SegmentClearance):
+            if self._probes[j] is not None:  # MuJoCo's distance query: probe to safety sphere
+                g_probe, g_safety, radius = self._probes[j]
+                distance = mj.mj_geomDistance(m, d, g_probe, g_safety, DISTMAX, fromto)
+                margin[j] = c.margin(-(distance + radius - c.bound))
+            elif isinstance(fn, SegmentClearance):
                 a, b = d.site_xpos[self._site_ids[fn.frame_a]], d.site_xpos[self._site_ids[fn.frame_b]]
                 p_o = scene.obstacles[fn.obstacle][0]
                 point, _ = closest_on_segment(a, b, p_o)
@@ -306,7 +376,6 @@ class MujocoPlant:
                 p_o = scene.obstacles[fn.obstacle][0]
                 margin[j] = c.margin(-np.linalg.norm(d.site_xpos[self._site_ids[fn.frame]] - p_o))
         mesh = np.full(len(self.obstacle_names), np.nan)
-        fromto = np.zeros(6)
         for k, g_obs in enumerate(self._obstacle_geoms):
             if g_obs >= 0:
                 mesh[k] = min(mj.mj_geomDistance(m, d, g, g_obs, 1.0, fromto) for g in self._robot_geoms)
