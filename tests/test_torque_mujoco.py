@@ -203,3 +203,36 @@ def test_mujoco_plant_refuses_a_non_finite_torque():
     plant = MujocoPlant(robot, Q0, np.zeros(6), 0.002, World({}, {}), [], timestep=0.001)
     with pytest.raises(SoftprioError, match="finite"):
         plant.step(np.array([0, np.nan, 0, 0, 0, 0.0]))
+
+
+def test_locked_joints_are_welded_in_mujoco(rng):
+    """Panda with its finger joints locked (in Pinocchio by buildReducedModel, in MuJoCo by
+    moving the finger bodies to the locked position and deleting the joints and their mimic
+    equality): the two models' dynamics agree, τ = RNEA + D q̇ gives back q̈* to 1e-9."""
+    robot = Robot.from_name("panda", locked_joints=["panda_finger_joint*"])
+    assert set(robot.locked_joints) == {"panda_finger_joint1", "panda_finger_joint2"}
+    q0 = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
+    plant = MujocoPlant(robot, q0, np.zeros(7), 0.002, World({}, {}), [], timestep=0.0005)
+    assert plant.model.nq == 7 and plant.model.neq == 0
+    for _ in range(10):
+        q, v, a = q0 + rng.uniform(-0.4, 0.4, 7), rng.uniform(-1.0, 1.0, 7), rng.uniform(-3.0, 3.0, 7)
+        robot.update(q, v)
+        plant.set_state(q, v)
+        plant.data.ctrl[plant._act] = robot.inverse_dynamics(a)
+        mujoco.mj_forward(plant.model, plant.data)
+        np.testing.assert_allclose(plant.data.qacc[plant._vadr], a, atol=1e-9)
+
+
+def test_panda_on_mujoco_at_torque_level():
+    qp = run_episode(load_scenario("panda-static-torque")).summary
+    assert qp["physics"]["min_margin_m"] >= -1e-3 and qp["physics"]["contact_ticks"] == 0
+    assert qp["torque"]["ticks_over_limit"] == 0 and qp["physics"]["saturated_ticks"] == 0
+    assert qp["objectives"]["distance_panda_hand_tcp_goal"]["final_error"] < 0.02
+    fixed = run_episode(load_scenario("panda-static-torque", ["tuner.method=fixed", "control.duration=4"])).summary
+    assert fixed["physics"]["min_margin_m"] < -0.02
+
+
+def test_a_locked_floating_base_is_refused_on_mujoco():
+    robot = Robot.from_name("talos", locked_joints=["root_joint", "leg_*"])
+    with pytest.raises(SoftprioError, match="floating base"):
+        MujocoPlant(robot, robot.q.copy(), np.zeros(robot.nv), 0.002, World({}, {}), [], timestep=0.001)

@@ -108,6 +108,9 @@ class Robot:
         )
         self.mass_matrix = np.zeros((model.nv, model.nv))
         self.bias = np.zeros(model.nv)
+        #: Joints of the full model fixed by ``from_name(locked_joints=...)``: name → the
+        #: position [rad or m] it is fixed at (None for multi-DoF joints such as a free flyer).
+        self.locked_joints: dict[str, float | None] = {}
         self._tracked: dict[str, int] = {}
         self._frame_ids: list[int] = []
         self._zero = np.zeros(model.nv)
@@ -144,7 +147,14 @@ class Robot:
                 if not matched:
                     raise UnknownFrameError(f"robot {name!r}: no joint matches {pattern!r}; joints: {names}")
                 ids += [model.getJointId(n) for n in matched]
+            locked = {}
+            for jid in sorted(set(ids)):
+                joint = model.joints[jid]
+                locked[model.names[jid]] = float(q_ref[joint.idx_q]) if joint.nq == 1 else None
             model, (collision, visual) = pin.buildReducedModel(model, [collision, visual], sorted(set(ids)), q_ref)
+            robot = cls(model, name, acceleration_limit, visual, collision, urdf_path)
+            robot.locked_joints = locked
+            return robot
         else:  # the cached model is shared; each Robot may change its own (e.g. joint damping)
             model = pin.Model(model)
         return cls(model, name, acceleration_limit, visual, collision, urdf_path)

@@ -18,6 +18,7 @@ from softprio.scenario import load_scenario
 SCENES = [
     ("ur5-static-torque", "UR5, paper's static scene at torque level on MuJoCo", 4.0),
     ("panda-static", "Panda, static obstacle", 4.0),
+    ("panda-static-torque", "Panda, static obstacle, torque level on MuJoCo", 4.0),
     ("panda-moving-obstacle", "Panda, moving obstacle", 4.0),
     ("talos-static", "Talos upper body, two static obstacles", 4.0),
     ("talos-moving-obstacle", "Talos upper body, two moving obstacles and a moving goal", 4.0),
@@ -70,7 +71,8 @@ def run_beyond(out: Path, quick: bool = False, progress: bool = True) -> list[st
         "`ur5-static-torque` commands τ = M(q) q̈* + h(q, q̇) by Pinocchio's RNEA on MuJoCo rigid-body physics "
         "(2 kHz, controller at 500 Hz, gravity, 0.5 N·m·s/rad joint damping, a 5 cm mocap obstacle the arm can "
         "hit); MuJoCo's columns are its own clearance measurement (worst margin / ticks with a robot-obstacle "
-        "contact / closest approach of any collision mesh to the obstacle). The margin is b − g over all "
+        "contact / closest approach of any collision mesh to the obstacle); `panda-static-torque` is the same on the "
+        "Panda (URDF damping 0.003 N·m·s/rad). The margin is b − g over all "
         "clearance constraints; the position error is the worst over the hands.",
         "",
         "| scene | method | DoF | tasks | clearance constraints | worst margin | MuJoCo: margin / contact ticks / "

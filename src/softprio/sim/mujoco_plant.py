@@ -67,6 +67,15 @@ def _resolve_package_uri(uri: str, urdf: Path) -> str:
     raise SoftprioError(f"MuJoCo plant: cannot find mesh {uri!r} above {urdf}")
 
 
+def _resolve_or_keep(uri: str, urdf: Path) -> str:
+    """The file of a mesh URI; a mesh that cannot be found is kept as is (visual meshes are
+    discarded unread; a missing collision mesh then fails in MuJoCo, naming the file)."""
+    try:
+        return _resolve_package_uri(uri, urdf)
+    except SoftprioError:
+        return uri
+
+
 def urdf_for_mujoco(urdf_path: str | Path) -> str:
     """The URDF text with absolute collision mesh paths and MuJoCo's compiler options.
 
@@ -77,11 +86,7 @@ def urdf_for_mujoco(urdf_path: str | Path) -> str:
     if not urdf.is_file():
         raise SoftprioError(f"MuJoCo plant: URDF file not found: {urdf}")
     text = urdf.read_text()
-    text = re.sub(
-        r'filename="(package://[^"]+)"',
-        lambda m: f'filename="{_resolve_package_uri(m.group(1), urdf) if "collision" in m.group(1) else m.group(1)}"',
-        text,
-    )
+    text = re.sub(r'filename="(package://[^"]+)"', lambda m: f'filename="{_resolve_or_keep(m.group(1), urdf)}"', text)
     options = '<mujoco><compiler strippath="false" discardvisual="true" fusestatic="false"/></mujoco>'
     text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + options, text, count=1)
     if n != 1:
@@ -137,6 +142,12 @@ class MujocoPlant:
             raise SoftprioError(f"MuJoCo plant: robot {robot.name!r} was not loaded from a URDF")
         if robot.model.nq != robot.model.njoints - 1:
             raise SoftprioError("MuJoCo plant: only robots with one-DoF joints are supported")
+        multi = [n for n, value in robot.locked_joints.items() if value is None]
+        if multi:
+            raise SoftprioError(
+                f"MuJoCo plant: locked multi-DoF joints {multi} (a floating base welded in place) are not supported; "
+                "MuJoCo builds the URDF with its root fixed at the origin"
+            )
         if not 0 < timestep <= control_dt:
             raise ValueError(f"timestep must be in (0, control_dt = {control_dt}] s, got {timestep}")
         n_sub = round(control_dt / timestep)
@@ -150,11 +161,13 @@ class MujocoPlant:
         mj_joints = {j.name: j for j in spec.joints}
         missing = [n for n in robot.joint_names if n not in mj_joints]
         extra = [n for n in mj_joints if n not in robot.joint_names]
-        if missing or extra:
+        unlockable = [n for n in extra if robot.locked_joints.get(n) is None]
+        if missing or unlockable:
             raise SoftprioError(
-                f"MuJoCo plant: joints differ from the Pinocchio model (missing {missing}, extra {extra}); "
-                "locked joints are not supported on MuJoCo"
+                f"MuJoCo plant: joints differ from the Pinocchio model (missing {missing}, extra {unlockable})"
             )
+        for name in extra:
+            self._lock(spec, mj_joints[name], robot.locked_joints[name])
         tau_max = robot.limits.tau_max
         for j, name in enumerate(robot.joint_names):
             act = spec.add_actuator()
@@ -209,6 +222,35 @@ class MujocoPlant:
         self._check_frames()
 
     # ------------------------------------------------------------------ construction helpers
+    def _lock(self, spec, joint, value: float) -> None:
+        """Weld a hinge or slide joint at ``value`` [rad or m]: move its body as the joint would
+        (about / along its axis through its anchor) and delete it, with the equalities (URDF
+        mimic joints) that refer to it."""
+        mujoco = self._mj
+        body, axis = joint.parent, np.asarray(joint.axis, dtype=float)
+        axis = axis / np.linalg.norm(axis)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, np.asarray(body.quat, dtype=float))
+        rot = rot.reshape(3, 3)
+        if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
+            turn = np.zeros(4)
+            mujoco.mju_axisAngle2Quat(turn, axis, value)
+            anchor = np.asarray(joint.pos, dtype=float)
+            turn_mat = np.zeros(9)
+            mujoco.mju_quat2Mat(turn_mat, turn)
+            body.pos = np.asarray(body.pos) + rot @ (anchor - turn_mat.reshape(3, 3) @ anchor)
+            quat = np.zeros(4)
+            mujoco.mju_mulQuat(quat, np.asarray(body.quat, dtype=float), turn)
+            body.quat = quat
+        elif joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
+            body.pos = np.asarray(body.pos) + rot @ (axis * value)
+        else:
+            raise SoftprioError(f"MuJoCo plant: cannot lock joint {joint.name!r} of type {joint.type}")
+        for eq in list(spec.equalities):
+            if joint.name in (eq.name1, eq.name2):
+                spec.delete(eq)
+        spec.delete(joint)
+
     def _protected_frames(self) -> list[str]:
         frames: list[str] = []
         for c in self.constraints:

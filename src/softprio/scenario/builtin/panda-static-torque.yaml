@@ -1,0 +1,38 @@
+# panda-static on MuJoCo at torque level (the finger joints welded in MuJoCo as in Pinocchio;
+# the URDF's 0.003 N·m·s/rad joint damping in both). Franka Panda (7 DoF; the two finger joints locked) with 8 tasks: hand position, two hand
+# axes (pointing down, fixed yaw), whole-arm and shoulder postures, two repulsions and joint
+# damping. The hand reaches sideways and down past a static obstacle placed on the way
+# (DESIGN.md §3: the conflict is made by construction): with fixed weights alpha = 1 the
+# postures stall the hand 0.35 m short, where its capsule is 5 cm inside the safety sphere.
+# Clearance is kept for the hand point, the forearm capsule (joint 4 to joint 6) and the hand
+# capsule (joint 6 to the TCP).
+name: panda-static-torque
+description: panda-static on MuJoCo physics at torque level (tau = M q̈* + h by RNEA, effort limits as QP rows, 500 Hz control, 2 kHz simulation)
+seed: 0
+robot: {name: panda, acceleration_limit: 10.0, locked_joints: ["panda_finger_joint*"]}
+control: {level: torque, dt: 0.002, duration: 10.0}
+plant: {type: mujoco, timestep: 0.0005, q_noise_std: 0.0, v_noise_std: 0.0}
+start:
+  q: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]
+world:
+  targets:
+    goal: {motion: {type: static, position: [0.35, 0.45, 0.25]}}
+  obstacles:
+    ball: {radius: 0.05, motion: {type: static, position: [0.40, 0.22, 0.40]}}
+tasks:
+  - {type: frame_position, name: hand_position, frame: panda_hand_tcp, target: goal}
+  - {type: axis_alignment, name: hand_down, frame: panda_hand_tcp, axis: z, direction: [0.0, 0.0, -1.0]}
+  - {type: axis_alignment, name: hand_yaw, frame: panda_hand_tcp, axis: x, direction: [1.0, 0.0, 0.0]}
+  - {type: posture, name: posture, q: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]}
+  - {type: posture, name: shoulder, q: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398], mask: [true, true, false, false, false, false, false]}
+  - {type: repulsion, name: hand_away, frame: panda_hand_tcp, obstacle: ball, distance: 0.2}
+  - {type: repulsion, name: wrist_away, frame: panda_joint6, obstacle: ball, distance: 0.2}
+  - {type: damping, name: damping, kd: 10.0}
+objectives:
+  - {type: target_distance, frame: panda_hand_tcp, target: goal, form: half_squared, weight: 1.0}
+  - {type: axis_alignment, frame: panda_hand_tcp, axis: z, direction: [0.0, 0.0, 1.0], weight: 0.3}
+constraints:
+  - {type: clearance, frame: panda_hand_tcp, obstacle: ball, safety_distance: 0.1}
+  - {type: segment_clearance, frame_a: panda_joint4, frame_b: panda_joint6, obstacle: ball, radius: 0.06, safety_distance: 0.1}
+  - {type: segment_clearance, frame_a: panda_joint6, frame_b: panda_hand_tcp, obstacle: ball, radius: 0.05, safety_distance: 0.1}
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}
