@@ -94,13 +94,7 @@ def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: P
                 break
     if safety is not None:
         top.axhline(safety, color="k", ls="--", lw=1, label=f"safety {safety:.3f} m")
-    top.set(ylabel="clearance [m]", title=title)
-    bottom.set(xlabel="time [s]", ylabel="position error [m]")
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7)
-    fig.tight_layout()
-    _save(fig, path)
+    _finish_pair(fig, top, bottom, title, "clearance [m]", "position error [m]", path)
 
 
 def plot_worst_margin_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: Path, title: str) -> None:
@@ -119,8 +113,13 @@ def plot_worst_margin_comparison(runs: list[tuple[str, dict[str, np.ndarray], di
         if dist:
             bottom.plot(t, arrays["objective_error"][:, dist].max(axis=1), label=label, lw=1.2)
     top.axhline(0.0, color="k", ls="--", lw=1, label="bound")
-    top.set(ylabel="worst clearance margin [m]", title=title)
-    bottom.set(xlabel="time [s]", ylabel="worst position error [m]")
+    _finish_pair(fig, top, bottom, title, "worst clearance margin [m]", "worst position error [m]", path)
+
+
+def _finish_pair(fig: plt.Figure, top, bottom, title: str, top_label: str, bottom_label: str, path: Path) -> None:
+    """Labels, grid and legends of a clearance-over-error comparison figure; saves it."""
+    top.set(ylabel=top_label, title=title)
+    bottom.set(xlabel="time [s]", ylabel=bottom_label)
     for ax in (top, bottom):
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=7)
