@@ -20,9 +20,9 @@ def _random_qp(rng: np.random.Generator, n: int, m: int):
     return H, f, A, bu, bl
 
 
-@pytest.mark.skipif(daqp_native.load() is None, reason="this DAQP version's C layout is not verified")
 def test_native_solve_matches_daqp_solve(rng: np.random.Generator) -> None:
     lib = daqp_native.load()
+    assert lib is not None  # the pinned DAQP range is the verified one
     H, f, A, bu, bl = _random_qp(rng, 6, 20)
     sense = np.zeros(26, dtype=np.int32)
     qp = daqp_native.NativeQP(lib, H, f, A, bu, bl, sense)
@@ -44,8 +44,7 @@ def test_native_solve_matches_daqp_solve(rng: np.random.Generator) -> None:
 
 def test_native_qp_checks_its_buffers() -> None:
     lib = daqp_native.load()
-    if lib is None:
-        pytest.skip("this DAQP version's C layout is not verified")
+    assert lib is not None
     H, f, A = np.eye(2), np.zeros(2), np.ones((1, 2))
     with pytest.raises(ValueError, match="sense"):
         daqp_native.NativeQP(lib, H, f, A, np.ones(3), np.zeros(3), np.zeros(3, dtype=np.int64))
