@@ -9,9 +9,10 @@ so c = Δt Σ ε_i ∂g_oi/∂q U and a constraint row is ∂g/∂q U Δt α ≤
 with c = Δt Σ ε_i ∂g_oi/∂q U.
 
 At torque level the columns, objectives and rows are those of the acceleration level, and
-the command is the inverse dynamics of q̈* = U α: τ = M(q) U α + h(q, q̇) (RNEA, plus the
-model's viscous joint damping). τ is affine in α, so the effort limits are the rows
-−τ_max − h ≤ M U α ≤ τ_max − h.
+the command is the inverse dynamics of q̈* = U α: τ = M(q) U α + h(q, q̇), with M by CRBA
+and h by RNEA at zero acceleration plus the model's viscous joint damping, i.e.
+RNEA(q, q̇, U α) + D q̇ (tested against it and against MuJoCo). τ is affine in α, so the
+effort limits are the rows −τ_max − h ≤ M U α ≤ τ_max − h.
 """
 
 from __future__ import annotations
@@ -236,7 +237,9 @@ class SoftPriorityController:
             result.status = "fallback"
         self.alpha = alpha
         acceleration = U @ alpha
-        command = self.robot.inverse_dynamics(acceleration) if self.level == "torque" else acceleration
+        command = acceleration
+        if self.level == "torque":  # τ = M q̈* + h with the M and h the effort rows used this tick
+            command = self.robot.mass_matrix @ acceleration + self.robot.bias
         if not np.isfinite(command).all():
             raise SoftprioError(
                 f"non-finite command from task columns {self.task_names}; inputs were finite, "

@@ -269,9 +269,8 @@ class CompiledController:
         result, command = self._solve()
         self.alpha = result.alpha
         acceleration = command
-        if self.torque:
-            tau = pin.rnea(self._model, self._data, q, v, acceleration)
-            command = tau + self._model.damping * v
+        if self.torque:  # τ = M q̈* + h with this tick's M and h (the effort rows' own)
+            command = self._mass @ acceleration + self._bias
         obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
         return TickOutput(
             command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
@@ -282,8 +281,8 @@ class CompiledController:
         """−τ_max − h ≤ M U α ≤ τ_max − h, as the reference's torque_rows (runs after the
         kernel, which has consumed this tick's Jacobians)."""
         m, d = self._model, self._data
-        mass = pin.crba(m, d, q)
-        bias = pin.nonLinearEffects(m, d, q, v) + m.damping * v
+        self._mass = mass = pin.crba(m, d, q)
+        self._bias = bias = pin.nonLinearEffects(m, d, q, v) + m.damping * v
         r, n = self._tau_row, self.U.shape[1]
         tau = self._tau_max
         self.A[r:] = mass @ self.U
