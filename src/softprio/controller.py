@@ -13,6 +13,10 @@ the command is the inverse dynamics of q̈* = U α: τ = M(q) U α + h(q, q̇), 
 and h by RNEA at zero acceleration plus the model's viscous joint damping, i.e.
 RNEA(q, q̇, U α) + D q̇ (tested against it and against MuJoCo). τ is affine in α, so the
 effort limits are the rows −τ_max − h ≤ M U α ≤ τ_max − h.
+
+With :class:`~softprio.safety.SafetySettings` the weights also cover sliding columns (one per
+selected objective task, after the task columns) and an infeasible tick may add a joint-space
+correction δ to the command (escape authority); see :mod:`softprio.safety`.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from softprio.errors import MeasurementError, SoftprioError
 from softprio.limits import LimitSettings, joint_limit_rows
 from softprio.objectives.base import Constraint, Objective
 from softprio.robot import Robot
+from softprio.safety import SafetySettings, circulation_vector, sliding_columns, sliding_task_indices
 from softprio.scene import Scene
 from softprio.tasks.base import Task
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
@@ -46,13 +51,14 @@ class TickOutput:
             control level; always finite.
         acceleration: the commanded joint accelerations q̈* = U α [rad/s²] at acceleration and
             torque level; the commanded velocities at velocity level.
-        alpha: task weights (n_t,).
+        alpha: weights (n_w,): the task weights, then those of the sliding columns.
         result: the tuner's result (status, slack, solve time).
         objective_values: g_o (n_o,) and objective_errors (distance [m], g + 1, ...).
         constraint_values: g_c (n_c,) and constraint_margins b − g (n_c,).
         scene_fallback: True when the measured scene was not finite and the last valid one
             was used instead.
         tick_time: wall time of the tick [s].
+        correction: the escape correction δ added to U α (nv,) [rad/s², rad/s], or None.
     """
 
     command: np.ndarray
@@ -65,6 +71,7 @@ class TickOutput:
     scene_fallback: bool
     tick_time: float
     acceleration: np.ndarray | None = None
+    correction: np.ndarray | None = None
 
 
 class Controller(Protocol):
@@ -88,6 +95,7 @@ class SoftPriorityController:
         dt: float,
         level: Level = "acceleration",
         limits: LimitSettings | None = None,
+        safety: SafetySettings | None = None,
     ) -> None:
         if not tasks:
             raise ValueError("the controller needs at least one task")
@@ -113,8 +121,12 @@ class SoftPriorityController:
         #: The level of the task columns and kinematic rows (torque shares acceleration's).
         self.motion_level: Literal["acceleration", "velocity"] = "velocity" if level == "velocity" else "acceleration"
         self.limits = limits or LimitSettings()
-        self.alpha = np.ones(len(tasks))
-        self.columns = np.zeros((robot.nv, len(tasks)))
+        self.safety = safety or SafetySettings()
+        #: Tasks that get a sliding column (when ``safety.slide`` and the tuner solves rows).
+        self.slide_indices = sliding_task_indices(tasks, self.safety.slide_tasks) if self.safety.slide else []
+        self._circulation = circulation_vector(self.safety, robot.nv)
+        self.alpha = np.ones(self.n_weights)
+        self.columns = np.zeros((robot.nv, self.n_weights))
         self._last_scene: Scene | None = None
         self._bound = False
         self._forecast = None
@@ -122,8 +134,29 @@ class SoftPriorityController:
 
     @property
     def task_names(self) -> list[str]:
-        """Task names in weight order."""
+        """Task names, in the order of their weights."""
         return [t.name for t in self.tasks]
+
+    @property
+    def sliding(self) -> list[int]:
+        """Indices of the tasks with a sliding column in effect (none unless ``safety.slide``
+        is on and the tuner solves the rows)."""
+        return self.slide_indices if getattr(self.tuner, "supports_safety", False) else []
+
+    @property
+    def escape(self) -> bool:
+        """True when infeasible ticks may use escape authority."""
+        return self.safety.escape and getattr(self.tuner, "supports_safety", False)
+
+    @property
+    def n_weights(self) -> int:
+        """Number of weights: tasks, then sliding columns."""
+        return len(self.tasks) + len(self.sliding)
+
+    @property
+    def weight_names(self) -> list[str]:
+        """Names of the weights: the tasks, then ``<task>~slide`` per sliding column."""
+        return self.task_names + [f"{self.tasks[i].name}~slide" for i in self.sliding]
 
     def bind(self, scene: Scene) -> None:
         """Resolve every frame/object name against the robot and scene (raises on a bad name)."""
@@ -146,6 +179,9 @@ class SoftPriorityController:
 
     def compute_columns(self, scene: Scene) -> np.ndarray:
         """U = [q̈_1 … q̈_nt] (or [q̇_i]) at the current kinematics, (nv, n_t)."""
+        if self.columns.shape[1] != self.n_weights:  # the tuner was swapped after construction
+            self.columns = np.zeros((self.robot.nv, self.n_weights))
+            self.alpha = np.ones(self.n_weights)
         U, robot, velocity = self.columns, self.robot, self.motion_level == "velocity"
         for i, task in enumerate(self.tasks):
             U[:, i] = task.velocity(robot, scene) if velocity else task.acceleration(robot, scene)
@@ -155,40 +191,58 @@ class SoftPriorityController:
         """The tick's :class:`WeightProblem` from the columns, with the objective values and
         errors and the constraint values and margins."""
         robot, dt, U = self.robot, self.dt, self.columns
-        q, v = robot.q, robot.v
+        q, v, nv = robot.q, robot.v, robot.nv
         n_o = len(self.objectives)
         obj_values, obj_errors = np.zeros(n_o), np.zeros(n_o)
-        grad = np.zeros(robot.nv)
+        grad = np.zeros(nv)
         for j, objective in enumerate(self.objectives):
             ev = objective.function.evaluate(robot, scene)
             obj_values[j] = ev.value
             obj_errors[j] = objective.function.error(robot, scene)
             grad += objective.weight * ev.gradient
-        cost = dt * (grad @ U)
 
         n_c = len(self.constraints)
-        rows = np.zeros((n_c, len(self.tasks)))
+        scale = dt if self.motion_level == "acceleration" else 1.0
+        gradients = np.zeros((n_c, nv))
         lower, upper = np.full(n_c, -np.inf), np.zeros(n_c)
         con_values, margins = np.zeros(n_c), np.zeros(n_c)
         for j, con in enumerate(self.constraints):
             ev = con.function.evaluate(robot, scene)
+            gradients[j] = ev.gradient
             con_values[j] = ev.value
             margins[j] = con.margin(ev.value)
             rhs = -con.gain * (ev.value - con.enforced_bound) - ev.rate
             if self.motion_level == "acceleration":
-                rows[j] = dt * (ev.gradient @ U)
                 rhs -= ev.gradient @ v
-            else:
-                rows[j] = ev.gradient @ U
             upper[j] = rhs
             if con.kind == "equality":
                 lower[j] = rhs
 
+        nt, slide = len(self.tasks), self.sliding
+        if slide:
+            enforced = np.array([c.enforced_bound - g for c, g in zip(self.constraints, con_values, strict=True)])
+            inequality = np.array([c.kind == "inequality" for c in self.constraints], dtype=bool)
+            own_cost = dt * (grad @ U[:, slide])
+            U[:, nt:], bonus = sliding_columns(
+                U[:, slide], own_cost, gradients, enforced, inequality, self.safety.slide_activation,
+                self.safety.slide_circulation, self._circulation,
+            )  # fmt: skip
+        cost = dt * (grad @ U)
+        if slide:
+            cost[nt:] += bonus
+        rows = scale * (gradients @ U)
+
         A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(U, q, v, robot.limits, dt, self.motion_level, self.limits)
+        escape = self.escape
+        G_lim = None
+        if escape:  # the limit rows in joint space: the same rows for columns I
+            G_lim = joint_limit_rows(np.eye(nv), q, v, robot.limits, dt, self.motion_level, self.limits)[0]
         if self.level == "torque":
             A_tau, lo_tau, up_tau, tau_names = self.torque_rows(U)
             A_lim, lim_names = np.vstack([A_lim, A_tau]), lim_names + tau_names
             lo_lim, up_lim = np.concatenate([lo_lim, lo_tau]), np.concatenate([up_lim, up_tau])
+            if escape:
+                G_lim = np.vstack([G_lim, robot.mass_matrix])
         problem = WeightProblem(
             cost=cost,
             matrix=np.vstack([rows, A_lim]),
@@ -200,8 +254,18 @@ class SoftPriorityController:
             slack_weights=np.concatenate(
                 [np.ones(n_c), [ACC_SLACK_WEIGHT if name.startswith("acc") else 1.0 for name in lim_names]]
             ),
+            joint_rows=np.vstack([scale * gradients, G_lim]) if escape else None,
+            escape_metric=self.escape_metric if escape else None,
         )
         return problem, obj_values, obj_errors, con_values, margins
+
+    def escape_metric(self) -> np.ndarray:
+        """The metric W of the escape correction at the current state: M(q) or I."""
+        if self.safety.escape_metric == "identity":
+            return np.eye(self.robot.nv)
+        if self.level != "torque":  # torque level has computed M for its effort rows already
+            self.robot.update_dynamics()
+        return self.robot.mass_matrix.copy()
 
     def torque_rows(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
         """Effort limits as rows in α at the current state: −τ_max − h ≤ M U α ≤ τ_max − h."""
@@ -232,11 +296,13 @@ class SoftPriorityController:
             problem.forecast = self._forecast
         result = self.tuner.solve(problem)
         alpha = result.alpha
-        if not np.isfinite(alpha).all():
+        if not np.isfinite(alpha).all() or (result.correction is not None and not np.isfinite(result.correction).all()):
             alpha = np.clip(self.alpha, 0.0, 1.0)
-            result.status = "fallback"
+            result.status, result.correction = "fallback", None
         self.alpha = alpha
         acceleration = U @ alpha
+        if result.correction is not None:
+            acceleration = acceleration + result.correction
         command = acceleration
         if self.level == "torque":  # τ = M q̈* + h with the M and h the effort rows used this tick
             command = self.robot.mass_matrix @ acceleration + self.robot.bias
@@ -247,5 +313,5 @@ class SoftPriorityController:
             )
         return TickOutput(
             command, alpha.copy(), result, obj_values, obj_errors, con_values, margins, fallback,
-            time.perf_counter() - start, acceleration,
+            time.perf_counter() - start, acceleration, result.correction,
         )  # fmt: skip

@@ -61,7 +61,15 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
     converged_end = all(p <= s.position_m for p in pos) and all(a <= s.alignment for a in ali)
     ticks = max(summary["ticks"], 1)
     physics = summary.get("physics", {})
+    qp, stall = summary["qp"], summary["stall"]
     return {
+        "reachable": summary["goal"]["reachable"],
+        "escape_ticks": qp["escape_ticks"],
+        "max_escape_norm": qp["max_escape_norm"],
+        "infeasible_ticks": qp["infeasible_ticks"],
+        "infeasible_rows": ", ".join(f"{k} ({v})" for k, v in qp["infeasible_rows"].items()),
+        "stall_time_s": stall["time_s"],
+        "stalled_at_end": stall["at_end"],
         "mujoco_min_margin_m": np.nan if physics.get("min_margin_m") is None else physics["min_margin_m"],
         "contact_ticks": physics.get("contact_ticks", 0),
         "min_margin_m": worst,

@@ -44,7 +44,19 @@ class Choice(Strict):
     values: list[Any] = Field(min_length=1)
 
 
-Distribution = Annotated[Union[Uniform, Normal, Choice], Field(discriminator="type")]
+class NearSegment(Strict):
+    """A point near a segment [m]: p = a + s (b − a) + r·u, with s uniform on [s_low, s_high]
+    and u uniform in the unit ball (e.g. an obstacle within ``radius`` of a straight path)."""
+
+    type: Literal["near_segment"]
+    start: Annotated[list[float], Field(min_length=3, max_length=3)]
+    end: Annotated[list[float], Field(min_length=3, max_length=3)]
+    s_low: float = Field(0.0, ge=0, le=1)
+    s_high: float = Field(1.0, ge=0, le=1)
+    radius: float = Field(ge=0, description="[m]")
+
+
+Distribution = Annotated[Union[Uniform, Normal, Choice, NearSegment], Field(discriminator="type")]
 
 
 class MethodSpec(Strict):
@@ -70,6 +82,7 @@ class CampaignSpec(Strict):
     episodes: int = Field(20, ge=1)
     seed: int = 0
     duration: float | None = Field(None, gt=0, description="episode length [s] (default: the scenario's)")
+    set: list[str] = Field([], description="overrides applied to every method's scenario before the draws")
     vary: dict[str, Distribution] = {}
     methods: dict[str, MethodSpec] = Field(min_length=1)
     success: SuccessSpec = SuccessSpec()
@@ -111,6 +124,13 @@ def sample(dist: Distribution, rng: np.random.Generator) -> Any:
     """One draw, as plain Python data (YAML-ready)."""
     if isinstance(dist, Choice):
         return dist.values[int(rng.integers(len(dist.values)))]
+    if isinstance(dist, NearSegment):
+        a, b = np.asarray(dist.start, dtype=float), np.asarray(dist.end, dtype=float)
+        along = rng.uniform(dist.s_low, dist.s_high)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        r = dist.radius * rng.uniform() ** (1.0 / 3.0)  # uniform in the ball
+        return (a + along * (b - a) + r * direction).tolist()
     if isinstance(dist, Uniform):
         value = rng.uniform(np.asarray(dist.low, dtype=float), np.asarray(dist.high, dtype=float))
     else:
@@ -124,7 +144,7 @@ def episode_overrides(spec: CampaignSpec, episode: int, method: str) -> tuple[st
     rng = np.random.default_rng(episode_seed(spec, episode))
     draws = [f"{key}={json.dumps(sample(d, rng))}" for key, d in spec.vary.items()]  # JSON is valid YAML
     m = spec.methods[method]
-    overrides = [*draws, f"seed={episode_seed(spec, episode) % 2**31}", *m.set]
+    overrides = [*spec.set, *draws, f"seed={episode_seed(spec, episode) % 2**31}", *m.set]
     if spec.duration is not None:
         overrides.append(f"control.duration={spec.duration}")
     return m.scenario or spec.base, overrides

@@ -66,6 +66,10 @@ def summarize_campaign(out: Path) -> dict:
         ok = rows[rows["status"] == "ok"]
         n = len(ok)
         succ, viol = int(ok["success"].sum()), int(ok["violation"].sum())
+        reach = ok[ok["reachable"].astype(bool)] if "reachable" in ok else ok
+        n_reach, succ_reach = len(reach), int(reach["success"].sum())
+        infeasible = ok["infeasible_ticks"] > 0 if "infeasible_ticks" in ok else ok["infeasible_rate"] > 0
+        unexplained = ok[ok["violation"].astype(bool) & ~infeasible]
         ttc = bootstrap_median(ok["time_to_converge_s"].to_numpy(dtype=float))
         tv = bootstrap_median(ok["alpha_total_variation"].to_numpy(dtype=float))
         methods[method] = {
@@ -75,6 +79,20 @@ def summarize_campaign(out: Path) -> dict:
             "retried": int((rows["attempts"] > 1).sum()),
             "success_rate": succ / n if n else float("nan"),
             "success_ci95": wilson(succ, n),
+            "reachable": n_reach,
+            "success_rate_reachable": succ_reach / n_reach if n_reach else float("nan"),
+            "success_reachable_ci95": wilson(succ_reach, n_reach),
+            "violations_without_infeasible_ticks": len(unexplained),
+            "episodes_with_infeasible_ticks": int(infeasible.sum()),
+            "infeasible_episodes": [
+                {"episode": int(r["episode"]), "min_margin_m": float(r["min_margin_m"]), "rows": r["infeasible_rows"]}
+                for _, r in ok[infeasible].iterrows()
+            ][:10]
+            if "infeasible_rows" in ok
+            else [],
+            "episodes_with_escape": int((ok["escape_ticks"] > 0).sum()) if "escape_ticks" in ok else 0,
+            "stall_time_median_s": float(ok["stall_time_s"].median()) if n and "stall_time_s" in ok else float("nan"),
+            "stalled_at_end": int(ok["stalled_at_end"].sum()) if "stalled_at_end" in ok else 0,
             "violation_rate": viol / n if n else float("nan"),
             "violation_ci95": wilson(viol, n),
             "worst_margin_m": float(ok["min_margin_m"].min()) if n else float("nan"),

@@ -76,11 +76,16 @@ class CompiledController:
         self.torque = ctrl.level == "torque"
         self.targets, self.obstacles = list(scene.targets), list(scene.obstacles)
         slot = robot._tracked
-        nv, nt = robot.nv, len(ctrl.tasks)
-        self.task_i = np.zeros((nt, 4), dtype=np.int64)
-        self.task_f = np.zeros((nt, kernel.TASK_F))
-        self.post_ref = np.zeros((nt, nv))
-        self.post_mask = np.zeros((nt, nv))
+        nv, n_tasks = robot.nv, len(ctrl.tasks)
+        #: Sliding columns (after the task columns) and the escape authority, as the reference's.
+        self.slide_idx = np.asarray(ctrl.sliding, dtype=np.int64)
+        ns = self.slide_idx.size
+        nt = n_tasks + ns
+        self.escape = ctrl.escape
+        self.task_i = np.zeros((n_tasks, 4), dtype=np.int64)
+        self.task_f = np.zeros((n_tasks, kernel.TASK_F))
+        self.post_ref = np.zeros((n_tasks, nv))
+        self.post_mask = np.zeros((n_tasks, nv))
         for i, task in enumerate(ctrl.tasks):
             self.task_f[i, :3] = task.kp, task.kd, task.damping
             if isinstance(task, FramePositionTask):
@@ -115,7 +120,7 @@ class CompiledController:
         lim = ctrl.limits
         self.lim_flags = np.array([lim.position, lim.velocity, lim.acceleration, lim.viability], dtype=np.int64)
         _, _, _, lim_names = joint_limit_rows(
-            np.zeros((nv, nt)), np.zeros(nv), np.zeros(nv), robot.limits, ctrl.dt, ctrl.motion_level, lim
+            np.zeros((nv, n_tasks)), np.zeros(nv), np.zeros(nv), robot.limits, ctrl.dt, ctrl.motion_level, lim
         )
         #: First row of the effort-limit block (torque level), after the kernel's rows.
         self._tau_row = nc + len(lim_names)
@@ -146,10 +151,12 @@ class CompiledController:
         # Per buffer, (is target, name, position row, velocity row) views: writing through a
         # prepared view is ~3x cheaper than a 2-D slice assignment.
         self._slots = {id(buf[0]): self._scene_slots(buf) for buf in (self._fresh, self._valid)}
+        self.G, self.cgrad = np.zeros((m, nv)), np.zeros((nc, nv))
         self.alpha = np.ones(nt)
         self._have_scene = False
         self.scene_fallbacks = 0
         self.task_names = ctrl.task_names
+        self.weight_names = ctrl.weight_names
         # Kinematics: Pinocchio's world-frame joint Jacobians (views into data, updated in
         # place by computeJointJacobiansTimeVariation) and each tracked frame's placement.
         model, data = robot.model, robot.data
@@ -181,22 +188,24 @@ class CompiledController:
         """Copy the encodings into the flat arrays of :func:`kernel.tick_packed` and re-point
         every buffer at its block, so Python and the kernel share the same memory."""
         lim = self.robot.limits
+        ns, safety = self.slide_idx.size, self.reference.safety
         self._ci = np.concatenate([
-            kernel.int_header(self.level, self.q_rule, nt, nv, no, nc, nf, m),
+            kernel.int_header(self.level, self.q_rule, nt, nv, no, nc, nf, m, ns),
             self.task_i.ravel(), self.obj_i.ravel(), self.con_i.ravel(), self.lim_flags,
-            self._placement_addresses().ravel(),
+            self._placement_addresses().ravel(), self.slide_idx,
         ]).astype(np.int64)  # fmt: skip
         self._cf = np.concatenate([
-            [self.dt, self.q_fixed, self.smoothing], self.task_f.ravel(), self.post_ref.ravel(),
-            self.post_mask.ravel(), self.obj_f.ravel(), self.con_f.ravel(), self.support.ravel(),
-            lim.q_min, lim.q_max, lim.v_max, lim.a_max,
+            [self.dt, self.q_fixed, self.smoothing, safety.slide_activation, safety.slide_circulation],
+            self.task_f.ravel(), self.post_ref.ravel(), self.post_mask.ravel(), self.obj_f.ravel(),
+            self.con_f.ravel(), self.support.ravel(), lim.q_min, lim.q_max, lim.v_max, lim.a_max,
+            self.reference._circulation,
         ])  # fmt: skip
-        assert self._ci.size == kernel.HEADER + kernel.const_int_offsets(nt, no, nc, nf)[-1]
-        assert self._cf.size == kernel.const_float_offsets(nt, nv, no, nc, nf)[-1]
+        assert self._ci.size == kernel.HEADER + kernel.const_int_offsets(nt - ns, no, nc, nf, ns)[-1]
+        assert self._cf.size == kernel.const_float_offsets(nt - ns, nv, no, nc, nf)[-1]
         off = kernel.work_offsets(nt, nv, no, nc, nf, m)
         self._work = np.zeros(off[-1])
         names = ["U", "cost", "A", "bl", "bu", "H", "f", "obj_out", "con_out", "frame_h", "pos", "rot", "jac",
-                 "vel", "drift"]  # fmt: skip
+                 "vel", "drift", "G", "cgrad"]  # fmt: skip
         for k, name in enumerate(names):
             shape = getattr(self, name).shape
             setattr(self, name, self._work[off[k] : off[k + 1]].reshape(shape))
@@ -250,6 +259,7 @@ class CompiledController:
         start = time.perf_counter()
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
+        self._q = q
         self._load_scene(scene)
         self._kinematics(q, v)
         code = self._run_kernel(q, v, self._fresh)
@@ -268,13 +278,17 @@ class CompiledController:
             self._torque_rows(q, v)
         result, command = self._solve()
         self.alpha = result.alpha
+        if result.correction is not None:
+            command += result.correction
+        if not (np.isfinite(command).all() and np.isfinite(result.alpha).all()):
+            return self.reference.tick(q, v, scene)  # same fallback or named error as the reference
         acceleration = command
         if self.torque:  # τ = M q̈* + h with this tick's M and h (the effort rows' own)
             command = self._mass @ acceleration + self._bias
         obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
         return TickOutput(
             command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
-            time.perf_counter() - start, acceleration,
+            time.perf_counter() - start, acceleration, result.correction,
         )  # fmt: skip
 
     def _torque_rows(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -286,6 +300,7 @@ class CompiledController:
         r, n = self._tau_row, self.U.shape[1]
         tau = self._tau_max
         self.A[r:] = mass @ self.U
+        self.G[r:] = mass
         self.bl[n + r :] = -tau - bias
         self.bu[n + r :] = tau - bias
 
@@ -325,7 +340,17 @@ class CompiledController:
         return WeightProblem(
             self.cost.copy(), self.A.copy(), lower, upper, self.row_names, self.alpha.copy(),
             self.U.copy(), self.slack_weights,
+            joint_rows=self.G.copy() if self.escape else None,
+            escape_metric=self._escape_metric if self.escape else None,
         )  # fmt: skip
+
+    def _escape_metric(self) -> np.ndarray:
+        """The reference's metric (M by CRBA at this tick's state, or I); only on escape ticks."""
+        if self.reference.safety.escape_metric == "identity":
+            return np.eye(self.U.shape[0])
+        if self.torque:
+            return self._mass.copy()
+        return pin.crba(self._model, self._data, self._q).copy()
 
 
 def compile_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController:

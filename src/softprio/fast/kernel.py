@@ -20,6 +20,8 @@ import numpy as np
 from numba import carray, farray, njit, types
 from numba.extending import intrinsic
 
+from softprio.safety import MAX_ACTIVE, PROJECTION_DAMPING
+
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
 #: Columns of task_f.
 TASK_F = 16
@@ -238,7 +240,8 @@ def _gaze_rows(level, kd, kp, ax, p, jac, vel, drift, tgt, v, jm, rhs):
 
 @njit(cache=True)
 def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task_f, post_ref, post_mask, U):
-    nv, nt = U.shape
+    """The task columns U[:, :n_tasks] (the sliding columns after them are not touched)."""
+    nv, nt = U.shape[0], task_i.shape[0]
     jm = np.zeros((3, nv))
     rhs = np.zeros(3)
     col = np.zeros(nv)
@@ -405,14 +408,112 @@ def _evaluate(kind, k, obj, axis, form, nd, pos, rot, jac, tgt, obs, grad):
 
 
 @njit(cache=True)
-def _block(A, bl, bu, row, n, U, scale, lo, up):
+def _block(A, G, bl, bu, row, n, U, scale, lo, up):
+    """A limit block scale·U (and its joint-space rows scale·I) with bounds lo, up."""
     nv, nt = U.shape
     for j in range(nv):
         for i in range(nt):
             A[row + j, i] = U[j, i] * scale
+        for c in range(nv):
+            G[row + j, c] = scale if c == j else 0.0
         bl[n + row + j] = max(lo[j], -BIG)
         bu[n + row + j] = min(up[j], BIG)
     return row + nv
+
+
+@njit(cache=True)
+def _cone_projection(Gc, x, out):
+    """out = the point of {d : G_c d ≤ 0} closest to x, as :func:`softprio.safety.cone_projection`."""
+    k, nv = Gc.shape
+    scale = 1e-10 * (1.0 + np.sqrt(np.sum(Gc * Gc)) * np.sqrt(np.sum(x * x)))
+    d = np.empty(nv)
+    for mask in range(1 << k):
+        size = 0
+        for j in range(k):
+            if mask >> j & 1:
+                size += 1
+        idx = np.empty(size, dtype=np.int64)
+        size = 0
+        for j in range(k):
+            if mask >> j & 1:
+                idx[size] = j
+                size += 1
+        d[:] = x
+        if size > 0:
+            GS = np.empty((size, nv))
+            for a in range(size):
+                GS[a] = Gc[idx[a]]
+            gram = GS @ GS.T + PROJECTION_DAMPING * np.eye(size)
+            lam = np.linalg.solve(gram, GS @ x)
+            if np.any(lam < 0.0):
+                continue
+            d = x - GS.T @ lam
+        ok = True
+        for j in range(k):
+            if not (mask >> j & 1):  # rows in S hold with equality by construction
+                s = 0.0
+                for c in range(nv):
+                    s += Gc[j, c] * d[c]
+                if s > scale:
+                    ok = False
+                    break
+        if ok:
+            out[:] = d
+            return
+    out[:] = 0.0
+
+
+@njit(cache=True)
+def _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out_value, con_f, activation, kappa, circ, bonus):
+    """The sliding columns U[:, n_tasks:] and their cost incentives, as
+    :func:`softprio.safety.sliding_columns`."""
+    nv, ns, nc = U.shape[0], slide_idx.size, cgrad.shape[0]
+    for s in range(ns):
+        bonus[s] = 0.0
+        for c in range(nv):
+            U[c, n_tasks + s] = 0.0
+    act = np.zeros(nc, dtype=np.int64)
+    margins = np.zeros(nc)
+    k = 0
+    for j in range(nc):
+        if con_f[j, 3] != 0.0:
+            continue
+        margin = (con_f[j, 2] - con_f[j, 7]) - con_out_value[j]
+        if margin < activation:
+            act[k] = j
+            margins[k] = margin
+            k += 1
+    if ns == 0 or k == 0:
+        return
+    order = np.argsort(margins[:k], kind="mergesort")[:MAX_ACTIVE]
+    phi = min(max(1.0 - margins[order[0]] / activation, 0.0), 1.0)
+    if phi == 0.0:
+        return
+    chosen = np.sort(act[:k][order])
+    Gc = np.empty((chosen.size, nv))
+    for a in range(chosen.size):
+        Gc[a] = cgrad[chosen[a]]
+    circ_p = np.zeros(nv)
+    _cone_projection(Gc, np.ascontiguousarray(circ), circ_p)
+    circ_norm = np.sqrt(np.sum(circ_p * circ_p))
+    u = np.zeros(nv)
+    t = np.zeros(nv)
+    for s in range(ns):
+        own = 0.0
+        for c in range(nv):
+            u[c] = U[c, slide_idx[s]]
+            own += total[c] * u[c]
+        own *= dt
+        _cone_projection(Gc, u, t)
+        u_norm = np.sqrt(np.sum(u * u))
+        t_norm = np.sqrt(np.sum(t * t))
+        if kappa > 0.0 and u_norm > 0.0 and circ_norm > 0.0 and t_norm < kappa * u_norm:
+            gamma = 1.0 - t_norm / (kappa * u_norm)
+            for c in range(nv):
+                t[c] += gamma * (u_norm / circ_norm) * circ_p[c]
+            bonus[s] = -phi * gamma * kappa * abs(own)
+        for c in range(nv):
+            U[c, n_tasks + s] = phi * t[c]
 
 
 #: Return codes of :func:`tick_kernel`.
@@ -424,12 +525,15 @@ def tick_kernel(
     level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
     task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
     lim_flags, q_min, q_max, v_max, a_max, q_rule, q_fixed, smoothing, alpha_prev,
-    U, cost, A, bl, bu, H, f, obj_out, con_out,
+    slide_idx, activation, kappa, circ,
+    U, cost, A, G, cgrad, bl, bu, H, f, obj_out, con_out,
 ):  # fmt: skip
-    """Fill U, the QP (H, f, A, bl, bu in DAQP's layout: n simple bounds first) and the
-    per-function outputs obj_out[j] = (value, error), con_out[j] = (value, margin).
+    """Fill U (task columns, then sliding columns), the QP (H, f, A, bl, bu in DAQP's layout:
+    n simple bounds first), the rows in joint space G (A = G U) and the per-function outputs
+    obj_out[j] = (value, error), con_out[j] = (value, margin).
     Returns OK, or BAD_STATE / BAD_SCENE (then nothing is written) for non-finite input."""
     nv, nt = U.shape
+    n_tasks = task_i.shape[0]
     if not all_finite(q, v, q, v):
         return BAD_STATE
     if not all_finite(tgt, obs, tgt, obs):
@@ -445,35 +549,44 @@ def tick_kernel(
         obj_out[j, 1] = err
         for c in range(nv):
             total[c] += obj_f[j, 0] * grad[c]
+    n = nt
+    for i in range(n):
+        bl[i] = 0.0
+        bu[i] = 1.0
+    scale = dt if level == 0 else 1.0
+    nc = con_i.shape[0]
+    for j in range(nc):
+        value, rate, _ = _evaluate(con_i[j, 0], con_i[j, 1], con_i[j, 2], con_i[j, 3], con_f[j, 1], con_f[j, 4:7],
+                                   pos, rot, jac, tgt, obs, grad)  # fmt: skip
+        gain, bound, equality = con_f[j, 0], con_f[j, 2], con_f[j, 3] != 0.0
+        rhs = -gain * (value - (bound - con_f[j, 7])) - rate
+        if level == 0:
+            for c in range(nv):
+                rhs -= grad[c] * v[c]
+        for c in range(nv):
+            cgrad[j, c] = grad[c]
+            G[j, c] = scale * grad[c]
+        bu[n + j] = min(rhs, BIG)
+        bl[n + j] = max(rhs, -BIG) if equality else -BIG
+        con_out[j, 0] = value
+        con_out[j, 1] = -abs(value - bound) if equality else bound - value
+    bonus = np.zeros(nt - n_tasks)
+    if nt > n_tasks:
+        _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out[:, 0], con_f, activation, kappa, circ, bonus)
     for i in range(nt):
         s = 0.0
         for c in range(nv):
             s += total[c] * U[c, i]
         cost[i] = dt * s
-    n = nt
-    for i in range(n):
-        bl[i] = 0.0
-        bu[i] = 1.0
-    row = 0
-    for j in range(con_i.shape[0]):
-        value, rate, _ = _evaluate(con_i[j, 0], con_i[j, 1], con_i[j, 2], con_i[j, 3], con_f[j, 1], con_f[j, 4:7],
-                                   pos, rot, jac, tgt, obs, grad)  # fmt: skip
-        gain, bound, equality = con_f[j, 0], con_f[j, 2], con_f[j, 3] != 0.0
-        rhs = -gain * (value - (bound - con_f[j, 7])) - rate
-        scale = dt if level == 0 else 1.0
-        if level == 0:
-            for c in range(nv):
-                rhs -= grad[c] * v[c]
+    for i in range(n_tasks, nt):
+        cost[i] += bonus[i - n_tasks]
+    for j in range(nc):
         for i in range(nt):
             s = 0.0
             for c in range(nv):
-                s += grad[c] * U[c, i]
-            A[row, i] = scale * s
-        bu[n + row] = min(rhs, BIG)
-        bl[n + row] = max(rhs, -BIG) if equality else -BIG
-        con_out[j, 0] = value
-        con_out[j, 1] = -abs(value - bound) if equality else bound - value
-        row += 1
+                s += cgrad[j, c] * U[c, i]
+            A[j, i] = scale * s
+    row = nc
     # Joint limits, in the order of softprio.limits.joint_limit_rows.
     v_lo, v_up = -v_max, v_max.copy()
     if lim_flags[3]:
@@ -492,19 +605,19 @@ def tick_kernel(
     use_vel = lim_flags[1] or lim_flags[3]
     if level == 0:
         if lim_flags[2]:
-            row = _block(A, bl, bu, row, n, U, 1.0, -a_max, a_max)
+            row = _block(A, G, bl, bu, row, n, U, 1.0, -a_max, a_max)
         if use_vel:
-            row = _block(A, bl, bu, row, n, U, dt, v_lo - v, v_up - v)
+            row = _block(A, G, bl, bu, row, n, U, dt, v_lo - v, v_up - v)
         if lim_flags[0]:
             base = q + v * dt
-            row = _block(A, bl, bu, row, n, U, 0.5 * dt * dt, q_min - base, q_max - base)
+            row = _block(A, G, bl, bu, row, n, U, 0.5 * dt * dt, q_min - base, q_max - base)
     else:
         if use_vel:
-            row = _block(A, bl, bu, row, n, U, 1.0, v_lo, v_up)
+            row = _block(A, G, bl, bu, row, n, U, 1.0, v_lo, v_up)
         if lim_flags[0]:
-            row = _block(A, bl, bu, row, n, U, dt, q_min - q, q_max - q)
+            row = _block(A, G, bl, bu, row, n, U, dt, q_min - q, q_max - q)
         if lim_flags[2]:
-            row = _block(A, bl, bu, row, n, U, 1.0, v - a_max * dt, v + a_max * dt)
+            row = _block(A, G, bl, bu, row, n, U, 1.0, v - a_max * dt, v + a_max * dt)
     for i in range(nt):
         for c in range(nt):
             H[i, c] = 0.0
@@ -534,29 +647,34 @@ def finish(x, U, alpha, command):
 # The block order below is shared with CompiledController, which allocates the arrays.
 
 
-def const_int_offsets(nt, no, nc, nf):
+def const_int_offsets(n_tasks, no, nc, nf, ns):
     """Offsets in ci, after the header, of: task_i, obj_i, con_i, lim_flags, the frames'
-    placement addresses (nf × 2: rotation, translation), end (the first is 0)."""
-    sizes = np.array([0, 4 * nt, 4 * no, 4 * nc, 4, 2 * nf])
+    placement addresses (nf × 2: rotation, translation), the sliding tasks' indices, end
+    (the first is 0)."""
+    sizes = np.array([0, 4 * n_tasks, 4 * no, 4 * nc, 4, 2 * nf, ns])
     out = np.zeros(sizes.size + 1, dtype=np.int64)
     out[1:] = np.cumsum(sizes)
     return out
 
 
-def const_float_offsets(nt, nv, no, nc, nf):
-    """Offsets in cf of: scalars (dt, q_fixed, smoothing), task_f, post_ref, post_mask, obj_f,
-    con_f, support, limits (q_min, q_max, v_max, a_max), end."""
-    sizes = np.array([3, TASK_F * nt, nt * nv, nt * nv, 8 * no, 8 * nc, nf * nv, 4 * nv])
+#: Scalars at the start of cf: dt, q_fixed, smoothing, slide activation, circulation κ.
+N_SCALARS = 5
+
+
+def const_float_offsets(n_tasks, nv, no, nc, nf):
+    """Offsets in cf of: scalars, task_f, post_ref, post_mask, obj_f, con_f, support, limits
+    (q_min, q_max, v_max, a_max), the circulation direction, end."""
+    sizes = np.array([N_SCALARS, TASK_F * n_tasks, n_tasks * nv, n_tasks * nv, 8 * no, 8 * nc, nf * nv, 4 * nv, nv])
     out = np.zeros(sizes.size + 1, dtype=np.int64)
     out[1:] = np.cumsum(sizes)
     return out
 
 
 def work_offsets(nt, nv, no, nc, nf, m):
-    """Offsets in work of: U, cost, A, bl, bu, H, f, obj_out, con_out, frame_h, pos, rot,
-    jac, vel, drift, end."""
+    """Offsets in work (nt = all weights: tasks and sliding columns) of: U, cost, A, bl, bu,
+    H, f, obj_out, con_out, frame_h, pos, rot, jac, vel, drift, G, cgrad, end."""
     sizes = np.array([nv * nt, nt, m * nt, nt + m, nt + m, nt * nt, nt, 2 * no, 2 * nc,
-                      16 * nf, 3 * nf, 9 * nf, 6 * nv * nf, 6 * nf, 6 * nf])  # fmt: skip
+                      16 * nf, 3 * nf, 9 * nf, 6 * nv * nf, 6 * nf, 6 * nf, m * nv, nc * nv])  # fmt: skip
     out = np.zeros(sizes.size + 1, dtype=np.int64)
     out[1:] = np.cumsum(sizes)
     return out
@@ -590,16 +708,16 @@ def read_placements(addresses, frame_h):
         frame_h[k, 3, 3] = 1.0
 
 
-#: ci starts with HEADER ints: level, q_rule, nt, nv, no, nc, nf, m, then the 7 int, 9
-#: float and 16 work offsets (so that the tick computes none of them).
-HEADER = 8 + 7 + 9 + 16
+#: ci starts with HEADER ints: level, q_rule, nt (all weights), nv, no, nc, nf, m, ns (sliding
+#: columns), then the 8 int, 10 float and 18 work offsets (so that the tick computes none of them).
+HEADER = 9 + 8 + 10 + 18
 
 
-def int_header(level, q_rule, nt, nv, no, nc, nf, m):
+def int_header(level, q_rule, nt, nv, no, nc, nf, m, ns):
     """The first HEADER entries of ci."""
     return np.concatenate([
-        [level, q_rule, nt, nv, no, nc, nf, m],
-        HEADER + const_int_offsets(nt, no, nc, nf), const_float_offsets(nt, nv, no, nc, nf),
+        [level, q_rule, nt, nv, no, nc, nf, m, ns],
+        HEADER + const_int_offsets(nt - ns, no, nc, nf, ns), const_float_offsets(nt - ns, nv, no, nc, nf),
         work_offsets(nt, nv, no, nc, nf, m),
     ]).astype(np.int64)  # fmt: skip
 
@@ -607,21 +725,24 @@ def int_header(level, q_rule, nt, nv, no, nc, nf, m):
 @njit(cache=True)
 def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
     """:func:`tick_kernel` on the packed arrays (see the block offsets above)."""
-    level, q_rule, nt, nv, no, nc, nf, m = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7]
-    oi, of, ow = ci[8:15], ci[15:24], ci[24:40]
-    task_i = ci[oi[1] : oi[2]].reshape((nt, 4))
+    level, q_rule, nt, nv, no, nc, nf, m, ns = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8]
+    n_tasks = nt - ns
+    oi, of, ow = ci[9:17], ci[17:27], ci[27:45]
+    task_i = ci[oi[1] : oi[2]].reshape((n_tasks, 4))
     obj_i = ci[oi[2] : oi[3]].reshape((no, 4))
     con_i = ci[oi[3] : oi[4]].reshape((nc, 4))
     lim_flags = ci[oi[4] : oi[5]]
     placements = ci[oi[5] : oi[6]].reshape((nf, 2))
-    dt, q_fixed, smoothing = cf[0], cf[1], cf[2]
-    task_f = cf[of[1] : of[2]].reshape((nt, TASK_F))
-    post_ref = cf[of[2] : of[3]].reshape((nt, nv))
-    post_mask = cf[of[3] : of[4]].reshape((nt, nv))
+    slide_idx = ci[oi[6] : oi[7]]
+    dt, q_fixed, smoothing, activation, kappa = cf[0], cf[1], cf[2], cf[3], cf[4]
+    task_f = cf[of[1] : of[2]].reshape((n_tasks, TASK_F))
+    post_ref = cf[of[2] : of[3]].reshape((n_tasks, nv))
+    post_mask = cf[of[3] : of[4]].reshape((n_tasks, nv))
     obj_f = cf[of[4] : of[5]].reshape((no, 8))
     con_f = cf[of[5] : of[6]].reshape((nc, 8))
     support = cf[of[6] : of[7]].reshape((nf, nv))
     lim = cf[of[7] : of[8]].reshape((4, nv))
+    circ = cf[of[8] : of[9]]
     U = work[ow[0] : ow[1]].reshape((nv, nt))
     cost = work[ow[1] : ow[2]]
     A = work[ow[2] : ow[3]].reshape((m, nt))
@@ -636,10 +757,13 @@ def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
     jac = work[ow[12] : ow[13]].reshape((nf, 6, nv))
     vel = work[ow[13] : ow[14]].reshape((nf, 6))
     drift = work[ow[14] : ow[15]].reshape((nf, 6))
+    G = work[ow[15] : ow[16]].reshape((m, nv))
+    cgrad = work[ow[16] : ow[17]].reshape((nc, nv))
     read_placements(placements, frame_h)
     return tick_kernel(
         level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
         task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
         lim_flags, lim[0], lim[1], lim[2], lim[3], q_rule, q_fixed, smoothing, alpha_prev,
-        U, cost, A, bl, bu, H, f, obj_out, con_out,
+        slide_idx, activation, kappa, circ,
+        U, cost, A, G, cgrad, bl, bu, H, f, obj_out, con_out,
     )  # fmt: skip

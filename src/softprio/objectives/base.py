@@ -54,6 +54,10 @@ class Objective:
     function: GlobalFunction
     weight: float = 1.0
 
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.weight) and self.weight >= 0):
+            raise ValueError(f"objective {self.function.name!r}: weight must be finite and ≥ 0, got {self.weight}")
+
 
 @dataclass
 class Constraint:
@@ -79,8 +83,10 @@ class Constraint:
     def __post_init__(self) -> None:
         if self.kind not in ("inequality", "equality"):
             raise ValueError(f"constraint {self.function.name!r}: kind must be inequality or equality")
-        if not self.gain > 0:
-            raise ValueError(f"constraint {self.function.name!r}: gain must be > 0, got {self.gain}")
+        if not (np.isfinite(self.gain) and self.gain > 0):
+            raise ValueError(f"constraint {self.function.name!r}: gain must be finite and > 0, got {self.gain}")
+        if not (np.isfinite(self.bound) and np.isfinite(self.inflation)):
+            raise ValueError(f"constraint {self.function.name!r}: bound and inflation must be finite")
         if self.inflation < 0 or (self.inflation > 0 and self.kind == "equality"):
             raise ValueError(f"constraint {self.function.name!r}: inflation must be ≥ 0, and 0 for equalities")
 

@@ -11,6 +11,47 @@ VIOLATION_TOLERANCE = 1e-4
 #: Convergence thresholds: position error [m], axis alignment error g + 1.
 POSITION_TOLERANCE = 5e-3
 ALIGNMENT_TOLERANCE = 0.02
+#: Stall detection: a tick is stalled when the objectives are not converged and, over the
+#: preceding STALL_WINDOW [s], no position error fell by more than STALL_POSITION [m] and no
+#: alignment error by more than STALL_ALIGNMENT (the arm rests, or creeps, short of the goal).
+STALL_WINDOW = 1.0
+STALL_POSITION = 2e-3
+STALL_ALIGNMENT = 0.01
+
+
+def stall_mask(arrays: dict[str, np.ndarray], meta: dict) -> np.ndarray:
+    """Per tick, True where the run is stalled (see STALL_WINDOW); the first window is never
+    stalled (there is no history to judge by)."""
+    err = arrays["objective_error"]
+    n = len(err)
+    if n == 0 or not meta["objectives"]:
+        return np.zeros(n, dtype=bool)
+    w = max(1, round(STALL_WINDOW / meta["dt"]))
+    tol = np.array([POSITION_TOLERANCE if o["type"] == "target_distance" else ALIGNMENT_TOLERANCE
+                    for o in meta["objectives"]])  # fmt: skip
+    progress = np.array([STALL_POSITION if o["type"] == "target_distance" else STALL_ALIGNMENT
+                         for o in meta["objectives"]])  # fmt: skip
+    unconverged = np.any(err > tol, axis=1)
+    stalled = np.zeros(n, dtype=bool)
+    if n > w:
+        fell = err[:-w] - err[w:]  # decrease over the window ending at each tick ≥ w
+        stalled[w:] = unconverged[w:] & np.all(fell <= progress, axis=1)
+    return stalled
+
+
+def _stall_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
+    stalled = stall_mask(arrays, meta)
+    dt = meta["dt"]
+    longest, run = 0, 0
+    for s in stalled:
+        run = run + 1 if s else 0
+        longest = max(longest, run)
+    return {
+        "ticks": int(stalled.sum()),
+        "time_s": float(stalled.sum() * dt),
+        "longest_s": float(longest * dt),
+        "at_end": bool(stalled[-1]) if stalled.size else False,
+    }
 
 
 def _quantiles_us(x: np.ndarray) -> dict[str, float]:
@@ -86,7 +127,14 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "fallback_ticks": int(np.sum(status == STATUS_CODES["fallback"])),
             "bo_steps": int(np.sum(status == STATUS_CODES["bo"])),
             "max_slack": float(slack.max()) if slack.size else 0.0,
+            "escape_ticks": int(np.sum(status == STATUS_CODES["escape"])),
+            "max_escape_norm": float(arrays["escape_norm"].max()) if len(t) and "escape_norm" in arrays else 0.0,
+            "infeasible_ticks": int(np.sum((status == STATUS_CODES["relaxed"]) | (status == STATUS_CODES["fallback"]))),
+            "infeasible_rows": meta.get("infeasible_rows", {}),
         },
+        "safety": meta.get("safety", {"escape": False, "slide": False, "sliding_columns": 0}),
+        "stall": _stall_metrics(arrays, meta),
+        "goal": meta.get("goal", {"reachable": True, "reasons": []}),
         "scene_fallback_ticks": int(arrays["scene_fallback"].sum()),
         "timing_us": {
             "tick": _quantiles_us(arrays["tick_time"]),

@@ -12,7 +12,7 @@ import numpy as np
 from softprio.controller import TickOutput
 
 #: Integer codes of the tuner status column.
-STATUS_CODES = {"optimal": 0, "relaxed": 1, "fallback": 2, "fixed": 3, "bo": 4, "held": 5}
+STATUS_CODES = {"optimal": 0, "relaxed": 1, "fallback": 2, "fixed": 3, "bo": 4, "held": 5, "escape": 6}
 
 
 class Recorder:
@@ -23,7 +23,9 @@ class Recorder:
     ``g_c`` (constraint values as the controller measured them), ``margin`` (b − g from
     the measured scene), ``margin_true`` (b − g from the true scene), ``status``
     (:data:`STATUS_CODES`), ``slack``, ``solve_time`` [s], ``tick_time`` [s],
-    ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]).
+    ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]),
+    ``escape_norm`` (‖δ‖ of the escape correction, 0 when none [rad/s², rad/s]).
+    ``infeasible_rows`` counts, per row name, the ticks on which that row needed slack.
 
     ``extra`` adds columns by name and per-tick shape, filled from :meth:`record`'s
     ``extra``: on MuJoCo ``mujoco_margin`` [m] (per constraint), ``mesh_clearance`` [m]
@@ -60,9 +62,11 @@ class Recorder:
             "solve_time": z(ticks),
             "tick_time": z(ticks),
             "scene_fallback": z(ticks, dtype=bool),
+            "escape_norm": z(ticks),
             "obstacles": z((ticks, n_obstacles, 3)),
             "targets": z((ticks, n_targets, 3)),
         }
+        self.infeasible_rows: dict[str, int] = {}
         self.extra = dict(extra or {})
         for name, shape in self.extra.items():
             if name in self.data:
@@ -92,6 +96,10 @@ class Recorder:
         d["slack"][k] = out.result.slack if np.isfinite(out.result.slack) else -1.0
         d["solve_time"][k], d["tick_time"][k] = out.result.solve_time, out.tick_time
         d["scene_fallback"][k] = out.scene_fallback
+        if out.correction is not None:
+            d["escape_norm"][k] = float(np.linalg.norm(out.correction))
+        for row in out.result.violated_rows:
+            self.infeasible_rows[row] = self.infeasible_rows.get(row, 0) + 1
         d["obstacles"][k], d["targets"][k] = obstacles, targets
         if self.extra:
             if extra is None or set(extra) != set(self.extra):

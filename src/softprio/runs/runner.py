@@ -38,7 +38,8 @@ def _meta(ep: Episode) -> dict:
         "seed": sc.seed,
         "robot": ep.robot.name,
         "joints": ep.robot.joint_names,
-        "tasks": ctrl.task_names,
+        "tasks": ctrl.weight_names,
+        "safety": {"escape": ctrl.escape, "slide": bool(ctrl.sliding), "sliding_columns": len(ctrl.sliding)},
         "objectives": [{"name": o.function.name, "type": o.function.kind, "weight": o.weight} for o in ctrl.objectives],
         "constraints": [
             {
@@ -60,6 +61,36 @@ def _meta(ep: Episode) -> dict:
 
 def _true_margins(ep: Episode, true_scene) -> np.ndarray:
     return np.array([c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints])
+
+
+def goal_reachability(ep: Episode, scene) -> dict:
+    """Whether every position goal can be reached without violating a clearance constraint:
+    a goal is unreachable when, in ``scene`` (the true world at the episode's end), the target
+    point lies inside the safety distance of a clearance constraint on the frame that reaches
+    it (a point clearance on that frame, or a capsule ending at it)."""
+    from softprio.objectives import Clearance, SegmentClearance, TargetDistance
+
+    reasons = []
+    for o in ep.controller.objectives:
+        fn = o.function
+        if not isinstance(fn, TargetDistance):
+            continue
+        goal = scene.targets[fn.target][0]
+        for c in ep.controller.constraints:
+            g = c.function
+            if c.kind != "inequality":
+                continue
+            if isinstance(g, SegmentClearance) and fn.frame in (g.frame_a, g.frame_b):
+                d = float(np.linalg.norm(goal - scene.obstacles[g.obstacle][0])) - g.radius
+            elif isinstance(g, Clearance) and not isinstance(g, SegmentClearance) and g.frame == fn.frame:
+                d = float(np.linalg.norm(goal - scene.obstacles[g.obstacle][0]))
+            else:
+                continue
+            if -d > c.bound:  # g = −d would exceed b
+                reasons.append(
+                    f"goal {fn.target!r} lies {(-c.bound - d) * 1000:.1f} mm inside the safety distance of {g.name!r}"
+                )
+    return {"reachable": not reasons, "reasons": reasons}
 
 
 def select_implementation(ep: Episode) -> tuple[Controller, str]:
@@ -105,7 +136,7 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
         extra |= {"mujoco_margin": (n_con,), "mesh_clearance": (n_obs,), "contacts": (), "applied_torque": (nv,)}
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     rec = Recorder(
-        ticks, nv, len(ep.controller.tasks), len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra
+        ticks, nv, ep.controller.n_weights, len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra
     )
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
     for k in range(ticks):
@@ -144,6 +175,8 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     meta["implementation"] = implementation
     meta["plant"] = scenario.plant.model_dump() if physics else {"type": "kinematic"}
     meta["torque_limits"] = ep.robot.limits.tau_max.tolist()
+    meta["infeasible_rows"] = dict(sorted(rec.infeasible_rows.items()))
+    meta["goal"] = goal_reachability(ep, world.scene(ticks * dt))
     return RunResult(arrays, meta, summarize(arrays, meta))
 
 

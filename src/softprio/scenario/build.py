@@ -21,6 +21,7 @@ from softprio.objectives import (
     TargetDistance,
 )
 from softprio.robot import Robot
+from softprio.safety import SafetySettings
 from softprio.scenario import schema as s
 from softprio.sim import (
     CircularMotion,
@@ -138,6 +139,22 @@ def build_function(
     return Clearance(spec.frame, spec.obstacle)
 
 
+def build_safety(spec: s.SafetySpec, nv: int, task_names: list[str]) -> SafetySettings:
+    """The safety settings, with task names and the circulation direction checked."""
+    if spec.slide_tasks is not None:
+        unknown = [n for n in spec.slide_tasks if n not in task_names]
+        if unknown:
+            raise ScenarioError(f"field 'safety.slide_tasks': unknown tasks {unknown}; tasks are {task_names}")
+    _check_length(spec.circulation_direction, nv, "safety.circulation_direction")
+    fields = spec.model_dump()
+    for key in ("slide_tasks", "circulation_direction"):
+        fields[key] = None if fields[key] is None else tuple(fields[key])
+    try:
+        return SafetySettings(**fields)
+    except ValueError as exc:
+        raise ScenarioError(f"field 'safety': {exc}") from exc
+
+
 def _check_length(values: list | None, n: int, field: str) -> None:
     if values is not None and len(values) != n:
         raise ScenarioError(f"field '{field}': has {len(values)} entries, the robot has {n} joints")
@@ -203,6 +220,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
         control.dt,
         control.level,
         LimitSettings(**scenario.limits.model_dump()),
+        build_safety(scenario.safety, nv, [t.name for t in tasks]),
     )
     world = build_world(scenario.world, scenario.seed)
     sensor = SceneSensor(

@@ -344,6 +344,20 @@ class TunerSpec(Strict):
         return self
 
 
+class SafetySpec(Strict):
+    """Escape authority and sliding columns (softprio.safety); off = the paper as printed."""
+
+    escape: bool = Field(False, description="command U·alpha + delta (least norm) where the alpha-QP is infeasible")
+    escape_metric: Literal["inertia", "identity"] = Field("inertia", description="norm of delta: M(q) or identity")
+    slide: bool = Field(False, description="a sliding (tangent) column per objective task at active constraints")
+    slide_activation: float = Field(
+        0.02, gt=0, description="enforced margin below which a constraint is active [constraint units; m]"
+    )
+    slide_tasks: list[str] | None = Field(None, description="tasks with a sliding column; null = every goal task")
+    slide_circulation: float = Field(0.2, ge=0, lt=1, description="kappa: symmetric-case circulation threshold")
+    circulation_direction: list[float] | None = Field(None, description="joint-space direction; null = first joint")
+
+
 class Scenario(Strict):
     """A complete, runnable scene."""
 
@@ -361,6 +375,7 @@ class Scenario(Strict):
     constraints: list[ConstraintSpec] = []
     limits: LimitsSpec = LimitsSpec()
     tuner: TunerSpec = TunerSpec()
+    safety: SafetySpec = SafetySpec()
 
     @model_validator(mode="after")
     def _level_matches_plant(self) -> Scenario:

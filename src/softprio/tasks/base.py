@@ -44,8 +44,9 @@ class Task(ABC):
     """One sub-task controller; its output is one column of [q̈] (or [q̇])."""
 
     def __init__(self, name: str, kp: float, kd: float, damping: float = DEFAULT_DAMPING) -> None:
-        if kp < 0 or kd < 0 or damping < 0:
-            raise ValueError(f"task {name!r}: gains and damping must be ≥ 0")
+        for field, value in (("kp", kp), ("kd", kd), ("damping", damping)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"task {name!r}: {field} must be finite and ≥ 0, got {value}")
         self.name = name
         self.kp = float(kp)
         self.kd = float(kd)

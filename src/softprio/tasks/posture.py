@@ -25,6 +25,8 @@ class PostureTask(Task):
     ) -> None:
         super().__init__(name, kp, kd, 0.0)
         self.reference = np.asarray(reference, dtype=float)
+        if not np.isfinite(self.reference).all():
+            raise ValueError(f"task {name!r}: the posture reference must be finite, got {self.reference}")
         sel = np.ones(self.reference.size) if mask is None else np.asarray(mask, dtype=float)
         if sel.shape != self.reference.shape:
             raise ValueError(f"task {name!r}: mask has {sel.size} entries, reference {self.reference.size}")

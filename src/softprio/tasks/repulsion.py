@@ -31,7 +31,7 @@ class RepulsionTask(Task):
         damping: float = DEFAULT_DAMPING,
     ) -> None:
         super().__init__(name, kp, kd, damping)
-        if distance <= 0:
+        if not (np.isfinite(distance) and distance > 0):
             raise ValueError(f"task {name!r}: activation distance must be > 0 m")
         self.frame = frame
         self.obstacle = obstacle

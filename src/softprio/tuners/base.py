@@ -27,6 +27,10 @@ class WeightProblem:
             infeasible (None = all 1).
         forecast: for tuners with ``needs_forecast`` (Bayesian optimisation): φ(α, h), the
             weighted objectives predicted h seconds ahead, or a penalty on violation.
+        joint_rows: G (m, nv), the rows in joint space: ``matrix = G @ columns``, so a
+            joint-space correction δ of the command enters the rows as G δ.
+        escape_metric: for escape authority (see :mod:`softprio.safety`): returns the SPD
+            metric W (nv, nv) of δ; None = no escape, infeasible ticks are relaxed.
     """
 
     cost: np.ndarray
@@ -38,6 +42,8 @@ class WeightProblem:
     columns: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     slack_weights: np.ndarray | None = None
     forecast: Callable[[np.ndarray, float], float] | None = None
+    joint_rows: np.ndarray | None = None
+    escape_metric: Callable[[], np.ndarray] | None = None
 
     @property
     def n_weights(self) -> int:
@@ -52,8 +58,11 @@ class TuningResult:
     ``status``: ``optimal`` (constraints hold), ``relaxed`` (the QP was infeasible and was
     solved again with penalised slack; ``slack`` is the largest violation, in the row's
     units), ``fallback`` (even the relaxed solve failed: α = previous α, clipped to [0,1]),
-    ``fixed`` (no tuning), ``bo`` (a Bayesian-optimisation step) or ``held`` (α kept between BO
-    retunes). ``solve_time`` [s] is the solver's own wall time.
+    ``fixed`` (no tuning), ``bo`` (a Bayesian-optimisation step), ``held`` (α kept between BO
+    retunes) or ``escape`` (the α-QP was infeasible; every row holds for the command
+    U α + ``correction``). ``solve_time`` [s] is the solver's own wall time.
+    ``correction`` is the joint-space δ (nv,) of an ``escape`` or relaxed-escape tick (None
+    otherwise); ``violated_rows`` names the rows that needed slack on a relaxed tick.
     """
 
     alpha: np.ndarray
@@ -61,12 +70,17 @@ class TuningResult:
     slack: float = 0.0
     solve_time: float = 0.0
     iterations: int = 0
+    correction: np.ndarray | None = None
+    violated_rows: tuple[str, ...] = ()
 
 
 class WeightTuner(ABC):
     """Turns a :class:`WeightProblem` into weights α ∈ [0, 1]ⁿᵗ."""
 
     name: str = "tuner"
+    #: True when the tuner solves the problem's rows (so the controller may add sliding
+    #: columns and escape data, :mod:`softprio.safety`); fixed or scheduled weights do not.
+    supports_safety: bool = False
 
     @abstractmethod
     def solve(self, problem: WeightProblem) -> TuningResult:

@@ -15,6 +15,16 @@ per-row ``slack_weights`` w (the controller weights acceleration-limit rows 100 
 than clearance, position and velocity rows: a brief excess of acceleration is the least
 harmful violation); the tick is reported
 ``relaxed``. If even that fails, α_prev is kept (``fallback``). The result is never NaN.
+
+Escape authority (when the problem carries ``escape_metric`` and ``joint_rows`` G): an
+infeasible tick is first solved as
+
+    min_{α, δ}  ½ δᵀ W δ + μ (½ αᵀ H α + fᵀ α) + ½ ρ_α ‖α‖²
+    s.t.        lower ≤ A α + G δ ≤ upper,   0 ≤ α ≤ 1
+
+(μ, ρ_α in :mod:`softprio.safety`), the command becoming U α + δ (status ``escape``). Only
+when that is infeasible too does slack enter, on the same problem (status ``relaxed``, δ kept,
+the rows that needed slack named in ``violated_rows``).
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ from typing import Literal
 import numpy as np
 
 from softprio.errors import SolverError
+from softprio.safety import ESCAPE_OBJECTIVE_WEIGHT, ESCAPE_RIDGE
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 from softprio.tuners.solvers import get_backend
 
@@ -34,6 +45,7 @@ class QPTuner(WeightTuner):
     """Weights by a small QP per tick, solved by DAQP (default) or any qpsolvers backend."""
 
     name = "qp"
+    supports_safety = True
 
     def __init__(
         self,
@@ -75,32 +87,53 @@ class QPTuner(WeightTuner):
         x, iters, elapsed = self._backend(H, f, problem.matrix, problem.lower, problem.upper, lb, ub)
         if x is not None:
             return TuningResult(np.clip(x, 0.0, 1.0), "optimal", 0.0, elapsed, iters)
-        alpha, slack, iters2, elapsed2 = self._solve_relaxed(H, f, problem)
+        A, nd = problem.matrix, 0
+        if problem.escape_metric is not None and problem.joint_rows is not None:
+            W = np.asarray(problem.escape_metric(), dtype=float)
+            nd = W.shape[0]
+            Hz = np.zeros((n + nd, n + nd))
+            Hz[:n, :n] = ESCAPE_OBJECTIVE_WEIGHT * H + ESCAPE_RIDGE * np.eye(n)
+            Hz[n:, n:] = W
+            H, f = Hz, np.concatenate([ESCAPE_OBJECTIVE_WEIGHT * f, np.zeros(nd)])
+            A = np.hstack([A, problem.joint_rows])
+            lb, ub = np.concatenate([lb, np.full(nd, -1e30)]), np.concatenate([ub, np.full(nd, 1e30)])
+            z, it2, el2 = self._backend(H, f, A, problem.lower, problem.upper, lb, ub)
+            iters, elapsed = iters + it2, elapsed + el2
+            if z is not None:
+                return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy())
+        z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem, lb, ub)
         total = elapsed + elapsed2
-        if alpha is None:
+        if z is None:
             return TuningResult(np.clip(problem.alpha_prev, 0.0, 1.0), "fallback", np.inf, total, iters)
-        return TuningResult(alpha, "relaxed", slack, total, iters + iters2)
+        violated = tuple(name for name, s in zip(problem.row_names, slack, strict=True) if s > 1e-9)
+        correction = z[n:].copy() if nd else None
+        return TuningResult(
+            np.clip(z[:n], 0.0, 1.0), "relaxed", float(slack.max(initial=0.0)), total, iters + iters2, correction,
+            violated,
+        )  # fmt: skip
 
     def _solve_relaxed(
-        self, H: np.ndarray, f: np.ndarray, problem: WeightProblem
-    ) -> tuple[np.ndarray | None, float, int, float]:
-        n, m = problem.n_weights, problem.matrix.shape[0]
+        self, H: np.ndarray, f: np.ndarray, A: np.ndarray, problem: WeightProblem, lb: np.ndarray, ub: np.ndarray
+    ) -> tuple[np.ndarray | None, np.ndarray, int, float]:
+        """The problem min ½xᵀHx + fᵀx, lower ≤ A x ≤ upper, lb ≤ x ≤ ub with one penalised
+        slack per row; returns (x or None, slack per row, iterations, time)."""
+        n, m = f.size, A.shape[0]
         w = np.ones(m) if problem.slack_weights is None else problem.slack_weights
         rho = self.slack_weight * w
         H2 = np.zeros((n + m, n + m))
         H2[:n, :n] = H
         H2[n:, n:] = np.diag(2.0 * rho)
         f2 = np.concatenate([f, rho])
-        # Rows: lower ≤ Aα + s  and  Aα − s ≤ upper.
-        A2 = np.block([[problem.matrix, np.eye(m)], [problem.matrix, -np.eye(m)]])
+        # Rows: lower ≤ Ax + s  and  Ax − s ≤ upper.
+        A2 = np.block([[A, np.eye(m)], [A, -np.eye(m)]])
         lo2 = np.concatenate([problem.lower, np.full(m, -np.inf)])
         up2 = np.concatenate([np.full(m, np.inf), problem.upper])
-        lb = np.concatenate([np.zeros(n), np.zeros(m)])
-        ub = np.concatenate([np.ones(n), np.full(m, np.inf)])
-        x, iters, elapsed = self._backend(H2, f2, A2, lo2, up2, lb, np.minimum(ub, 1e30))
+        lb2 = np.concatenate([lb, np.zeros(m)])
+        ub2 = np.concatenate([ub, np.full(m, np.inf)])
+        x, iters, elapsed = self._backend(H2, f2, A2, lo2, up2, np.maximum(lb2, -1e30), np.minimum(ub2, 1e30))
         if x is None:
-            return None, np.inf, iters, elapsed
-        return np.clip(x[:n], 0.0, 1.0), float(np.max(x[n:], initial=0.0)), iters, elapsed
+            return None, np.full(m, np.inf), iters, elapsed
+        return x[:n], np.maximum(x[n:], 0.0), iters, elapsed
 
 
 def make_tuner(method: str, **settings: object) -> WeightTuner:

@@ -1,0 +1,17 @@
+name: panda-placements
+description: >-
+  panda-static with the obstacle anywhere within 3 cm of the straight hand path (from the start TCP
+  (0.307, 0, 0.487) m to the goal (0.35, 0.45, 0.25) m, between 35 % and 80 % of the way): the hand must
+  go around it. Scenes whose goal lies inside a safety distance are counted as unreachable.
+base: panda-static
+episodes: 50
+seed: 0
+vary:
+  world.obstacles.ball.motion.position:
+    {type: near_segment, start: [0.307, 0.0, 0.487], end: [0.35, 0.45, 0.25], s_low: 0.35, s_high: 0.8, radius: 0.03}
+methods:
+  fixed: {set: [tuner.method=fixed]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tasks.7.kd=0.0, safety.escape=false, safety.slide=false]}
+  qp-improved-before: {set: [safety.escape=false, safety.slide=false]}
+  qp-improved: {set: [safety.escape=true, safety.slide=true]}
+success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

@@ -1,0 +1,17 @@
+name: static-placements-whole-arm
+description: >-
+  paper-static-whole-arm (tool point and three arm capsules kept 0.1 m away) with the obstacle anywhere
+  within 3 cm of the straight tool path (from the start (0.601, 0.011, 0.567) m to the goal
+  (0.6, -0.5, 0.11) m, between 30 % and 75 % of the way).
+base: paper-static-whole-arm
+episodes: 50
+seed: 0
+vary:
+  world.obstacles.ball.motion.position:
+    {type: near_segment, start: [0.601, 0.011, 0.567], end: [0.6, -0.5, 0.11], s_low: 0.3, s_high: 0.75, radius: 0.03}
+methods:
+  fixed: {set: [tuner.method=fixed]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tasks.3.kd=0.0, safety.escape=false, safety.slide=false]}
+  qp-improved-before: {set: [safety.escape=false, safety.slide=false]}
+  qp-improved: {set: [safety.escape=true, safety.slide=true]}
+success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}
