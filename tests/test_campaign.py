@@ -123,13 +123,29 @@ def test_builtin_campaigns_load() -> None:
     from softprio.campaign import builtin_campaigns
 
     assert builtin_campaigns() == [
-        "moving-obstacle", "moving-target", "static-placements", "talos-placements", "torque-placements"
+        "moving-obstacle", "moving-target", "panda-placements", "static-placements", "static-placements-whole-arm",
+        "talos-placements", "torque-placements", "whole-arm-moving",
     ]  # fmt: skip
     for name in builtin_campaigns():
         spec = load_campaign(name)
         for method in spec.methods:
             scenario, overrides = episode_overrides(spec, 0, method)
             load_scenario(scenario, overrides)  # every draw gives a valid scenario
+        # Each compares fixed weights, the paper's QP, the improved QP before and with escape/sliding.
+        assert list(spec.methods) == ["fixed", "qp-faithful", "qp-improved-before", "qp-improved"]
+
+
+def test_near_segment_draws_lie_near_the_segment() -> None:
+    import numpy as np
+
+    from softprio.campaign.spec import NearSegment, sample
+
+    dist = NearSegment(type="near_segment", start=[0, 0, 0], end=[1, 0, 0], s_low=0.2, s_high=0.8, radius=0.03)
+    rng = np.random.default_rng(0)
+    pts = np.array([sample(dist, rng) for _ in range(2000)])
+    assert (pts[:, 0] >= 0.2 - 0.03).all() and (pts[:, 0] <= 0.8 + 0.03).all()
+    assert (np.linalg.norm(pts[:, 1:], axis=1) <= 0.03 + 1e-12).all()
+    assert np.abs(pts[:, 1:]).max() > 0.025  # fills the ball, not only its centre
 
 
 def test_campaign_cli(spec_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

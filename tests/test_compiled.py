@@ -66,7 +66,8 @@ def lockstep(name: str, overrides: list[str], seconds: float = 3.0) -> tuple[flo
         np.testing.assert_allclose(b.objective_values, a.objective_values, atol=1e-9)
         np.testing.assert_allclose(b.constraint_margins, a.constraint_margins, atol=1e-9)
         d_alpha = max(d_alpha, float(np.abs(a.alpha - b.alpha).max()))
-        d_cmd = max(d_cmd, float(np.abs(a.command - b.command).max()))
+        # Relative to the command's size: torques reach tens of N·m, accelerations ~10 rad/s².
+        d_cmd = max(d_cmd, float(np.abs(a.command - b.command).max() / (1.0 + np.abs(a.command).max())))
         statuses.append(a.result.status)
         ref_ep.plant.step(a.command)
         fast_ep.plant.step(b.command)
@@ -80,7 +81,8 @@ def test_compiled_matches_reference(case: str) -> None:
     if case in ("velocity", "infeasible", "dynamic-obstacle", "gaze-velocity"):
         # Relaxed ticks: the slack QP's α is determined only up to ~1e-7 in directions
         # that do not change the command (Q_ii = 0.5|c_i| + 1e-10 is nearly flat there).
-        assert "relaxed" in statuses
+        # Infeasible ticks: relaxed, or (improved scenes, safety.escape on) escape ticks.
+        assert "relaxed" in statuses or "escape" in statuses
         assert d_alpha < 1e-6
     else:
         assert d_alpha < 1e-9

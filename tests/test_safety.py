@@ -137,7 +137,7 @@ LEVELS = {
     "velocity": (
         "paper-static-whole-arm",
         [*SAFE, CIRCLING, "control.level=velocity", "tasks.0.kp=2", "tasks.1.kp=2", "tasks.2.kp=2"],
-    ),  # fmt: skip
+    ),
     "torque": ("ur5-static-torque", [*SAFE, CIRCLING]),
     "identity-metric": ("paper-static-whole-arm", [*SAFE, CIRCLING, "safety.escape_metric=identity"]),
 }

@@ -284,6 +284,9 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     from softprio.reproduce.beyond import run_beyond
 
     lines += run_beyond(out, quick, progress)
+    from softprio.reproduce.safety import run_safety
+
+    lines += run_safety(out, quick)
     report = out / "report.md"
     atomic_write_text(report, "\n".join(lines))
     return report

@@ -1,14 +1,15 @@
 name: moving-target
 description: Random target motions near p* (seeded per episode) at random speeds and camera noise levels.
 base: paper-dynamic-target
-episodes: 20
+episodes: 50
 seed: 0
 duration: 10.0
 vary:
   world.targets.goal.motion.speed: {type: uniform, low: 0.03, high: 0.08}
   sensor.noise_std: {type: uniform, low: 0.0, high: 0.003}
 methods:
-  qp: {set: [tuner.method=qp]}
-  qp-improved: {scenario: paper-dynamic-target-improved}
   fixed: {set: [tuner.method=fixed]}
+  qp-faithful: {set: [tuner.method=qp]}
+  qp-improved-before: {scenario: paper-dynamic-target-improved, set: [safety.escape=false, safety.slide=false]}
+  qp-improved: {scenario: paper-dynamic-target-improved}
 success: {max_violation_m: 0.001, position_m: 0.03, alignment: 0.05}

@@ -1,11 +1,12 @@
 name: static-placements
 description: Random obstacle placements near the path of paper-static (±6 cm per axis around the scene's obstacle).
 base: paper-static
-episodes: 30
+episodes: 50
 seed: 0
 vary:
   world.obstacles.ball.motion.position: {type: uniform, low: [0.515, -0.26, 0.365], high: [0.635, -0.14, 0.485]}
 methods:
-  qp: {set: [tuner.method=qp]}
-  qp-improved: {scenario: paper-static-improved}
   fixed: {set: [tuner.method=fixed]}
+  qp-faithful: {set: [tuner.method=qp]}
+  qp-improved-before: {scenario: paper-static-improved, set: [safety.escape=false, safety.slide=false]}
+  qp-improved: {scenario: paper-static-improved}

@@ -3,7 +3,8 @@ description: >-
   paper-static-whole-arm (tool point and three arm capsules kept 0.1 m away) with the obstacle on a
   circle through the arm's path - radius 0.05-0.15 m, 0.3-1.5 rad/s, a random plane and phase, the
   circle's centre between 30 % and 70 % of the straight tool path - seen exactly, or by a 30 Hz camera
-  with 2 mm noise and 30 ms latency (line-fit estimator). Success: no violation beyond 1 mm, and within
+  with 2 mm noise and 30 ms latency (line-fit estimator); both improved variants enforce a 10 mm inflation
+  against those sensing errors. Success: no violation beyond 1 mm, and within
   3 cm / 0.05 of the goal at the end (the obstacle keeps crossing the path).
 base: paper-static-whole-arm
 episodes: 50
@@ -25,6 +26,6 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tasks.3.kd=0.0, safety.escape=false, safety.slide=false]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false]}
-  qp-improved: {set: [safety.escape=true, safety.slide=true]}
+  qp-improved-before: {set: [safety.escape=false, safety.slide=false, constraints.0.inflation=0.01, constraints.1.inflation=0.01, constraints.2.inflation=0.01, constraints.3.inflation=0.01]}
+  qp-improved: {set: [safety.escape=true, safety.slide=true, constraints.0.inflation=0.01, constraints.1.inflation=0.01, constraints.2.inflation=0.01, constraints.3.inflation=0.01]}
 success: {max_violation_m: 0.001, position_m: 0.03, alignment: 0.05}

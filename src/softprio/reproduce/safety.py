@@ -1,0 +1,161 @@
+"""Beyond the paper: escape authority and sliding columns, before and after.
+
+Two episodes from the campaigns run with the improved settings before (``safety.escape`` and
+``safety.slide`` off) and now (on): one where a circling ball sweeps through the wrist (escape
+authority), one where the arm deadlocked on a capsule's boundary (sliding columns). The figure
+shows ‖δ‖, the stall indicator, the worst clearance margin and the position error over time;
+the table comes from the runs' summaries.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from softprio.runs.metrics import stall_mask
+from softprio.runs.runner import RunResult, run_episode, write_run
+from softprio.scenario import load_scenario
+
+#: (key, title, scenario, overrides): episodes 2 of whole-arm-moving (camera off) and 17 of
+#: static-placements-whole-arm, with their drawn obstacles written out.
+EPISODES = [
+    (
+        "escape",
+        "ball circling through the wrist (whole-arm-moving, episode 2)",
+        "paper-static-whole-arm",
+        [
+            "world.obstacles.ball.motion={type: circular, center: [0.616, -0.338, 0.305], radius: 0.126, "
+            "rate: 0.968, normal: [1.777, 1.431, -0.490], phase: 2.446}",
+            "control.duration=10",
+        ],
+    ),
+    (
+        "deadlock",
+        "static ball on the tool path (static-placements-whole-arm, episode 17)",
+        "paper-static-whole-arm",
+        ["world.obstacles.ball.motion.position={position}", "control.duration=8"],
+    ),
+]
+VARIANTS = {"before": ["safety.escape=false", "safety.slide=false"], "now": []}
+
+
+def _deadlock_position() -> list[float]:
+    from softprio.campaign.spec import episode_overrides, load_campaign
+
+    _, overrides = episode_overrides(load_campaign("static-placements-whole-arm"), 17, "qp-improved")
+    draw = next(o for o in overrides if o.startswith("world.obstacles.ball.motion.position="))
+    return [round(x, 4) for x in json.loads(draw.split("=", 1)[1])]
+
+
+def _plot(runs: dict[str, RunResult], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from softprio.runs.figures import _save
+
+    fig, axes = plt.subplots(4, 1, figsize=(7.0, 7.2), sharex=True)
+    for name, r in runs.items():
+        a, t = r.arrays, r.arrays["t"]
+        pos = [j for j, o in enumerate(r.meta["objectives"]) if o["type"] == "target_distance"]
+        axes[0].plot(t, a["escape_norm"], label=name)
+        axes[1].step(t, stall_mask(a, r.meta).astype(float), where="post", label=name)
+        axes[2].plot(t, a["margin_true"].min(axis=1) * 1000, label=name)
+        axes[3].plot(t, a["objective_error"][:, pos].max(axis=1), label=name)
+    axes[0].set_ylabel("‖δ‖ [rad/s²]")
+    axes[1].set_ylabel("stalled")
+    axes[2].set_ylabel("worst margin [mm]")
+    axes[2].axhline(0.0, color="k", ls="--", lw=1)
+    axes[3].set_ylabel("‖p − p*‖ [m]")
+    axes[3].set_xlabel("t [s]")
+    axes[0].set_title(title)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _row(key: str, variant: str, r: RunResult) -> str:
+    s = r.summary
+    pos = max(o["final_error"] for o in s["objectives"].values() if o["type"] == "target_distance")
+    ttc = "never" if s["time_to_converge_s"] is None else f"{s['time_to_converge_s']:.2f} s"
+    qp = s["qp"]
+    return (
+        f"| {key} | {variant} | {s['min_margin_m'] * 1000:+.1f} mm | {pos * 1000:.1f} mm | {ttc} | "
+        f"{qp['escape_ticks']} | {qp['max_escape_norm']:.2f} | {qp['relaxed_ticks']} | "
+        f"{s['stall']['time_s']:.2f} s | {'yes' if s['stall']['at_end'] else 'no'} |"
+    )
+
+
+def run_safety(out: Path, quick: bool = False) -> list[str]:
+    """Run both episodes before and now into ``out/safety``; the report's lines."""
+    rows, figures = [], []
+    position = _deadlock_position()
+    for key, title, scenario, overrides in EPISODES:
+        runs: dict[str, RunResult] = {}
+        for variant, extra in VARIANTS.items():
+            ov = [o.format(position=position) for o in overrides] + extra
+            if quick:
+                ov.append("control.duration=4")
+            sc = load_scenario(scenario, ov)
+            runs[variant] = run_episode(sc)
+            write_run(runs[variant], sc, out / "safety" / f"{key}-{variant}", figures=False)
+            rows.append(_row(key, variant, runs[variant]))
+        _plot(runs, out / "safety" / f"{key}.png", title)
+        figures.append((key, title))
+    lines = [
+        "## Beyond the paper: escape authority and sliding columns",
+        "",
+        "`paper-static-whole-arm` (tool point and three arm capsules 0.1 m from the ball) with the improved "
+        "settings before (`safety.escape=false`, `safety.slide=false`) and now (both on, the scenario's default). "
+        "Escape authority commands U α + δ, δ the least-inertia-norm joint correction that satisfies every row, on "
+        "ticks where no α ∈ [0, 1] mixture can; sliding columns offer each goal task's column projected onto the "
+        "tangent cone of the active clearances (see `softprio.safety`). Stalled: not converged and no position "
+        "error fell by more than 2 mm over the last second.",
+        "",
+        "| episode | variant | worst margin | final position error | converged at | escape ticks | max ‖δ‖ | "
+        "relaxed ticks | time stalled | stalled at the end |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+    for key, title in figures:
+        lines += [f"**{title}**", "", f"![{key}](safety/{key}.png)", ""]
+    lines += _campaign_table()
+    return lines
+
+
+def _campaign_table() -> list[str]:
+    """Before/after per committed campaign (from ``campaigns/*/summary.json``, when present)."""
+    root = Path(__file__).resolve().parents[3] / "campaigns"
+    rows = []
+    for path in sorted(root.glob("*/summary.json")):
+        s = json.loads(path.read_text())
+        methods = s.get("methods", {})
+        if "qp-improved-before" not in methods:
+            continue
+        cells = []
+        for name in ("fixed", "qp-faithful", "qp-improved-before", "qp-improved"):
+            m = methods.get(name)
+            if m is None:
+                cells.append("—")
+                continue
+            rate = m.get("success_rate_reachable", m["success_rate"])
+            cells.append(
+                f"{100 * rate:.0f} % / {100 * m['violation_rate']:.0f} % / {m['worst_margin_m'] * 1000:+.1f} mm"
+            )
+        rows.append(f"| `{s['campaign']}` ({s['episodes']}) | " + " | ".join(cells) + " |")
+    if not rows:
+        return []
+    return [
+        "Campaigns (`softprio campaign NAME`; committed results in `campaigns/`): success among reachable scenes / "
+        "episodes with a violation beyond 1 mm / worst margin.",
+        "",
+        "| campaign (episodes) | fixed | QP, paper's settings | QP improved, before | QP improved, now |",
+        "|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
