@@ -132,7 +132,7 @@ def test_builtin_campaigns_load() -> None:
             scenario, overrides = episode_overrides(spec, 0, method)
             load_scenario(scenario, overrides)  # every draw gives a valid scenario
         # Each compares fixed weights, the paper's QP, the improved QP before and with escape/sliding.
-        assert list(spec.methods) == ["fixed", "qp-faithful", "qp-improved-before", "qp-improved"]
+        assert list(spec.methods)[:4] == ["fixed", "qp-faithful", "qp-improved-before", "qp-improved"]
 
 
 def test_near_segment_draws_lie_near_the_segment() -> None:

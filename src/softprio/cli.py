@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -66,7 +65,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"wrote {out}/ (run.npz, summary.json, scenario.yaml{'' if args.no_figures else ', alpha.png, objectives.png'})"
     )
     if args.json:
-        print(json.dumps(result.summary, indent=2))
+        from softprio.runs.recorder import strict_json
+
+        print(strict_json(result.summary))
     return 0
 
 

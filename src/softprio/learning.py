@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from softprio.runs import run_episode
-from softprio.runs.recorder import atomic_write_text
+from softprio.runs.recorder import atomic_write_text, strict_json
 from softprio.scenario import Scenario
 from softprio.tuners.scheduled import ScheduledWeights, WeightSchedule
 
@@ -132,7 +132,7 @@ def save_learning(result: LearnResult, scenario: Scenario, out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     weights = out / "weights.json"
     result.schedule.save(weights, scenario=scenario.name, seed=scenario.seed, fitness=result.fitness)
-    atomic_write_text(out / "learning.json", json.dumps({"fitness": result.fitness, "curve": result.curve}, indent=2))
+    atomic_write_text(out / "learning.json", strict_json({"fitness": result.fitness, "curve": result.curve}))
     from softprio.runs.figures import plot_learning_curve
 
     plot_learning_curve(result.curve, out / "learning_curve.png", f"CMA-ES on {scenario.name}")

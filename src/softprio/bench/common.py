@@ -7,7 +7,6 @@ neighbour slows both; results are saved as JSON and Markdown next to the printed
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
@@ -17,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprio.runs.recorder import atomic_write_text
+from softprio.runs.recorder import atomic_write_text, strict_json
 
 
 def machine() -> dict[str, str | int]:
@@ -108,7 +107,7 @@ def save(out: Path, suite: str, tables: list[Table], extra: dict | None = None) 
         "tables": [{"title": t.title, "columns": t.columns, "rows": t.rows, "notes": t.notes} for t in tables],
         **(extra or {}),
     }
-    atomic_write_text(out / f"{suite}.json", json.dumps(payload, indent=2, default=float))
+    atomic_write_text(out / f"{suite}.json", strict_json(payload))
     header = f"## {suite}\n\nMachine: {payload['machine']['cpu']}, {payload['machine']['cores']} cores, "
     header += f"Python {payload['machine']['python']}; {payload['when']}\n\n"
     atomic_write_text(out / f"{suite}.md", header + "\n".join(t.markdown() for t in tables))

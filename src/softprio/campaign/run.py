@@ -9,7 +9,6 @@ Every attempt leaves a marker in ``attempts/``, so the summary can say how many 
 from __future__ import annotations
 
 import io
-import json
 import os
 import traceback
 import uuid
@@ -20,7 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from softprio.campaign.spec import CampaignSpec, episode_overrides, episode_seed
-from softprio.runs.recorder import atomic_write_bytes, atomic_write_text
+from softprio.runs.recorder import atomic_write_bytes, atomic_write_text, strict_json
 
 
 def task_key(method: str, episode: int) -> str:
@@ -123,7 +122,7 @@ def run_campaign(
     """
     n = episodes or spec.episodes
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "campaign.json", json.dumps({**spec.model_dump(mode="json"), "episodes": n}, indent=2))
+    atomic_write_text(out / "campaign.json", strict_json({**spec.model_dump(mode="json"), "episodes": n}))
     todo = pending(spec, out, n)
     spec_json = spec.model_dump_json()
     bar = tqdm(total=len(todo), desc=spec.name, unit="episode", disable=not progress)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprio.runs.recorder import atomic_write_text
+from softprio.runs.recorder import atomic_write_text, strict_json
 
 Z95 = 1.959963984540054
 
@@ -115,7 +115,7 @@ def summarize_campaign(out: Path) -> dict:
                 "episodes_with_contact": int((ok["contact_ticks"] > 0).sum()),
             }
     summary = {"campaign": spec["name"], "episodes": spec["episodes"], "methods": methods}
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float))
+    atomic_write_text(out / "summary.json", strict_json(summary))
     if not frame.empty:
         _plots(frame, methods, out)
     _report(summary, spec, out)
@@ -176,18 +176,23 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
         + f". Success: no clearance violation beyond {s['max_violation_m'] * 1000:.1f} mm, and at the end every "
         f"position error ≤ {s['position_m'] * 1000:.0f} mm and alignment error ≤ {s['alignment']}.",
         "",
-        "| method | episodes | success (95 % CI) | violation (95 % CI) | worst margin | median margin | converged | "
-        "time to converge, median (95 % CI) | α total variation, median | infeasible ticks | retried | failed |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| method | episodes | success (95 % CI) | success, reachable goals (95 % CI) | violation (95 % CI) | "
+        "worst margin | median margin | converged | time to converge, median (95 % CI) | stalled at the end | "
+        "α total variation, median | episodes with escape | episodes with infeasible ticks | violations without "
+        "infeasible ticks | infeasible ticks | retried | failed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, m in summary["methods"].items():
         sc, vc, tc = m["success_ci95"], m["violation_ci95"], m["time_to_converge_ci95_s"]
+        rc = m["success_reachable_ci95"]
         lines.append(
             f"| {name} | {m['completed']}/{m['episodes']} | {_pct(m['success_rate'])} ({_pct(sc[0])}-{_pct(sc[1])}) | "
+            f"{_pct(m['success_rate_reachable'])} ({_pct(rc[0])}-{_pct(rc[1])}) of {m['reachable']} | "
             f"{_pct(m['violation_rate'])} ({_pct(vc[0])}-{_pct(vc[1])}) | {m['worst_margin_m'] * 1000:+.1f} mm | "
             f"{m['median_margin_m'] * 1000:+.1f} mm | {_pct(m['converged_fraction'])} | "
-            f"{_interval_s(m['time_to_converge_median_s'], tc)} | "
-            f"{m['alpha_total_variation_median']:.1f} | "
+            f"{_interval_s(m['time_to_converge_median_s'], tc)} | {m['stalled_at_end']} | "
+            f"{m['alpha_total_variation_median']:.1f} | {m['episodes_with_escape']} | "
+            f"{m['episodes_with_infeasible_ticks']} | {m['violations_without_infeasible_ticks']} | "
             f"{100 * m['infeasible_tick_rate']:.2f} % | {m['retried']} | {m['failed']} |"
         )
     physics = {name: m["physics"] for name, m in summary["methods"].items() if "physics" in m}
@@ -198,6 +203,17 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"robot-obstacle contact: {p['episodes_with_contact']}/{summary['methods'][name]['completed']}"
             for name, p in physics.items()
         ]
+    infeasible = {name: m["infeasible_episodes"] for name, m in summary["methods"].items() if m["infeasible_episodes"]}
+    if infeasible:
+        lines += [
+            "",
+            "Episodes with ticks where even the escape problem (or, without escape, the α-QP) was infeasible, "
+            "with their worst margin and the rows that needed slack (ticks):",
+            "",
+        ]
+        for name, eps in infeasible.items():
+            lines += [f"- `{name}`: " + "; ".join(
+                f"episode {e['episode']} ({e['min_margin_m'] * 1000:+.1f} mm): {e['rows']}" for e in eps)]  # fmt: skip
     lines += ["", "![margin CDF](margin_cdf.png) ![success](success.png)", ""]
     for name, m in summary["methods"].items():
         for err in m["errors"]:

@@ -136,8 +136,9 @@ class CompiledController:
         if isinstance(tuner, QPTuner):
             self.q_rule = 0 if tuner.q_rule == "adaptive" else 1
             self.q_fixed, self.smoothing = tuner.q_fixed, tuner.smoothing
+            self.relative = float(tuner.smoothing_rule == "relative")
         else:
-            self.q_rule, self.q_fixed, self.smoothing = 1, 1.0, 0.0
+            self.q_rule, self.q_fixed, self.smoothing, self.relative = 1, 1.0, 0.0, 0.0
         self.U = np.zeros((nv, nt))
         self.cost = np.zeros(nt)
         self.A = np.zeros((m, nt))
@@ -195,7 +196,7 @@ class CompiledController:
             self._placement_addresses().ravel(), self.slide_idx,
         ]).astype(np.int64)  # fmt: skip
         self._cf = np.concatenate([
-            [self.dt, self.q_fixed, self.smoothing, safety.slide_activation, safety.slide_circulation],
+            [self.dt, self.q_fixed, self.smoothing, safety.slide_activation, safety.slide_circulation, self.relative],
             self.task_f.ravel(), self.post_ref.ravel(), self.post_mask.ravel(), self.obj_f.ravel(),
             self.con_f.ravel(), self.support.ravel(), lim.q_min, lim.q_max, lim.v_max, lim.a_max,
             self.reference._circulation,

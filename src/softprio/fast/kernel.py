@@ -21,6 +21,7 @@ from numba import carray, farray, njit, types
 from numba.extending import intrinsic
 
 from softprio.safety import MAX_ACTIVE, PROJECTION_DAMPING
+from softprio.tuners.qp import RELATIVE_FLOOR
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
 #: Columns of task_f.
@@ -524,7 +525,7 @@ OK, BAD_STATE, BAD_SCENE = 0, 1, 2
 def tick_kernel(
     level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
     task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
-    lim_flags, q_min, q_max, v_max, a_max, q_rule, q_fixed, smoothing, alpha_prev,
+    lim_flags, q_min, q_max, v_max, a_max, q_rule, q_fixed, smoothing, relative, alpha_prev,
     slide_idx, activation, kappa, circ,
     U, cost, A, G, cgrad, bl, bu, H, f, obj_out, con_out,
 ):  # fmt: skip
@@ -622,8 +623,9 @@ def tick_kernel(
         for c in range(nt):
             H[i, c] = 0.0
         qd = 0.5 * abs(cost[i]) + 1e-10 if q_rule == 0 else q_fixed
-        H[i, i] = 2.0 * (qd + smoothing)
-        f[i] = cost[i] - 2.0 * smoothing * alpha_prev[i]
+        r = smoothing * (0.5 * abs(cost[i]) + RELATIVE_FLOOR) if relative != 0.0 else smoothing
+        H[i, i] = 2.0 * (qd + r)
+        f[i] = cost[i] - 2.0 * r * alpha_prev[i]
     return OK
 
 
@@ -657,8 +659,9 @@ def const_int_offsets(n_tasks, no, nc, nf, ns):
     return out
 
 
-#: Scalars at the start of cf: dt, q_fixed, smoothing, slide activation, circulation κ.
-N_SCALARS = 5
+#: Scalars at the start of cf: dt, q_fixed, smoothing, slide activation, circulation κ,
+#: relative smoothing (1.0) or absolute (0.0).
+N_SCALARS = 6
 
 
 def const_float_offsets(n_tasks, nv, no, nc, nf):
@@ -734,7 +737,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
     lim_flags = ci[oi[4] : oi[5]]
     placements = ci[oi[5] : oi[6]].reshape((nf, 2))
     slide_idx = ci[oi[6] : oi[7]]
-    dt, q_fixed, smoothing, activation, kappa = cf[0], cf[1], cf[2], cf[3], cf[4]
+    dt, q_fixed, smoothing, activation, kappa, relative = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
     task_f = cf[of[1] : of[2]].reshape((n_tasks, TASK_F))
     post_ref = cf[of[2] : of[3]].reshape((n_tasks, nv))
     post_mask = cf[of[3] : of[4]].reshape((n_tasks, nv))
@@ -763,7 +766,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
     return tick_kernel(
         level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
         task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
-        lim_flags, lim[0], lim[1], lim[2], lim[3], q_rule, q_fixed, smoothing, alpha_prev,
+        lim_flags, lim[0], lim[1], lim[2], lim[3], q_rule, q_fixed, smoothing, relative, alpha_prev,
         slide_idx, activation, kappa, circ,
         U, cost, A, G, cgrad, bl, bu, H, f, obj_out, con_out,
     )  # fmt: skip

@@ -142,10 +142,11 @@ def _campaign_table() -> list[str]:
             if m is None:
                 cells.append("—")
                 continue
-            rate = m.get("success_rate_reachable", m["success_rate"])
-            cells.append(
-                f"{100 * rate:.0f} % / {100 * m['violation_rate']:.0f} % / {m['worst_margin_m'] * 1000:+.1f} mm"
-            )
+            rate, viol, worst = m.get("success_rate_reachable"), m["violation_rate"], m["worst_margin_m"]
+            if rate is None or viol is None or worst is None:  # strict JSON: null where nothing completed
+                cells.append("—")
+                continue
+            cells.append(f"{100 * rate:.0f} % / {100 * viol:.0f} % / {worst * 1000:+.1f} mm")
         rows.append(f"| `{s['campaign']}` ({s['episodes']}) | " + " | ".join(cells) + " |")
     if not rows:
         return []

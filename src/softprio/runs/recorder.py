@@ -128,6 +128,29 @@ def atomic_write_bytes(path: Path, payload: bytes) -> None:
         raise
 
 
+def strict(obj: object) -> object:
+    """``obj`` with every non-finite float (NaN, ±inf) replaced by None and NumPy scalars made
+    plain, so that it serialises as strict JSON (which has no NaN or Infinity)."""
+    if isinstance(obj, dict):
+        return {str(k): strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
+def strict_json(obj: object, indent: int | None = 2) -> str:
+    """Strict JSON text of ``obj`` (non-finite numbers as null; see :func:`strict`)."""
+    return json.dumps(strict(obj), indent=indent, allow_nan=False)
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """:func:`atomic_write_bytes` for text (UTF-8)."""
     atomic_write_bytes(path, text.encode())
@@ -138,7 +161,7 @@ def save_run(path: Path, arrays: dict[str, np.ndarray], meta: dict) -> None:
     import io
 
     buf = io.BytesIO()
-    np.savez_compressed(buf, meta=np.array(json.dumps(meta)), **arrays)
+    np.savez_compressed(buf, meta=np.array(strict_json(meta, indent=None)), **arrays)
     atomic_write_bytes(path, buf.getvalue())
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,7 +11,7 @@ from tqdm import tqdm
 from softprio.controller import Controller
 from softprio.errors import StartStateError
 from softprio.runs.metrics import summarize
-from softprio.runs.recorder import Recorder, atomic_write_text, save_run
+from softprio.runs.recorder import Recorder, atomic_write_text, save_run, strict_json
 from softprio.scenario import Scenario, build_episode, dump
 from softprio.scenario.build import Episode
 from softprio.tuners import WeightTuner
@@ -185,7 +184,7 @@ def write_run(result: RunResult, scenario: Scenario, out: Path, figures: bool = 
     out.mkdir(parents=True, exist_ok=True)
     save_run(out / "run.npz", result.arrays, result.meta)
     atomic_write_text(out / "scenario.yaml", dump(scenario))
-    atomic_write_text(out / "summary.json", json.dumps(result.summary, indent=2))
+    atomic_write_text(out / "summary.json", strict_json(result.summary))
     if figures:
         from softprio.runs.figures import plot_alpha, plot_objectives
 

@@ -186,6 +186,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
             q_rule=tuner_spec.q_rule,
             q_fixed=tuner_spec.q_fixed,
             smoothing=tuner_spec.smoothing,
+            smoothing_rule=tuner_spec.smoothing_rule,
             solver=tuner_spec.solver,
             slack_weight=tuner_spec.slack_weight,
         )

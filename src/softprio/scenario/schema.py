@@ -328,7 +328,10 @@ class TunerSpec(Strict):
     solver: str = "daqp"
     q_rule: Literal["adaptive", "fixed"] = "adaptive"
     q_fixed: float = Field(1e-3, gt=0)
-    smoothing: float = Field(0.0, ge=0, description="R = smoothing·I on α − α_prev")
+    smoothing: float = Field(0.0, ge=0, description="R on α − α_prev: smoothing·I, or relative to |c| (smoothing_rule)")
+    smoothing_rule: Literal["absolute", "relative"] = Field(
+        "absolute", description="R = smoothing·I, or R_ii = smoothing·(0.5|c_i| + 1e-6) (dimensionless smoothing)"
+    )
     slack_weight: float = Field(1e4, gt=0)
     fixed_weights: list[float] | None = Field(None, description="for method fixed; default all 1")
     bo_evaluations: int = Field(20, ge=1, description="BO: evaluations per tuning step")

@@ -7,7 +7,14 @@ Q rules (``q_rule``):
 - ``adaptive`` — the authors' prototype: Q_ii = 0.5·|c_i| + 1e-10. Its unconstrained
   optimum is α_i = −sign(c_i), so without smoothing α switches between 0 and 1.
 - ``fixed`` — Q = q_fixed·I.
-R = smoothing·I penalises the change of α between ticks (0 = the paper).
+R penalises the change of α between ticks (0 = the paper), by ``smoothing_rule``:
+- ``absolute`` — R = smoothing·I.
+- ``relative`` — R_ii = smoothing·(0.5·|c_i| + RELATIVE_FLOOR): the same scale as the adaptive Q,
+  so the weights follow their optimum through a first-order filter whose speed does not depend
+  on the cost's magnitude (with the adaptive Q an unconstrained weight moves 1/(1 + smoothing)
+  of the way to α_i = −sign(c_i) per tick). With an absolute R and the half-squared objective,
+  whose gradient vanishes at the goal, c → 0 near the goal and the weights freeze wherever they
+  were: damping and posture stay off and the arm's self-motion is left undamped.
 
 Infeasible problems are solved again with one slack s ≥ 0 per row,
 lower − s ≤ A α ≤ upper + s, penalised by slack_weight·Σ w_j (s_j² + s_j) with the problem's
@@ -39,6 +46,10 @@ from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 from softprio.tuners.solvers import get_backend
 
 QRule = Literal["adaptive", "fixed"]
+SmoothingRule = Literal["absolute", "relative"]
+
+#: Floor of the relative smoothing's scale (units of c): keeps R > 0 where c_i = 0.
+RELATIVE_FLOOR = 1e-6
 
 
 class QPTuner(WeightTuner):
@@ -54,13 +65,17 @@ class QPTuner(WeightTuner):
         smoothing: float = 0.0,
         solver: str = "daqp",
         slack_weight: float = 1e4,
+        smoothing_rule: SmoothingRule = "absolute",
     ) -> None:
         if q_rule not in ("adaptive", "fixed"):
             raise ValueError(f"q_rule must be 'adaptive' or 'fixed', got {q_rule!r}")
         if q_rule == "fixed" and not q_fixed > 0:
             raise ValueError("q_fixed must be > 0 (Q must be positive definite)")
-        if smoothing < 0 or not slack_weight > 0:
-            raise ValueError("smoothing must be ≥ 0 and slack_weight > 0")
+        if not (np.isfinite(smoothing) and smoothing >= 0) or not (np.isfinite(slack_weight) and slack_weight > 0):
+            raise ValueError("smoothing must be finite and ≥ 0, slack_weight finite and > 0")
+        if smoothing_rule not in ("absolute", "relative"):
+            raise ValueError(f"smoothing_rule must be 'absolute' or 'relative', got {smoothing_rule!r}")
+        self.smoothing_rule = smoothing_rule
         self.q_rule = q_rule
         self.q_fixed = float(q_fixed)
         self.smoothing = float(smoothing)
@@ -74,10 +89,17 @@ class QPTuner(WeightTuner):
             return 0.5 * np.abs(cost) + 1e-10
         return np.full(cost.size, self.q_fixed)
 
+    def smoothing_weights(self, cost: np.ndarray) -> np.ndarray:
+        """Diagonal of R for this tick's linear cost c."""
+        if self.smoothing_rule == "relative":
+            return self.smoothing * (0.5 * np.abs(cost) + RELATIVE_FLOOR)
+        return np.full(cost.size, self.smoothing)
+
     def hessian_and_gradient(self, problem: WeightProblem) -> tuple[np.ndarray, np.ndarray]:
         """H and f of the solver's form ½ αᵀHα + fᵀα."""
-        diag = 2.0 * (self.quadratic(problem.cost) + self.smoothing)
-        gradient = problem.cost - 2.0 * self.smoothing * problem.alpha_prev
+        r = self.smoothing_weights(problem.cost)
+        diag = 2.0 * (self.quadratic(problem.cost) + r)
+        gradient = problem.cost - 2.0 * r * problem.alpha_prev
         return np.diag(diag), gradient
 
     def solve(self, problem: WeightProblem) -> TuningResult:

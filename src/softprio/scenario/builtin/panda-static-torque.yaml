@@ -35,7 +35,8 @@ constraints:
   - {type: clearance, frame: panda_hand_tcp, obstacle: ball, safety_distance: 0.1}
   - {type: segment_clearance, frame_a: panda_joint4, frame_b: panda_joint6, obstacle: ball, radius: 0.06, safety_distance: 0.1}
   - {type: segment_clearance, frame_a: panda_joint6, frame_b: panda_hand_tcp, obstacle: ball, radius: 0.05, safety_distance: 0.1}
-tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}
-# Escape authority and sliding columns (softprio.safety); safety.escape=false and
-# safety.slide=false give this scene's earlier settings (the 'improved-before' variant).
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
+# Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
+# softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
+# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
 safety: {escape: true, slide: true}

@@ -1,7 +1,8 @@
 # paper-dynamic-obstacle with softprio's improvements, each a named setting: the camera
 # estimator fits a line through the last 6 samples (smoothed velocity, position extrapolated
-# to now), the controller keeps 15 mm more than the 0.1 m safety distance (reported against
-# 0.1 m), the position objective is half-squared and alpha changes are penalised.
+# to now), the controller keeps 35 mm more than the 0.1 m safety distance (reported against
+# 0.1 m; 35 mm ≈ 0.2 m/s × the estimate's lag through a waypoint turn), the position objective
+# is half-squared and alpha changes are penalised.
 #
 # An AGV-like obstacle roams the floor in front of the robot (a seeded random walk between
 # waypoints drawn in a box, at 0.15 m/s); a camera sees it at 30 Hz with 2 mm noise and 30 ms
@@ -33,9 +34,10 @@ objectives:
   - {type: target_distance, frame: tool0, target: goal, form: half_squared, weight: 1.0}
   - {type: axis_alignment, frame: tool0, axis: x, direction: [0.0, -1.0, 0.0], weight: 0.39}
 constraints:
-  - {type: clearance, frame: wrist_1_joint, obstacle: agv, safety_distance: 0.1, gain: 4.0, inflation: 0.015}
+  - {type: clearance, frame: wrist_1_joint, obstacle: agv, safety_distance: 0.1, gain: 4.0, inflation: 0.035}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
-tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.02}
-# Escape authority and sliding columns (softprio.safety); safety.escape=false and
-# safety.slide=false give this scene's earlier settings (the 'improved-before' variant).
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
+# Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
+# softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
+# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
 safety: {escape: true, slide: true}

@@ -38,7 +38,8 @@ constraints:
   - {type: segment_clearance, frame_a: wrist_1_joint, frame_b: wrist_2_joint, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
   - {type: segment_clearance, frame_a: wrist_2_joint, frame_b: tool0, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
-tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}
-# Escape authority and sliding columns (softprio.safety); safety.escape=false and
-# safety.slide=false give this scene's earlier settings (the 'improved-before' variant).
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
+# Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
+# softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
+# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
 safety: {escape: true, slide: true}

@@ -41,7 +41,8 @@ constraints:
   - {type: segment_clearance, frame_a: arm_right_4_joint, frame_b: arm_right_7_joint, obstacle: ball_right, radius: 0.06, safety_distance: 0.1}
   - {type: segment_clearance, frame_a: arm_left_7_joint, frame_b: gripper_left_base_link, obstacle: ball_left, radius: 0.05, safety_distance: 0.1}
   - {type: segment_clearance, frame_a: arm_right_7_joint, frame_b: gripper_right_base_link, obstacle: ball_right, radius: 0.05, safety_distance: 0.1}
-tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 0.1}
-# Escape authority and sliding columns (softprio.safety); safety.escape=false and
-# safety.slide=false give this scene's earlier settings (the 'improved-before' variant).
+tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
+# Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
+# softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
+# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
 safety: {escape: true, slide: true}
