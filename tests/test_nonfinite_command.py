@@ -87,7 +87,7 @@ def test_non_finite_scene_falls_back_and_is_counted(episode, axis: int, value: f
     [
         ("tasks.0.kp=.inf", "kp"),
         ("tasks.1.kd=.nan", "kd"),
-        ("tasks.2.q=[.nan, 0, 0, 0, 0, 0]", "reference"),
+        ("tasks.2.q=[.nan, 0, 0, 0, 0, 0]", "tasks.2.posture.q"),
         ("objectives.0.weight=.inf", "weight"),
         ("constraints.0.gain=.inf", "gain"),
         ("constraints.1.inflation=.inf", "inflation"),

@@ -50,7 +50,15 @@ def test_improved_settings_converge_and_are_smoother(faithful_qp: dict, improved
     assert improved_qp["min_margin_m"] >= -1e-3
     assert improved_qp["time_to_converge_s"] is not None
     assert improved_qp["alpha"]["max_step"] < 0.7
-    assert improved_qp["alpha"]["total_variation"] < 0.5 * faithful_qp["alpha"]["total_variation"]
+    # Relative smoothing (the default of the improved scenes) lets the weights follow the sign of
+    # their cost at any cost magnitude, which the final approach needs (campaign
+    # static-placements-whole-arm: 96 % vs 84 % with absolute smoothing), at the price of more α
+    # activity: still smoother than the paper's bang-bang weights, and the absolute rule, kept as
+    # a named setting, halves the paper's total variation as before.
+    assert improved_qp["alpha"]["total_variation"] < faithful_qp["alpha"]["total_variation"]
+    absolute = summary("paper-static-improved", "tuner.smoothing_rule=absolute", "tuner.smoothing=0.1")
+    assert absolute["alpha"]["total_variation"] < 0.5 * faithful_qp["alpha"]["total_variation"]
+    assert absolute["alpha"]["max_step"] < 0.7
     pos = improved_qp["objectives"]["distance_tool0_goal"]["final_error"]
     assert pos < 5e-3
 

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -54,7 +57,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
     result = run_episode(scenario, progress=not args.quiet)
-    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{scenario.tuner.method}"
+    out = Path(args.out) if args.out else Path("runs") / safe_name(f"{scenario.name}-{scenario.tuner.method}")
+    writable_folder(out)  # before the simulation, not after it
     write_run(result, scenario, out, figures=not args.no_figures)
     if args.view:
         from softprio.view import write_replay
@@ -108,7 +112,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from softprio.campaign import load_campaign, run_campaign, summarize_campaign
 
     spec = load_campaign(args.spec)
-    out = Path(args.out or f"campaigns/{spec.name}")
+    out = Path(args.out) if args.out else Path("campaigns") / safe_name(spec.name)
+    writable_folder(out)
     run_campaign(spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet)
     summary = summarize_campaign(out)
     for name, m in summary["methods"].items():
@@ -205,6 +210,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def safe_name(name: str) -> str:
+    """A file-name-safe form of a scenario or campaign name (no separators, no '..')."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "unnamed"
+    return cleaned[:100]
+
+
+def writable_folder(path: Path) -> None:
+    """Create ``path`` (a folder) or raise a SoftprioError saying why it cannot be written."""
+    if path.exists() and not path.is_dir():
+        raise SoftprioError(f"--out {path}: exists and is not a folder")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise SoftprioError(f"--out {path}: {parent} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".softprio-write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise SoftprioError(f"--out {path}: cannot write there ({exc.strerror})") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; softprio errors become one line on stderr and exit code 2."""
     args = build_parser().parse_args(argv)
@@ -213,6 +240,13 @@ def main(argv: list[str] | None = None) -> int:
     except (SoftprioError, ValueError) as exc:
         print(f"softprio: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("softprio: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `softprio scenarios | head -1`
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")
+        return 0
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import base64
 import io
-import json
+from html import escape as html_escape
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from softprio.errors import SoftprioError
 from softprio.objectives.base import CLEARANCE_KINDS
-from softprio.runs.recorder import atomic_write_text, load_run
+from softprio.runs.recorder import atomic_write_text, load_run, strict_json
 
 ROBOT_PATH = "softprio/robot"
 COLOURS = {"obstacle": 0xD62728, "safety": 0xFF9896, "target": 0x2CA02C, "trail": 0x1F77B4}
@@ -160,8 +160,10 @@ def build_replay(run_dir: Path) -> str:
         "scenario": meta["scenario"], "method": meta["method"], "times": arrays["t"].tolist(),
         "q": np.round(arrays["q"], 6).tolist(), "joints": meta["joints"], "span": span,
     }  # fmt: skip
-    panel = _PANEL.replace("__FIGURE__", figure).replace("__TITLE__", f"{meta['scenario']} — {meta['method']}")
-    panel = panel.replace("__RUN__", json.dumps(run))
+    title = html_escape(f"{meta['scenario']} — {meta['method']}")
+    panel = _PANEL.replace("__FIGURE__", figure).replace("__TITLE__", title)
+    # JSON inside <script>: "<" as its escape, so no name can close the element or open a comment.
+    panel = panel.replace("__RUN__", strict_json(run, indent=None).replace("<", "\\u003c"))
     return html.replace("</body>", panel + "\n</body>")
 
 

@@ -130,6 +130,7 @@ tuner:
   q_rule: adaptive
   q_fixed: 0.001
   smoothing: 0.0
+  smoothing_rule: absolute
   slack_weight: 10000.0
   fixed_weights: null
   bo_evaluations: 20
@@ -137,3 +138,11 @@ tuner:
   bo_retune_rate: 10.0
   bo_horizon: 0.15
   weights_file: null
+safety:
+  escape: false
+  escape_metric: inertia
+  slide: false
+  slide_activation: 0.02
+  slide_tasks: null
+  slide_circulation: 0.2
+  circulation_direction: null

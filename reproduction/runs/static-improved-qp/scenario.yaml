@@ -132,7 +132,8 @@ tuner:
   solver: daqp
   q_rule: adaptive
   q_fixed: 0.001
-  smoothing: 0.1
+  smoothing: 10.0
+  smoothing_rule: relative
   slack_weight: 10000.0
   fixed_weights: null
   bo_evaluations: 20
@@ -140,3 +141,11 @@ tuner:
   bo_retune_rate: 10.0
   bo_horizon: 0.15
   weights_file: null
+safety:
+  escape: true
+  escape_metric: inertia
+  slide: true
+  slide_activation: 0.02
+  slide_tasks: null
+  slide_circulation: 0.2
+  circulation_direction: null

@@ -95,7 +95,7 @@ def run(quick: bool) -> list[Table]:
         "Rows 'compiled' and 'reference' alternate tick by tick on the same recorded states in one process "
         "(each evicts the other from the caches); 'compiled, alone' runs back to back as in a control loop."
     )
-    return [whole, phases, _torque_table(quick)]
+    return [whole, phases, _torque_table(quick), _safety_table(quick)]
 
 
 def _torque_table(quick: bool) -> Table:
@@ -120,4 +120,41 @@ def _torque_table(quick: bool) -> Table:
     alone = stats_us(alternate({"compiled": lambda i: fast.tick(*states[i])}, len(states))["compiled"])
     table.add("compiled, alone", alone["median_us"], alone["p95_us"], alone["p99_us"], alone["n"], "")
     table.notes.append(f"QP solved through {fast.qp_path}.")
+    return table
+
+
+#: The earlier improved settings (``qp-improved-before`` in the campaigns).
+BEFORE = ["safety.escape=false", "safety.slide=false", "tuner.smoothing_rule=absolute", "tuner.smoothing=0.1"]
+SAFETY_TARGET_RATIO = 1.5
+
+
+def _safety_table(quick: bool) -> Table:
+    """The compiled tick with escape authority, sliding columns and relative smoothing on, against
+    the same scene's earlier settings, alternating on the states of one episode (run with both on,
+    so that constraints are active and sliding columns are non-zero)."""
+    table = Table(
+        "Escape authority and sliding columns: compiled tick, on vs off (improved-before), same states",
+        ["scene", "settings", "median µs", "p95 µs", "p99 µs", "ticks", "on / off"],
+    )
+    for name, dur in (("paper-static-improved", "8.0"), ("ur5-static-torque", "4.0")):
+        states, ep = recorded_states(name, [f"control.duration={'1.0' if quick else dur}"])
+        off_ep = build_episode(load_scenario(name, BEFORE))
+        on = compile_controller(ep.controller, states[0][2])
+        off = compile_controller(off_ep.controller, states[0][2])
+        times = alternate(
+            {"on": lambda i, c=on, s=states: c.tick(*s[i]), "off": lambda i, c=off, s=states: c.tick(*s[i])},
+            len(states),
+        )
+        ratio = float(np.median(times["on"]) / np.median(times["off"]))
+        for key in ("off", "on"):
+            st = stats_us(times[key])
+            table.add(name, key, st["median_us"], st["p95_us"], st["p99_us"], st["n"], ratio if key == "on" else 1.0)
+        table.notes.append(
+            f"{name}: on / off = {ratio:.2f} (target ≤ {SAFETY_TARGET_RATIO}: "
+            f"{'met' if ratio <= SAFETY_TARGET_RATIO else 'NOT met'})."
+        )
+    table.notes.append(
+        "'on' = the scene as shipped (safety.escape, safety.slide, relative smoothing); 'off' = "
+        + ", ".join(BEFORE) + ". Escape ticks solve a second QP in Python (rare; in the p99, not the median)."
+    )
     return table

@@ -9,16 +9,16 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from softprio.errors import ScenarioError
+from softprio.yamlio import load_yaml
 
 _BUILTIN = "softprio.campaign.builtin"
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class Uniform(Strict):
@@ -41,7 +41,7 @@ class Choice(Strict):
     """One of the values, uniformly."""
 
     type: Literal["choice"]
-    values: list[Any] = Field(min_length=1)
+    values: list[Any] = Field(min_length=1, max_length=1000)
 
 
 class NearSegment(Strict):
@@ -79,7 +79,7 @@ class CampaignSpec(Strict):
     name: str
     description: str = ""
     base: str
-    episodes: int = Field(20, ge=1)
+    episodes: int = Field(20, ge=1, le=100_000)
     seed: int = 0
     duration: float | None = Field(None, gt=0, description="episode length [s] (default: the scenario's)")
     set: list[str] = Field([], description="overrides applied to every method's scenario before the draws")
@@ -104,11 +104,9 @@ def load_campaign(name_or_path: str) -> CampaignSpec:
                 f"no built-in campaign or file named {name_or_path!r}; built-ins: {builtin_campaigns()}"
             )
         text, source = path.read_text(), str(path)
+    raw = load_yaml(text, source)
     try:
-        raw = yaml.safe_load(text)
         return CampaignSpec.model_validate(raw)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{source}: not valid YAML") from exc
     except ValidationError as err:
         first = err.errors()[0]
         loc = ".".join(str(p) for p in first["loc"])

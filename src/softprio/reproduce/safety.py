@@ -36,7 +36,11 @@ EPISODES = [
         ["world.obstacles.ball.motion.position={position}", "control.duration=8"],
     ),
 ]
-VARIANTS = {"before": ["safety.escape=false", "safety.slide=false"], "now": []}
+#: "before" = the improved settings as they were (the campaigns' qp-improved-before).
+VARIANTS = {
+    "before": ["safety.escape=false", "safety.slide=false", "tuner.smoothing_rule=absolute", "tuner.smoothing=0.1"],
+    "now": [],
+}
 
 
 def _deadlock_position() -> list[float]:
@@ -96,7 +100,7 @@ def run_safety(out: Path, quick: bool = False) -> list[str]:
     for key, title, scenario, overrides in EPISODES:
         runs: dict[str, RunResult] = {}
         for variant, extra in VARIANTS.items():
-            ov = [o.format(position=position) for o in overrides] + extra
+            ov = [o.replace("{position}", str(position)) for o in overrides] + extra
             if quick:
                 ov.append("control.duration=4")
             sc = load_scenario(scenario, ov)
@@ -109,7 +113,8 @@ def run_safety(out: Path, quick: bool = False) -> list[str]:
         "## Beyond the paper: escape authority and sliding columns",
         "",
         "`paper-static-whole-arm` (tool point and three arm capsules 0.1 m from the ball) with the improved "
-        "settings before (`safety.escape=false`, `safety.slide=false`) and now (both on, the scenario's default). "
+        "settings before (`safety.escape=false`, `safety.slide=false`, absolute α smoothing 0.1) and now (both on, "
+        "relative smoothing: the scenario's defaults). "
         "Escape authority commands U α + δ, δ the least-inertia-norm joint correction that satisfies every row, on "
         "ticks where no α ∈ [0, 1] mixture can; sliding columns offer each goal task's column projected onto the "
         "tangent cone of the active clearances (see `softprio.safety`). Stalled: not converged and no position "

@@ -12,6 +12,7 @@ from pydantic import ValidationError
 
 from softprio.errors import ScenarioError
 from softprio.scenario.schema import Scenario
+from softprio.yamlio import load_yaml
 
 _BUILTIN = "softprio.scenario.builtin"
 
@@ -40,10 +41,7 @@ def read_raw(name_or_path: str) -> tuple[dict[str, Any], str]:
             raise ScenarioError(f"no built-in scenario or file named {name_or_path!r}; built-ins: {builtin_names()}")
         text = path.read_text()
         source = str(path)
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{source}: not valid YAML: {exc}".replace("\n", " ")) from exc
+    raw = load_yaml(text, source)
     if not isinstance(raw, dict):
         raise ScenarioError(f"{source}: the top level must be a mapping of fields")
     return raw, source
@@ -54,10 +52,7 @@ def apply_override(raw: dict[str, Any], assignment: str) -> None:
     if "=" not in assignment:
         raise ScenarioError(f"--set {assignment!r}: expected key=value")
     key, _, text = assignment.partition("=")
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"--set {key}: value is not valid YAML") from exc
+    value = load_yaml(text, f"--set {key}")
     parts = key.strip().split(".")
     node: Any = raw
     for i, part in enumerate(parts):

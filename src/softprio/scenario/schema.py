@@ -13,11 +13,31 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
+#: Longest episode accepted, in control ticks (an hour at 1 kHz): beyond it the preallocated
+#: run arrays would no longer fit a workstation's memory.
+MAX_TICKS = 3_600_000
+
+
+def _has_bool(value: object) -> bool:
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, list) and any(_has_bool(v) for v in value)
+
 
 class Strict(BaseModel):
-    """Base: unknown fields are rejected, so a typo is named in the error."""
+    """Base: unknown fields are rejected, so a typo is named in the error; numbers must be
+    finite (no NaN or inf anywhere), and true/false is not accepted where a number is."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_bool_numbers(cls, data: object) -> object:
+        if isinstance(data, dict):
+            for name, field in cls.model_fields.items():
+                if name in data and _has_bool(data[name]) and "bool" not in repr(field.annotation):
+                    raise ValueError(f"field '{name}': expected a number, got {data[name]!r}")
+        return data
 
 
 # ----------------------------------------------------------------------------- robot
@@ -53,6 +73,17 @@ class ControlSpec(Strict):
     implementation: Literal["auto", "compiled", "reference"] = Field(
         "auto", description="compiled tick (Numba) or the plain reference; auto = compiled where supported"
     )
+
+    @model_validator(mode="after")
+    def _ticks(self) -> ControlSpec:
+        ticks = self.duration / self.dt
+        if ticks < 1:
+            raise ValueError(f"dt = {self.dt} s is longer than the duration {self.duration} s: no tick would run")
+        if ticks > MAX_TICKS:
+            raise ValueError(f"duration / dt = {ticks:.3g} ticks; at most {MAX_TICKS} are accepted")
+        if abs(ticks - round(ticks)) > 1e-6 * ticks:
+            raise ValueError(f"dt = {self.dt} s does not divide the duration {self.duration} s")
+        return self
 
 
 class PlantSpec(Strict):
