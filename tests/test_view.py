@@ -93,3 +93,43 @@ def test_replay_of_a_humanoid_with_primitive_shapes(tmp_path: Path) -> None:
     assert shape.lower({})["type"] == "CylinderGeometry"
     assert shape.height == pytest.approx(2 * cylinders[0].geometry.halfLength)
     np.testing.assert_allclose(turn[:3, :3] @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+
+
+PAYLOAD = "</script><img src=x onerror=\"window.__pwned=1\"><!--"
+
+
+@pytest.fixture(scope="module")
+def hostile_replay(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run whose scenario name and method carry HTML/script payloads."""
+    run_dir = tmp_path_factory.mktemp("hostile")
+    scenario = run_dir / "hostile.yaml"
+    from softprio.scenario import dump, load_scenario
+
+    sc = load_scenario("paper-static", ["control.duration=0.2"])
+    text = dump(sc).replace("name: paper-static", "name: " + json.dumps(PAYLOAD), 1)
+    scenario.write_text(text)
+    out = run_dir / "run"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet", "--view"]) == 0
+    return out / "view.html"
+
+
+def test_names_are_escaped_in_the_replay(hostile_replay: Path) -> None:
+    html = hostile_replay.read_text()
+    assert PAYLOAD not in html and "<img src=x" not in html
+    block = re.search(r'<script id="softprio-run" type="application/json">(.*?)</script>', html, re.S)[1]
+    assert json.loads(block)["scenario"] == PAYLOAD  # the data survive, escaped
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium installed (Debian package 'chromium'; make test installs it)")
+def test_payload_does_not_run_in_headless_chromium(hostile_replay: Path) -> None:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=BROWSER_ARGS)
+        page = browser.new_page()
+        page.goto(hostile_replay.resolve().as_uri())
+        page.wait_for_function("typeof window.softprioSeek === 'function'", timeout=90_000)
+        assert page.evaluate("window.__pwned === undefined")
+        assert PAYLOAD in page.inner_text("#softprio-panel")  # shown as text
+        page.evaluate("window.softprioSeek(0.1)")  # the panel still works
+        browser.close()

@@ -212,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def safe_name(name: str) -> str:
     """A file-name-safe form of a scenario or campaign name (no separators, no '..')."""
-    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "unnamed"
+    cleaned = re.sub(r"\.{2,}", "_", re.sub(r"[^A-Za-z0-9._-]+", "_", name)).strip("._") or "unnamed"
     return cleaned[:100]
 
 

@@ -96,7 +96,12 @@ class Robot:
         self.visual_model = visual_model
         self.collision_model = collision_model
         self.urdf_path = urdf_path
-        a_max = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), (model.nv,)).copy()
+        given = np.asarray(acceleration_limit, dtype=float)
+        if given.size not in (1, model.nv):
+            raise ValueError(
+                f"field 'robot.acceleration_limit': {given.size} values given, the robot has {model.nv} joints"
+            )
+        a_max = np.broadcast_to(given.reshape(-1) if given.size > 1 else given.reshape(()), (model.nv,)).copy()
         if np.any(~np.isfinite(a_max)) or np.any(a_max <= 0):
             raise ValueError(f"acceleration limits must be finite and > 0, got {a_max}")
         self.limits = JointLimits(

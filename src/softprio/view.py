@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import io
+import zipfile
 from html import escape as html_escape
 from pathlib import Path
 
@@ -101,7 +102,12 @@ def build_replay(run_dir: Path) -> str:
     for needed in ("run.npz", "scenario.yaml"):
         if not (run_dir / needed).is_file():
             raise SoftprioError(f"{run_dir} is not a run folder: {needed} is missing")
-    arrays, meta = load_run(run_dir / "run.npz")
+    try:
+        arrays, meta = load_run(run_dir / "run.npz")
+        for key in ("t", "q", "alpha", "margin_true"):
+            arrays[key]
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise SoftprioError(f"{run_dir / 'run.npz'} is not a readable run file ({type(exc).__name__})") from None
     robot = build_robot(load_scenario(str(run_dir / "scenario.yaml")).robot)
     if robot.visual_model is None:
         raise SoftprioError(f"robot {robot.name!r} has no visual model to draw")
@@ -218,6 +224,8 @@ def _primitive(geom, g):
 def write_replay(run_dir: Path, out: Path | None = None) -> Path:
     """Write the replay of ``run_dir`` (default ``run_dir/view.html``) atomically."""
     out = out or Path(run_dir) / "view.html"
+    if out.is_dir():
+        raise SoftprioError(f"--out {out}: is a folder; give the replay's file name, e.g. {out / 'view.html'}")
     atomic_write_text(out, build_replay(Path(run_dir)))
     return out
 

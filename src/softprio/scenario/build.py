@@ -180,6 +180,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
         for c in scenario.constraints
     ]
     tuner_spec = scenario.tuner
+    _check_length(tuner_spec.fixed_weights, len(tasks), "tuner.fixed_weights")  # checked whatever the method
     if tuner_spec.method == "qp":
         tuner = make_tuner(
             "qp",
@@ -209,7 +210,6 @@ def build_episode(scenario: s.Scenario) -> Episode:
             )
         tuner = ScheduledWeights(schedule, scenario.control.dt)
     else:
-        _check_length(tuner_spec.fixed_weights, len(tasks), "tuner.fixed_weights")
         tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)
     control = scenario.control
     controller = SoftPriorityController(

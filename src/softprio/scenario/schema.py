@@ -18,26 +18,12 @@ Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 MAX_TICKS = 3_600_000
 
 
-def _has_bool(value: object) -> bool:
-    if isinstance(value, bool):
-        return True
-    return isinstance(value, list) and any(_has_bool(v) for v in value)
-
-
 class Strict(BaseModel):
     """Base: unknown fields are rejected, so a typo is named in the error; numbers must be
-    finite (no NaN or inf anywhere), and true/false is not accepted where a number is."""
+    finite (no NaN or inf anywhere); and types are strict: true/false or a quoted string is not
+    accepted where a number is (an integer is, where a float is expected)."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _no_bool_numbers(cls, data: object) -> object:
-        if isinstance(data, dict):
-            for name, field in cls.model_fields.items():
-                if name in data and _has_bool(data[name]) and "bool" not in repr(field.annotation):
-                    raise ValueError(f"field '{name}': expected a number, got {data[name]!r}")
-        return data
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 # ----------------------------------------------------------------------------- robot
@@ -364,7 +350,9 @@ class TunerSpec(Strict):
         "absolute", description="R = smoothing·I, or R_ii = smoothing·(0.5|c_i| + 1e-6) (dimensionless smoothing)"
     )
     slack_weight: float = Field(1e4, gt=0)
-    fixed_weights: list[float] | None = Field(None, description="for method fixed; default all 1")
+    fixed_weights: list[Annotated[float, Field(ge=0, le=1)]] | None = Field(
+        None, description="for method fixed, each in [0, 1]; default all 1"
+    )
     bo_evaluations: int = Field(20, ge=1, description="BO: evaluations per tuning step")
     bo_init_points: int = Field(5, ge=0, description="BO: random evaluations before the GP is used")
     bo_retune_rate: float = Field(10.0, gt=0, description="BO: tuning steps per second [Hz]")
