@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from softprio.campaign import load_campaign, run_campaign, summarize_campaign
+from softprio.campaign.run import spec_hash
 from softprio.campaign.spec import episode_overrides
 from softprio.campaign.summary import load_rows, wilson
 from softprio.errors import ScenarioError
@@ -157,3 +158,36 @@ def test_campaign_cli(spec_file: Path, tmp_path: Path, capsys: pytest.CaptureFix
     out = capsys.readouterr().out
     assert "qp" in out and "success" in out and (tmp_path / "report.md").is_file()
     assert main(["campaign", "no-such-campaign", "--quiet"]) == 2
+
+
+def test_changed_spec_is_refused_and_counts_stay_consistent(spec_file: Path, tmp_path: Path) -> None:
+    spec = load_campaign(str(spec_file))
+    out = tmp_path / "mixed"
+    run_campaign(spec, out, episodes=2, workers=0, progress=False)
+    changed = spec.model_copy(update={"seed": 99})
+    with pytest.raises(ScenarioError, match="different campaign spec"):
+        run_campaign(changed, out, episodes=2, workers=0, progress=False)
+    run_campaign(changed, out, episodes=2, workers=0, progress=False, fresh=True)
+    rows = load_rows(out)
+    assert len(rows) == 4 and set(rows["spec_hash"]) == {spec_hash(changed)}
+    # Fewer episodes than the folder holds: campaign.json and the summary agree.
+    run_campaign(changed, out, episodes=1, workers=0, progress=False)
+    summary = summarize_campaign(out)
+    assert summary["episodes"] == 1 and all(m["episodes"] == 1 for m in summary["methods"].values())
+    # A resumed invocation that finishes tasks does not count them as retried.
+    run_campaign(changed, out, episodes=3, workers=0, progress=False)
+    assert all(m["retried"] == 0 for m in summarize_campaign(out)["methods"].values())
+
+
+def test_campaign_cli_refuses_a_changed_spec(spec_file: Path, tmp_path: Path, capsys) -> None:
+    from softprio.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["campaign", str(spec_file), "--episodes", "1", "--workers", "0", "--out", str(out), "--quiet"]) == 0
+    spec_file.write_text(spec_file.read_text().replace("seed: 3", "seed: 4"))
+    capsys.readouterr()
+    assert main(["campaign", str(spec_file), "--episodes", "1", "--workers", "0", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("softprio: error:") and "--fresh" in err
+    assert main(["campaign", str(spec_file), "--episodes", "1", "--workers", "0", "--out", str(out), "--quiet",
+                 "--fresh"]) == 0  # fmt: skip

@@ -114,7 +114,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     spec = load_campaign(args.spec)
     out = Path(args.out) if args.out else Path("campaigns") / safe_name(spec.name)
     writable_folder(out)
-    run_campaign(spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet)
+    run_campaign(spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet, fresh=args.fresh)
     summary = summarize_campaign(out)
     for name, m in summary["methods"].items():
         lo, hi = m["success_ci95"]
@@ -199,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (0 = in this process)")
     where.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     camp.add_argument("--out", help="output folder (default campaigns/NAME); re-running resumes it")
+    camp.add_argument("--fresh", action="store_true", help="delete episodes of a different spec in --out first")
     camp.add_argument("--quiet", action="store_true")
     camp.set_defaults(func=_cmd_campaign)
 

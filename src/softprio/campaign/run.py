@@ -3,12 +3,15 @@
 No lost work: each finished task is written at once as ``episodes/<method>/<episode>.parquet``
 (atomically); a re-run with the same ``out`` skips those; a task whose worker dies is
 rescheduled by Dask on another worker; an episode that raises is recorded with its error.
-Every attempt leaves a marker in ``attempts/``, so the summary can say how many were retried.
+Every attempt leaves a marker in ``attempts/`` named with the invocation that made it, so the
+summary counts as retried only tasks attempted more than once by one invocation (a lost worker),
+not tasks that a resumed invocation finishes.
 """
 
 from __future__ import annotations
 
 import io
+import json
 import os
 import traceback
 import uuid
@@ -27,16 +30,17 @@ def task_key(method: str, episode: int) -> str:
     return f"{method}/{episode:05d}"
 
 
-def run_task(spec_json: str, method: str, episode: int, out: str) -> dict:
+def run_task(spec_json: str, method: str, episode: int, out: str, invocation: str = "local") -> dict:
     """Run one episode of one method and return its row (never raises: errors are rows)."""
     from softprio.runs import run_episode
     from softprio.scenario import load_scenario
 
     spec = CampaignSpec.model_validate_json(spec_json)
-    marker = Path(out) / "attempts" / f"{method}.{episode:05d}.{uuid.uuid4().hex[:8]}"
+    marker = Path(out) / "attempts" / f"{method}.{episode:05d}.{invocation}.{uuid.uuid4().hex[:8]}"
     marker.parent.mkdir(parents=True, exist_ok=True)
     marker.write_text(str(os.getpid()))
-    row: dict = {"method": method, "episode": episode, "seed": episode_seed(spec, episode), "status": "ok", "error": ""}
+    row: dict = {"method": method, "episode": episode, "seed": episode_seed(spec, episode), "status": "ok", "error": "",
+                 "spec_hash": spec_hash(spec)}  # fmt: skip
     try:
         scenario_name, overrides = episode_overrides(spec, episode, method)
         summary = run_episode(load_scenario(scenario_name, overrides)).summary
@@ -106,6 +110,39 @@ def pending(spec: CampaignSpec, out: Path, episodes: int) -> list[tuple[str, int
     ]
 
 
+def spec_hash(spec: CampaignSpec) -> str:
+    """A digest of everything in the spec that changes an episode's result (not the count)."""
+    import hashlib
+
+    fields = spec.model_dump(mode="json")
+    fields.pop("episodes")
+    fields.pop("description")
+    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def check_resumable(spec: CampaignSpec, out: Path, fresh: bool = False) -> None:
+    """Refuse to mix episodes of two specs in one folder: a folder whose campaign.json was
+    written for another spec is an error (``fresh`` deletes its episodes instead)."""
+    import shutil
+
+    from softprio.errors import ScenarioError
+
+    previous = out / "campaign.json"
+    has_episodes = any((out / "episodes").glob("*/*.parquet"))
+    if not has_episodes:
+        return
+    old = json.loads(previous.read_text()).get("spec_hash") if previous.is_file() else None
+    if old == spec_hash(spec):
+        return
+    if not fresh:
+        raise ScenarioError(
+            f"{out} holds episodes of a different campaign spec (hash {old} ≠ {spec_hash(spec)}); "
+            "use another --out, or --fresh to delete them"
+        )
+    for folder in ("episodes", "attempts", "errors"):
+        shutil.rmtree(out / folder, ignore_errors=True)
+
+
 def run_campaign(
     spec: CampaignSpec,
     out: Path,
@@ -114,21 +151,26 @@ def run_campaign(
     scheduler: str | None = None,
     progress: bool = True,
     on_result: Callable[[dict, object], None] | None = None,
+    fresh: bool = False,
 ) -> Path:
     """Run what is not done yet; ``workers=0`` runs in this process. Returns ``out``.
 
-    ``on_result(row, client)`` is called after each result is saved (tests use it to kill a
-    worker mid-campaign; ``client`` is None in process).
+    Every episode file records the spec's hash; a folder holding episodes of another spec is
+    refused (``fresh=True`` deletes them first). ``on_result(row, client)`` is called after each
+    result is saved (tests use it to kill a worker mid-campaign; ``client`` is None in process).
     """
     n = episodes or spec.episodes
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "campaign.json", strict_json({**spec.model_dump(mode="json"), "episodes": n}))
+    check_resumable(spec, out, fresh)
+    record = {**spec.model_dump(mode="json"), "episodes": n, "spec_hash": spec_hash(spec)}
+    atomic_write_text(out / "campaign.json", strict_json(record))
     todo = pending(spec, out, n)
+    invocation = uuid.uuid4().hex[:8]
     spec_json = spec.model_dump_json()
     bar = tqdm(total=len(todo), desc=spec.name, unit="episode", disable=not progress)
     if scheduler is None and workers == 0:
         for method, episode in todo:
-            row = run_task(spec_json, method, episode, str(out))
+            row = run_task(spec_json, method, episode, str(out), invocation)
             _write_row(out, row)
             bar.update()
             if on_result:
@@ -146,8 +188,10 @@ def run_campaign(
     else:
         client = Client(scheduler)
     try:
-        futures = [client.submit(run_task, spec_json, m, e, str(out), key=f"episode-{m}-{e}-{uuid.uuid4().hex[:6]}")
-                   for m, e in todo]  # fmt: skip
+        futures = [
+            client.submit(run_task, spec_json, m, e, str(out), invocation, key=f"{m}-{e}-{uuid.uuid4().hex[:6]}")
+            for m, e in todo
+        ]
         for future in as_completed(futures):
             row = future.result()
             _write_row(out, row)

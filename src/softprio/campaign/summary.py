@@ -49,10 +49,14 @@ def load_rows(out: Path):
     frame = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True) if files else pd.DataFrame()
     if frame.empty:
         return frame
-    counts: dict[tuple[str, int], int] = {}
+    per_run: dict[tuple[str, int, str], int] = {}
     for marker in (out / "attempts").glob("*"):
-        method, episode, _ = marker.name.rsplit(".", 2)
-        counts[(method, int(episode))] = counts.get((method, int(episode)), 0) + 1
+        parts = marker.name.split(".")
+        method, episode, invocation = parts[0], int(parts[1]), parts[2] if len(parts) > 3 else ""
+        per_run[(method, episode, invocation)] = per_run.get((method, episode, invocation), 0) + 1
+    counts: dict[tuple[str, int], int] = {}  # the most attempts any one invocation made
+    for (method, episode, _), k in per_run.items():
+        counts[(method, episode)] = max(counts.get((method, episode), 0), k)
     frame["attempts"] = [counts.get((m, int(e)), 1) for m, e in zip(frame["method"], frame["episode"], strict=True)]
     return frame.sort_values(["method", "episode"]).reset_index(drop=True)
 
@@ -61,6 +65,10 @@ def summarize_campaign(out: Path) -> dict:
     """Per-method statistics of the campaign in ``out``; also writes summary.json, plots, report.md."""
     frame = load_rows(out)
     spec = json.loads((out / "campaign.json").read_text())
+    if not frame.empty:  # only this campaign's episodes, only as many as it asked for
+        frame = frame[frame["episode"] < spec["episodes"]]
+        if "spec_hash" in frame and "spec_hash" in spec:
+            frame = frame[frame["spec_hash"] == spec["spec_hash"]]
     methods = {}
     for method, rows in frame.groupby("method", sort=False) if not frame.empty else []:
         ok = rows[rows["status"] == "ok"]

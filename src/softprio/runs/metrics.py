@@ -95,6 +95,9 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "final_error": float(err[-1]) if len(err) else None,
             "min_error": float(err.min()) if len(err) else None,
             "mean_error_last_half": float(err[len(err) // 2 :].mean()) if len(err) else None,
+            "final_error_measured": float(arrays["objective_error_measured"][-1, j])
+            if len(err) and "objective_error_measured" in arrays
+            else None,
             "error_at_s": at,
         }
         tol = POSITION_TOLERANCE if o["type"] == "target_distance" else ALIGNMENT_TOLERANCE

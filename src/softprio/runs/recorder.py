@@ -19,7 +19,8 @@ class Recorder:
     """Arrays of shape (ticks, ...) filled by :meth:`record`.
 
     Columns: ``t`` [s], ``q`` [rad], ``v`` [rad/s], ``command`` ([rad/s²] or [rad/s]),
-    ``alpha``, ``g_o`` (objective values), ``objective_error`` (distance [m], g+1, ...),
+    ``alpha``, ``g_o`` (objective values), ``objective_error`` (distance [m], g+1, ... against
+    the true scene), ``objective_error_measured`` (the same as the controller measured it),
     ``g_c`` (constraint values as the controller measured them), ``margin`` (b − g from
     the measured scene), ``margin_true`` (b − g from the true scene), ``status``
     (:data:`STATUS_CODES`), ``slack``, ``solve_time`` [s], ``tick_time`` [s],
@@ -54,6 +55,7 @@ class Recorder:
             "alpha": z((ticks, n_tasks)),
             "g_o": z((ticks, n_obj)),
             "objective_error": z((ticks, n_obj)),
+            "objective_error_measured": z((ticks, n_obj)),
             "g_c": z((ticks, n_con)),
             "margin": z((ticks, n_con)),
             "margin_true": z((ticks, n_con)),
@@ -83,13 +85,16 @@ class Recorder:
         obstacles: np.ndarray,
         targets: np.ndarray,
         extra: dict[str, np.ndarray | float] | None = None,
+        objective_error_true: np.ndarray | None = None,
     ) -> None:
-        """Store one tick (``extra`` must give every extra column)."""
+        """Store one tick (``extra`` must give every extra column; ``objective_error_true``
+        defaults to the controller's own errors, right when it saw the true scene)."""
         k, d = self.n, self.data
         d["t"][k] = t
         d["q"][k], d["v"][k], d["command"][k] = q, v, out.command
         d["alpha"][k] = out.alpha
-        d["g_o"][k], d["objective_error"][k] = out.objective_values, out.objective_errors
+        d["g_o"][k], d["objective_error_measured"][k] = out.objective_values, out.objective_errors
+        d["objective_error"][k] = out.objective_errors if objective_error_true is None else objective_error_true
         d["g_c"][k], d["margin"][k] = out.constraint_values, out.constraint_margins
         d["margin_true"][k] = margin_true
         d["status"][k] = STATUS_CODES[out.result.status]

@@ -144,11 +144,13 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
         q_seen, v_seen = plant.measure()
         out = ctrl.tick(q_seen, v_seen, sensor.measure(t))
         truth = world.scene(t)
+        errors = None
         if sensor.ideal and exact_state:
             margins = out.constraint_margins
         else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
             ep.robot.update(q, v)
             margins = _true_margins(ep, truth)
+            errors = np.array([o.function.error(ep.robot, truth) for o in ep.controller.objectives])
         values: dict[str, np.ndarray | float] = {}
         if "acceleration" in extra:
             values["acceleration"] = out.acceleration
@@ -167,6 +169,7 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
             np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
             np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
             values,
+            errors,
         )
         bar.update()
     bar.close()
