@@ -46,3 +46,19 @@ def test_every_committed_json_file_is_strict() -> None:
     assert files, "the repository commits result files"
     for name in files:
         _strict_load(ROOT / name)
+
+
+def test_run_folder_is_published_as_a_whole(tmp_path: Path) -> None:
+    sc = load_scenario("paper-static", ["control.duration=0.2"])
+    out = tmp_path / "run"
+    write_run(run_episode(sc), sc, out, figures=False)
+    (out / "view.html").write_text("kept")
+    (tmp_path / ".run.tmp-leftover").mkdir()  # what a killed write leaves
+    before = _strict_load(out / "summary.json")
+    sc2 = load_scenario("paper-static", ["control.duration=0.3"])
+    write_run(run_episode(sc2), sc2, out, figures=False)
+    after = _strict_load(out / "summary.json")
+    arrays, _ = load_run(out / "run.npz")
+    assert before["ticks"] == 20 and after["ticks"] == 30 == len(arrays["t"])  # summary and run file agree
+    assert (out / "view.html").read_text() == "kept"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no temporary folder left

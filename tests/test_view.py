@@ -133,3 +133,18 @@ def test_payload_does_not_run_in_headless_chromium(hostile_replay: Path) -> None
         assert PAYLOAD in page.inner_text("#softprio-panel")  # shown as text
         page.evaluate("window.softprioSeek(0.1)")  # the panel still works
         browser.close()
+
+
+def test_replay_opens_no_socket_and_starts_no_process(replay: tuple[Path, dict], tmp_path: Path, monkeypatch) -> None:
+    """The replay is built in process: no meshcat server, no listening socket, nothing left behind."""
+    import socket
+    import subprocess
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the replay tried to open a server")
+
+    monkeypatch.setattr(socket.socket, "bind", refuse)
+    monkeypatch.setattr(socket.socket, "listen", refuse)
+    monkeypatch.setattr(subprocess, "Popen", refuse)
+    assert main(["view", str(replay[0].parent), "--out", str(tmp_path / "offline.html")]) == 0
+    assert (tmp_path / "offline.html").stat().st_size > 1_000_000

@@ -2,10 +2,12 @@
 
 The scene (the robot's visual meshes from example-robot-data, obstacles with their safety
 spheres, targets, the end-effector trail) and its animation — one keyframe per recorded
-tick — are built with meshcat and exported with ``static_html()``: meshes, the meshcat
-viewer and the data are all inlined, so the file opens from disk with no server and no
-network. A side panel adds play/pause, a time slider and the α(t) / clearance figure with a
-cursor at the current time, driving meshcat's own animator (``play``, ``pause``, ``seek``).
+tick — are built with meshcat in this process (:class:`OfflineWindow`: no meshcat server, no
+socket) and exported with ``static_html()``: meshes, the meshcat viewer and the data are all
+inlined, so the file opens from disk with no server and no network. Every name in the page is
+escaped (HTML text, and JSON inside its script element). A side panel adds play/pause, a
+time slider and the α(t) / clearance figure with a cursor at the current time, driving
+meshcat's own animator (``play``, ``pause``, ``seek``).
 """
 
 from __future__ import annotations
@@ -27,33 +29,75 @@ ROBOT_PATH = "softprio/robot"
 COLOURS = {"obstacle": 0xD62728, "safety": 0xFF9896, "target": 0x2CA02C, "trail": 0x1F77B4}
 
 
-class _Server:
-    """One meshcat server per process, started on first use (it is a subprocess)."""
+class OfflineWindow:
+    """A meshcat window that keeps the scene in this process and opens no socket.
 
-    vis = None
+    ``meshcat.Visualizer()`` starts a server subprocess whose web server listens on every
+    network interface and serves the scene to anyone who can reach the port. A replay needs only
+    the final scene, so this window applies each command to a scene tree itself (what meshcat's
+    server does with them) and :meth:`get_scene` writes the self-contained page from it.
+    """
 
-    @classmethod
-    def get(cls):
-        if cls.vis is None:
-            import atexit
-            import contextlib
+    server_proc = None
+    web_url = ""
 
-            import meshcat
+    def __init__(self) -> None:
+        from meshcat.servers.tree import SceneTree
 
-            # meshcat prints the server's URL; the replay never uses the server once exported.
-            with contextlib.redirect_stdout(io.StringIO()):
-                cls.vis = meshcat.Visualizer()
-            atexit.register(cls.stop)
-        return cls.vis
+        self.tree = SceneTree()
 
-    @classmethod
-    def stop(cls) -> None:
-        """Stop the meshcat server subprocess."""
-        proc = getattr(getattr(cls.vis, "window", None), "server_proc", None)
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=5)
-        cls.vis = None
+    def send(self, command) -> None:  # type: ignore[no-untyped-def]
+        import umsgpack
+        from meshcat.servers.tree import SceneTree, find_node
+
+        data = command.lower()
+        kind = data["type"]
+        path = [p for p in data["path"].split("/") if p]
+        packed = umsgpack.packb(data)
+        node = find_node(self.tree, path) if kind != "delete" else None
+        if kind == "set_object":
+            node.object, node.properties = packed, []
+        elif kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            node.animation = packed
+        elif kind == "delete":
+            if not path:
+                self.tree = SceneTree()
+            else:
+                parent = find_node(self.tree, path[:-1])
+                if path[-1] in parent:
+                    del parent[path[-1]]
+        else:
+            raise SoftprioError(f"the offline replay window does not support meshcat command {kind!r}")
+
+    def get_scene(self) -> str:
+        """The page: meshcat's viewer script inlined, then every recorded command."""
+        from meshcat.servers.tree import walk
+        from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+
+        commands = []
+        for node in walk(self.tree):
+            blobs = [node.object, *node.properties, node.transform, node.animation]
+            commands += [create_command(b) for b in blobs if b is not None]
+        viewer_js = (Path(VIEWER_ROOT) / "main.min.js").read_text()
+        return (
+            "<!DOCTYPE html>\n<html><head><meta charset=utf-8><title>softprio replay</title></head><body>\n"
+            '<div id="meshcat-pane"></div>\n<script>\n' + viewer_js + "\n</script>\n<script>\n"
+            'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
+            + "".join(commands)
+            + "\n</script>\n<style>body {margin: 0;} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}"
+            "</style>\n</body></html>\n"
+        )
+
+
+def _visualizer():
+    """A meshcat Visualizer on an :class:`OfflineWindow` (no server, no socket)."""
+    import meshcat
+
+    return meshcat.Visualizer(window=OfflineWindow())
 
 
 def _figure(arrays: dict[str, np.ndarray], meta: dict) -> tuple[str, dict[str, float]]:
@@ -113,7 +157,7 @@ def build_replay(run_dir: Path) -> str:
         raise SoftprioError(f"robot {robot.name!r} has no visual model to draw")
     model, vmodel = robot.model, robot.visual_model
     data, vdata = model.createData(), pin.GeometryData(vmodel)
-    vis = _Server.get()
+    vis = _visualizer()
     vis.delete()
     root = vis[ROBOT_PATH]
     for geom in vmodel.geometryObjects:

@@ -183,13 +183,39 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
 
 
 def write_run(result: RunResult, scenario: Scenario, out: Path, figures: bool = True) -> None:
-    """Write ``run.npz``, ``summary.json``, ``scenario.yaml`` and the figures into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    save_run(out / "run.npz", result.arrays, result.meta)
-    atomic_write_text(out / "scenario.yaml", dump(scenario))
-    atomic_write_text(out / "summary.json", strict_json(result.summary))
-    if figures:
-        from softprio.runs.figures import plot_alpha, plot_objectives
+    """Write ``run.npz``, ``summary.json``, ``scenario.yaml`` and the figures into ``out``, as a
+    whole: they are written into a temporary sibling folder that then replaces ``out``, so a
+    reader (or a run killed half-way) never leaves a new run file beside an old summary. Other
+    files already in ``out`` (a replay, say) are kept. Leftovers of killed writes are removed."""
+    import shutil
+    import tempfile
 
-        plot_alpha(result.arrays, result.meta, out / "alpha.png")
-        plot_objectives(result.arrays, result.meta, out / "objectives.png")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for stale in out.parent.glob(f".{out.name}.tmp-*"):  # a killed earlier write
+        shutil.rmtree(stale, ignore_errors=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    try:
+        save_run(tmp / "run.npz", result.arrays, result.meta)
+        atomic_write_text(tmp / "scenario.yaml", dump(scenario))
+        atomic_write_text(tmp / "summary.json", strict_json(result.summary))
+        if figures:
+            from softprio.runs.figures import plot_alpha, plot_objectives
+
+            plot_alpha(result.arrays, result.meta, tmp / "alpha.png")
+            plot_objectives(result.arrays, result.meta, tmp / "objectives.png")
+        if out.is_dir():
+            ours = {"run.npz", "scenario.yaml", "summary.json", "alpha.png", "objectives.png"}
+            for item in out.iterdir():  # keep what is not ours (view.html, notes)
+                if item.name not in ours and not item.name.endswith(".tmp"):
+                    shutil.move(str(item), tmp / item.name)
+            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-old-"))
+            old.rmdir()
+            out.rename(old)
+            tmp.rename(out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
