@@ -248,3 +248,10 @@ def test_default_output_names_cannot_escape_the_output_folder() -> None:
 def test_python_api_checks_its_arguments(build) -> None:
     with pytest.raises(ValueError):
         build()
+
+
+def test_broken_urdf_is_one_line(capsys, tmp_path) -> None:
+    urdf = tmp_path / "broken.urdf"
+    urdf.write_text("<robot name='x'><link name='a'/><joint")
+    _one_line_error(capsys, ["run", "paper-static", "--set", f"robot.urdf={urdf}", "--set", "robot.name=null",
+                             "--out", str(tmp_path / "o"), "--quiet"], "not a valid URDF")  # fmt: skip

@@ -7,8 +7,10 @@ origin at the frame, axes of the world. Units: m, rad, s.
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import functools
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +43,27 @@ class JointLimits:
     v_max: np.ndarray
     a_max: np.ndarray
     tau_max: np.ndarray
+
+
+@contextlib.contextmanager
+def _c_stderr_captured():
+    """Capture what C++ libraries (urdfdom) print on file descriptor 2 while the block runs, so
+    that a parse error becomes one line of softprio's instead of three of theirs."""
+    import os
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        text: list[str] = []
+        try:
+            yield lambda: "".join(text)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text.append(sink.read().decode(errors="replace"))
 
 
 @functools.lru_cache(maxsize=16)
@@ -178,7 +201,16 @@ class Robot:
         if mesh_dir is not None and not Path(mesh_dir).is_dir():
             raise UnknownRobotError(f"mesh folder not found: {mesh_dir}")
         dirs = [str(mesh_dir)] if mesh_dir is not None else []
-        model, collision, visual = pin.buildModelsFromUrdf(str(urdf), dirs)
+        with _c_stderr_captured() as parser_messages:
+            try:
+                model, collision, visual = pin.buildModelsFromUrdf(str(urdf), dirs)
+            except (ValueError, RuntimeError) as exc:
+                failure = exc
+            else:
+                failure = None
+        if failure is not None:
+            detail = " ".join(parser_messages().split())
+            raise UnknownRobotError(f"{urdf}: not a valid URDF ({detail or failure})") from None
         return cls(model, urdf.stem, acceleration_limit, visual, collision, str(urdf))
 
     # ------------------------------------------------------------------ frames

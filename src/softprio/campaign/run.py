@@ -54,7 +54,12 @@ def run_task(spec_json: str, method: str, episode: int, out: str, invocation: st
 
 def metrics(summary: dict, spec: CampaignSpec) -> dict:
     """The per-episode numbers of a run summary that the campaign aggregates."""
-    margins = [c["min_margin_m"] for c in summary["constraints"].values() if c["min_margin_m"] is not None]
+    # The worst true margin at the ticks and, on kinematic plants, halfway between them.
+    margins = [
+        min(m for m in (c["min_margin_m"], c.get("min_margin_between_ticks_m")) if m is not None)
+        for c in summary["constraints"].values()
+        if c["min_margin_m"] is not None
+    ]
     worst = min(margins) if margins else float("nan")
     objectives = list(summary["objectives"].values())
     pos = [o["final_error"] for o in objectives if o["type"] == "target_distance"]

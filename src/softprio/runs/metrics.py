@@ -82,6 +82,9 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "min_margin_m": float(true_m.min()) if true_m.size else None,
             "min_margin_measured_m": float(meas_m.min()) if meas_m.size else None,
             "time_in_violation_s": float(np.sum(true_m < -VIOLATION_TOLERANCE) * dt),
+            "min_margin_between_ticks_m": float(arrays["margin_between_ticks"][:, j].min())
+            if "margin_between_ticks" in arrays and len(t)
+            else None,
         }
     objectives = {}
     converged = np.ones(len(t), dtype=bool)
@@ -116,6 +119,9 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         "tasks": meta["tasks"],
         "constraints": constraints,
         "min_margin_m": min((c["min_margin_m"] for c in constraints.values()), default=None),
+        "min_margin_between_ticks_m": min(
+            (m for c in constraints.values() if (m := c["min_margin_between_ticks_m"]) is not None), default=None
+        ),
         "objectives": objectives,
         "time_to_converge_s": time_to_converge(t, converged) if meta["objectives"] else None,
         "alpha": {

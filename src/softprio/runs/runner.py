@@ -92,6 +92,27 @@ def goal_reachability(ep: Episode, scene) -> dict:
     return {"reachable": not reasons, "reasons": reasons}
 
 
+def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """The true margin of every constraint halfway through each control period (ticks, n_c).
+
+    The kinematic plant integrates each command exactly (constant acceleration, or constant
+    velocity, over Δt), so the state at t + Δt/2 is known in closed form; the obstacles are
+    taken from the true world at that time. A command that moves fast can cross a safety
+    sphere between two ticks while every tick looks safe: this is where it shows.
+    """
+    h = 0.5 * ep.controller.dt
+    level = ep.controller.motion_level
+    out = np.zeros((len(arrays["t"]), len(ep.controller.constraints)))
+    for k, (t, q, v, cmd) in enumerate(zip(arrays["t"], arrays["q"], arrays["v"], arrays["command"], strict=True)):
+        if level == "acceleration":
+            q_mid, v_mid = q + v * h + 0.5 * cmd * h * h, v + cmd * h
+        else:
+            q_mid, v_mid = q + cmd * h, cmd
+        ep.robot.update(q_mid, v_mid)
+        out[k] = _true_margins(ep, ep.world.scene(t + h))
+    return out
+
+
 def select_implementation(ep: Episode) -> tuple[Controller, str]:
     """The controller to tick (compiled or reference) and a note saying which and why."""
     wanted = ep.scenario.control.implementation
@@ -174,6 +195,8 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
         bar.update()
     bar.close()
     arrays, meta = rec.arrays(), _meta(ep)
+    if not physics:
+        arrays["margin_between_ticks"] = margins_between_ticks(ep, arrays)
     meta["implementation"] = implementation
     meta["plant"] = scenario.plant.model_dump() if physics else {"type": "kinematic"}
     meta["torque_limits"] = ep.robot.limits.tau_max.tolist()
