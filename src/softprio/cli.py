@@ -199,7 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (0 = in this process)")
     where.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     camp.add_argument("--out", help="output folder (default campaigns/NAME); re-running resumes it")
-    camp.add_argument("--fresh", action="store_true", help="delete episodes of a different spec in --out first")
+    camp.add_argument("--fresh", action="store_true", help="delete the episodes in --out first and start over")
     camp.add_argument("--quiet", action="store_true")
     camp.set_defaults(func=_cmd_campaign)
 

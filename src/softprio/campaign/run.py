@@ -127,7 +127,8 @@ def spec_hash(spec: CampaignSpec) -> str:
 
 def check_resumable(spec: CampaignSpec, out: Path, fresh: bool = False) -> None:
     """Refuse to mix episodes of two specs in one folder: a folder whose campaign.json was
-    written for another spec is an error (``fresh`` deletes its episodes instead)."""
+    written for another spec is an error. ``fresh`` deletes the folder's episodes instead
+    (whatever their spec), so that the campaign starts over."""
     import shutil
 
     from softprio.errors import ScenarioError
@@ -137,7 +138,7 @@ def check_resumable(spec: CampaignSpec, out: Path, fresh: bool = False) -> None:
     if not has_episodes:
         return
     old = json.loads(previous.read_text()).get("spec_hash") if previous.is_file() else None
-    if old == spec_hash(spec):
+    if old == spec_hash(spec) and not fresh:
         return
     if not fresh:
         raise ScenarioError(
@@ -161,8 +162,9 @@ def run_campaign(
     """Run what is not done yet; ``workers=0`` runs in this process. Returns ``out``.
 
     Every episode file records the spec's hash; a folder holding episodes of another spec is
-    refused (``fresh=True`` deletes them first). ``on_result(row, client)`` is called after each
-    result is saved (tests use it to kill a worker mid-campaign; ``client`` is None in process).
+    refused; ``fresh=True`` deletes the folder's episodes first and starts over.
+    ``on_result(row, client)`` is called after each result is saved (tests use it to kill a
+    worker mid-campaign; ``client`` is None in process).
     """
     n = episodes or spec.episodes
     out.mkdir(parents=True, exist_ok=True)
