@@ -5,17 +5,26 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint reproduce bench chromium clean
+.PHONY: install demo test lint reproduce bench campaigns chromium clean
 
-$(STAMP): pyproject.toml
+DEMO_STAMP := $(VENV)/.installed-demo
+
+$(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
+
+# The tests (and benchmarks, reproduction, campaigns) need every extra; the demo only physics.
+$(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+$(DEMO_STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e '.[physics]'
+	touch $(DEMO_STAMP)
+
 install: $(STAMP)
 
-demo: $(STAMP)
+demo: $(DEMO_STAMP)
 	$(BIN)/softprio run paper-static --method qp --out runs/demo/paper-static-qp
 	$(BIN)/softprio run paper-static --method fixed --out runs/demo/paper-static-fixed
 	$(BIN)/softprio run paper-static-improved --method qp --out runs/demo/paper-static-improved-qp
@@ -28,6 +37,12 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/softprio bench --out benchmarks/results
+
+# Regenerates every committed campaign from scratch (≈ 12 min on 2 cores).
+CAMPAIGNS := static-placements static-placements-whole-arm torque-placements panda-placements \
+	talos-placements whole-arm-moving moving-obstacle moving-target
+campaigns: $(STAMP)
+	for c in $(CAMPAIGNS); do $(BIN)/softprio campaign $$c --out campaigns/$$c --workers 2 --fresh --quiet || exit 1; done
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -255,3 +255,19 @@ def test_broken_urdf_is_one_line(capsys, tmp_path) -> None:
     urdf.write_text("<robot name='x'><link name='a'/><joint")
     _one_line_error(capsys, ["run", "paper-static", "--set", f"robot.urdf={urdf}", "--set", "robot.name=null",
                              "--out", str(tmp_path / "o"), "--quiet"], "not a valid URDF")  # fmt: skip
+
+
+def test_missing_extra_is_one_line(capsys, tmp_path, monkeypatch) -> None:
+    """Without the campaign extra, `softprio campaign` names the extra to install."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_dask(name, *args, **kwargs):
+        if name.split(".")[0] in ("dask", "distributed"):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    _one_line_error(capsys, ["campaign", "static-placements", "--episodes", "1", "--workers", "2", "--out",
+                             str(tmp_path / "c"), "--quiet"], "softprio[campaign]")  # fmt: skip

@@ -30,7 +30,7 @@ def test_qp_keeps_clearance(faithful_qp: dict) -> None:
 def test_fixed_weights_enter_the_safety_sphere() -> None:
     s = summary("paper-static", "tuner.method=fixed")
     assert s["min_margin_m"] < -10e-3
-    # ... and settle at a compromise: no convergence (DESIGN.md §3: g_o1 ≈ 0.30-0.38 m).
+    # ... and settle at a compromise: no convergence (g_o1 ≈ 0.30-0.38 m, as a throwaway prototype of the printed method found).
     assert s["time_to_converge_s"] is None
     assert s["objectives"]["distance_tool0_goal"]["final_error"] > 0.2
 

@@ -112,7 +112,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     from softprio.campaign import load_campaign, run_campaign, summarize_campaign
 
     spec = load_campaign(args.spec)
-    out = Path(args.out) if args.out else Path("campaigns") / safe_name(spec.name)
+    out = Path(args.out) if args.out else Path("runs") / "campaigns" / safe_name(spec.name)
     writable_folder(out)
     run_campaign(spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet, fresh=args.fresh)
     summary = summarize_campaign(out)
@@ -170,7 +170,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="run benchmark suites; print and save their tables")
     bench.add_argument("suite", nargs="*", help=f"suites to run (default all): {', '.join(SUITES)}")
     bench.add_argument("--quick", action="store_true", help="few ticks: a smoke run, not a measurement")
-    bench.add_argument("--out", default="benchmarks/results", help="folder for <suite>.json and <suite>.md")
+    bench.add_argument(
+        "--out", default="runs/bench",
+        help="folder for <suite>.json and <suite>.md (default runs/bench; the committed tables: benchmarks/results)",
+    )  # fmt: skip
     bench.set_defaults(func=_cmd_bench)
 
     view = sub.add_parser("view", help="write a self-contained HTML 3-D replay of a run folder")
@@ -198,14 +201,19 @@ def build_parser() -> argparse.ArgumentParser:
     where = camp.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (0 = in this process)")
     where.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
-    camp.add_argument("--out", help="output folder (default campaigns/NAME); re-running resumes it")
+    camp.add_argument(
+        "--out", help="output folder (default runs/campaigns/NAME; committed ones: campaigns/NAME); re-running resumes"
+    )
     camp.add_argument("--fresh", action="store_true", help="delete the episodes in --out first and start over")
     camp.add_argument("--quiet", action="store_true")
     camp.set_defaults(func=_cmd_campaign)
 
     repro = sub.add_parser("reproduce", help="run every experiment of the paper and write report.md")
     repro.add_argument("--quick", action="store_true", help="shorter horizons and fewer BO steps (≈ 1 min)")
-    repro.add_argument("--out", default="reproduction", help="output folder (default reproduction/)")
+    repro.add_argument(
+        "--out", default="runs/reproduce",
+        help="output folder (default runs/reproduce; the committed report: reproduction)",
+    )  # fmt: skip
     repro.add_argument("--quiet", action="store_true", help="no progress bar")
     repro.set_defaults(func=_cmd_reproduce)
     return parser
@@ -233,6 +241,14 @@ def writable_folder(path: Path) -> None:
         raise SoftprioError(f"--out {path}: cannot write there ({exc.strerror})") from None
 
 
+#: Optional dependencies by top-level module, and the extra that installs them.
+EXTRAS = {
+    "dask": "campaign", "distributed": "campaign", "pyarrow": "campaign", "pandas": "campaign",
+    "mujoco": "physics", "quadprog": "solvers", "proxsuite": "bench", "osqp": "bench", "piqp": "bench",
+    "clarabel": "bench", "pink": "bench", "playwright": "dev",
+}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; softprio errors become one line on stderr and exit code 2."""
     args = build_parser().parse_args(argv)
@@ -240,6 +256,14 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except (SoftprioError, ValueError) as exc:
         print(f"softprio: error: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:
+        top = (exc.name or "").split(".")[0]
+        if top not in EXTRAS:
+            raise
+        extra = EXTRAS[top]
+        print(f"softprio: error: this needs the optional dependency {top!r}: pip install 'softprio[{extra}]'",
+              file=sys.stderr)  # fmt: skip
         return 2
     except KeyboardInterrupt:
         print("softprio: interrupted", file=sys.stderr)

@@ -22,12 +22,13 @@ correction δ to the command (escape authority); see :mod:`softprio.safety`.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
 import numpy as np
 
-from softprio.errors import MeasurementError, SoftprioError
+from softprio.errors import MeasurementError, SoftprioError, SoftprioWarning
 from softprio.limits import LimitSettings, joint_limit_rows
 from softprio.objectives.base import Constraint, Objective
 from softprio.robot import Robot
@@ -72,6 +73,28 @@ class TickOutput:
     tick_time: float
     acceleration: np.ndarray | None = None
     correction: np.ndarray | None = None
+
+
+def note_status(counts: dict[str, int], status: str, who: str) -> None:
+    """Count a tick's tuner status; warn (once per kind and controller) when the constraints
+    could not all be kept (``relaxed``) or the tuner failed (``fallback``)."""
+    counts[status] = counts.get(status, 0) + 1
+    if status in ("relaxed", "fallback") and counts[status] == 1:
+        what = "needed slack on some rows" if status == "relaxed" else "found no solution; α was kept"
+        warnings.warn(
+            f"{who}: a tick's weight QP {what} (status {status!r}); see status_counts and the rows in "
+            "TuningResult.violated_rows. Further such ticks are counted, not warned.",
+            SoftprioWarning,
+            stacklevel=3,
+        )
+
+
+def warn_if_start_violates(names: list[str], margins: np.ndarray, kinds: list[str]) -> None:
+    """Warn when the first tick's state already violates an inequality constraint."""
+    rows = zip(names, margins, kinds, strict=True)
+    bad = [f"{n} ({-m * 1000:.1f} mm)" for n, m, k in rows if k == "inequality" and m < 0]
+    if bad:
+        warnings.warn(f"the first tick's state violates {', '.join(bad)}", SoftprioWarning, stacklevel=3)
 
 
 class Controller(Protocol):
@@ -131,6 +154,8 @@ class SoftPriorityController:
         self._bound = False
         self._forecast = None
         self.scene_fallbacks = 0
+        #: Ticks per tuner status (``optimal``, ``escape``, ``relaxed``, ``fallback``, ...).
+        self.status_counts: dict[str, int] = {}
 
     @property
     def task_names(self) -> list[str]:
@@ -300,6 +325,10 @@ class SoftPriorityController:
             alpha = np.clip(self.alpha, 0.0, 1.0)
             result.status, result.correction = "fallback", None
         self.alpha = alpha
+        if not self.status_counts:
+            warn_if_start_violates(problem.row_names[: len(self.constraints)], margins,
+                                   [c.kind for c in self.constraints])  # fmt: skip
+        note_status(self.status_counts, result.status, "SoftPriorityController")
         acceleration = U @ alpha
         if result.correction is not None:
             acceleration = acceleration + result.correction

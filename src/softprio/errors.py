@@ -33,3 +33,8 @@ class StartStateError(SoftprioError):
 
 class NotCompilableError(SoftprioError):
     """The controller uses a part the compiled tick does not implement (the message says which)."""
+
+
+class SoftprioWarning(UserWarning):
+    """Something a controller did that a user should know of (a relaxed tick, a start inside a
+    safety distance); counted on the controller too (``status_counts``)."""

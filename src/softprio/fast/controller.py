@@ -20,7 +20,13 @@ import daqp
 import numpy as np
 import pinocchio as pin
 
-from softprio.controller import ACC_SLACK_WEIGHT, SoftPriorityController, TickOutput
+from softprio.controller import (
+    ACC_SLACK_WEIGHT,
+    SoftPriorityController,
+    TickOutput,
+    note_status,
+    warn_if_start_violates,
+)
 from softprio.errors import MeasurementError, NotCompilableError
 from softprio.fast import daqp_native, kernel
 from softprio.limits import joint_limit_rows
@@ -156,6 +162,8 @@ class CompiledController:
         self.alpha = np.ones(nt)
         self._have_scene = False
         self.scene_fallbacks = 0
+        #: Ticks per tuner status, as the reference controller's.
+        self.status_counts: dict[str, int] = {}
         self.task_names = ctrl.task_names
         self.weight_names = ctrl.weight_names
         # Kinematics: Pinocchio's world-frame joint Jacobians (views into data, updated in
@@ -287,6 +295,9 @@ class CompiledController:
         if self.torque:  # τ = M q̈* + h with this tick's M and h (the effort rows' own)
             command = self._mass @ acceleration + self._bias
         obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
+        if not self.status_counts:
+            warn_if_start_violates(self.row_names[: con.shape[1]], con[1], [c.kind for c in self.reference.constraints])
+        note_status(self.status_counts, result.status, "CompiledController")
         return TickOutput(
             command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
             time.perf_counter() - start, acceleration, result.correction,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,9 +10,9 @@ import numpy as np
 from tqdm import tqdm
 
 from softprio.controller import Controller
-from softprio.errors import StartStateError
+from softprio.errors import SoftprioWarning, StartStateError
 from softprio.runs.metrics import summarize
-from softprio.runs.recorder import Recorder, atomic_write_text, save_run, strict_json
+from softprio.runs.recorder import Recorder, atomic_write_text, current_umask, save_run, strict_json
 from softprio.scenario import Scenario, build_episode, dump
 from softprio.scenario.build import Episode
 from softprio.tuners import WeightTuner
@@ -159,40 +160,42 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
         ticks, nv, ep.controller.n_weights, len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra
     )
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
-    for k in range(ticks):
-        t = k * dt
-        q, v = plant.q.copy(), plant.v.copy()
-        q_seen, v_seen = plant.measure()
-        out = ctrl.tick(q_seen, v_seen, sensor.measure(t))
-        truth = world.scene(t)
-        errors = None
-        if sensor.ideal and exact_state:
-            margins = out.constraint_margins
-        else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
-            ep.robot.update(q, v)
-            margins = _true_margins(ep, truth)
-            errors = np.array([o.function.error(ep.robot, truth) for o in ep.controller.objectives])
-        values: dict[str, np.ndarray | float] = {}
-        if "acceleration" in extra:
-            values["acceleration"] = out.acceleration
-        if physics:
-            seen_by_mujoco = plant.clearances()
-            values |= {"mujoco_margin": seen_by_mujoco.margin, "mesh_clearance": seen_by_mujoco.mesh}
-        plant.step(out.command)
-        if physics:
-            values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
-        rec.record(
-            t,
-            q,
-            v,
-            out,
-            margins,
-            np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
-            np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
-            values,
-            errors,
-        )
-        bar.update()
+    with warnings.catch_warnings():  # the summary reports every relaxed or fallback tick
+        warnings.simplefilter("ignore", SoftprioWarning)
+        for k in range(ticks):
+            t = k * dt
+            q, v = plant.q.copy(), plant.v.copy()
+            q_seen, v_seen = plant.measure()
+            out = ctrl.tick(q_seen, v_seen, sensor.measure(t))
+            truth = world.scene(t)
+            errors = None
+            if sensor.ideal and exact_state:
+                margins = out.constraint_margins
+            else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
+                ep.robot.update(q, v)
+                margins = _true_margins(ep, truth)
+                errors = np.array([o.function.error(ep.robot, truth) for o in ep.controller.objectives])
+            values: dict[str, np.ndarray | float] = {}
+            if "acceleration" in extra:
+                values["acceleration"] = out.acceleration
+            if physics:
+                seen_by_mujoco = plant.clearances()
+                values |= {"mujoco_margin": seen_by_mujoco.margin, "mesh_clearance": seen_by_mujoco.mesh}
+            plant.step(out.command)
+            if physics:
+                values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
+            rec.record(
+                t,
+                q,
+                v,
+                out,
+                margins,
+                np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
+                np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
+                values,
+                errors,
+            )
+            bar.update()
     bar.close()
     arrays, meta = rec.arrays(), _meta(ep)
     if not physics:
@@ -218,6 +221,7 @@ def write_run(result: RunResult, scenario: Scenario, out: Path, figures: bool = 
     for stale in out.parent.glob(f".{out.name}.tmp-*"):  # a killed earlier write
         shutil.rmtree(stale, ignore_errors=True)
     tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    tmp.chmod(0o777 & ~current_umask())  # mkdtemp makes 0700
     try:
         save_run(tmp / "run.npz", result.arrays, result.meta)
         atomic_write_text(tmp / "scenario.yaml", dump(scenario))

@@ -2,7 +2,7 @@
 # torso 2 + arms 2x7 + grippers 2 + head 2 = 20 DoF) with 10 tasks: both hands' positions and full
 # orientations (log3; a grasp orientation for each goal), a gaze at the left goal, torso and whole-body postures, two
 # repulsions and joint damping. Each hand reaches a goal past an obstacle placed under its
-# fixed-weight path (DESIGN.md §3: the conflict is made by construction): with fixed weights
+# fixed-weight path (the conflict is made by construction, as in the UR5 scenes; see the README, "Why the obstacle is not the authors'"): with fixed weights
 # alpha = 1 the postures hold the hands low, where the hand capsules enter the 0.1 m safety
 # spheres. Clearance is kept for both hand points, forearm capsules and hand capsules.
 name: talos-static
