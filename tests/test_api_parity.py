@@ -31,3 +31,29 @@ def test_start_inside_a_safety_distance_warns(compiled: bool) -> None:
     ctrl = compile_controller(ep.controller, ep.world.scene(0.0)) if compiled else ep.controller
     with pytest.warns(SoftprioWarning, match="clearance_tool0_ball"):
         ctrl.tick(ep.plant.q.copy(), np.zeros(6), ep.world.scene(0.0))
+
+
+def test_fast_controller_compiles_or_says_why_and_refresh_follows_parameter_changes() -> None:
+    from softprio.fast import CompiledController, fast_controller
+
+    ep = build_episode(load_scenario("paper-static-improved"))
+    ref_ep = build_episode(load_scenario("paper-static-improved"))
+    fast = fast_controller(ep.controller, ep.world.scene(0.0))
+    assert isinstance(fast, CompiledController)
+    ref = ref_ep.controller
+    ref.bind(ref_ep.world.scene(0.0))
+    for k in range(300):
+        if k == 100:  # change gains, a posture reference and an objective weight on both
+            for c in (ep.controller, ref):
+                c.tasks[0].kp, c.tasks[0].kd = 40.0, 12.0
+                c.tasks[2].reference = c.tasks[2].reference + 0.1
+                c.objectives[1].weight = 0.2
+            fast.refresh(ep.world.scene(0.0))
+        q, v, scene = ref_ep.plant.q.copy(), ref_ep.plant.v.copy(), ref_ep.world.scene(k * 0.01)
+        a, b = ref.tick(q, v, scene), fast.tick(q, v, scene)
+        np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
+        ref_ep.plant.step(a.command)
+    # Something without a compiled form: the reference controller, with a warning saying why.
+    slow = build_episode(load_scenario("paper-static", ["tuner.solver=quadprog"]))
+    with pytest.warns(SoftprioWarning, match="quadprog"):
+        assert fast_controller(slow.controller, slow.world.scene(0.0)) is slow.controller

@@ -193,6 +193,20 @@ class CompiledController:
         #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
         self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
 
+    def refresh(self, scene: Scene) -> None:
+        """Re-read every parameter from the reference objects (tasks' gains and references,
+        objectives' weights, constraints' bounds, gains and inflations, the tuner's settings),
+        keeping the current weights and the last valid scene. Call it after changing any of them;
+        targets and obstacles move through the measured scene and need no refresh."""
+        alpha, valid, have = self.alpha, self._valid, self._have_scene
+        fallbacks, counts = self.scene_fallbacks, self.status_counts
+        self.__init__(self.reference, scene)  # type: ignore[misc]
+        if alpha.shape == self.alpha.shape:
+            self.alpha[:] = alpha
+        for new, old in zip(self._valid, valid, strict=True):
+            new[:] = old
+        self._have_scene, self.scene_fallbacks, self.status_counts = have, fallbacks, counts
+
     def _pack(self, nt: int, nv: int, no: int, nc: int, nf: int, m: int) -> None:
         """Copy the encodings into the flat arrays of :func:`kernel.tick_packed` and re-point
         every buffer at its block, so Python and the kernel share the same memory."""
@@ -368,3 +382,20 @@ class CompiledController:
 def compile_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController:
     """The compiled equivalent of ``controller``; :class:`NotCompilableError` says why not."""
     return CompiledController(controller, scene)
+
+
+def fast_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController | SoftPriorityController:
+    """The compiled tick where every part of ``controller`` has one, else ``controller`` itself
+    with a :class:`~softprio.errors.SoftprioWarning` saying why (the one call to make a Python
+    controller fast). The compiled controller encodes the tasks' gains, posture references and
+    rotations, the objectives' weights and the constraints' bounds when built: after changing any
+    of them on the reference objects, call its :meth:`CompiledController.refresh`."""
+    import warnings
+
+    from softprio.errors import SoftprioWarning
+
+    try:
+        return CompiledController(controller, scene)
+    except NotCompilableError as exc:
+        warnings.warn(f"using the reference tick: {exc}", SoftprioWarning, stacklevel=2)
+        return controller
