@@ -257,11 +257,17 @@ class SoftPriorityController:
             cost[nt:] += bonus
         rows = scale * (gradients @ U)
 
-        A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(U, q, v, robot.limits, dt, self.motion_level, self.limits)
         escape = self.escape
         G_lim = None
-        if escape:  # the limit rows in joint space: the same rows for columns I
-            G_lim = joint_limit_rows(np.eye(nv), q, v, robot.limits, dt, self.motion_level, self.limits)[0]
+        if escape:  # the limit rows in joint space (the same rows for columns I), then A = G U
+            G_lim, lo_lim, up_lim, lim_names = joint_limit_rows(
+                np.eye(nv), q, v, robot.limits, dt, self.motion_level, self.limits
+            )
+            A_lim = G_lim @ U
+        else:
+            A_lim, lo_lim, up_lim, lim_names = joint_limit_rows(
+                U, q, v, robot.limits, dt, self.motion_level, self.limits
+            )
         if self.level == "torque":
             A_tau, lo_tau, up_tau, tau_names = self.torque_rows(U)
             A_lim, lim_names = np.vstack([A_lim, A_tau]), lim_names + tau_names
