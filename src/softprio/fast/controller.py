@@ -350,9 +350,8 @@ class CompiledController:
         elapsed = time.perf_counter() - t0
         if flag in (1, 2):
             result = TuningResult(np.empty(x.size), "optimal", 0.0, elapsed, iterations)
-        else:
-            result = self.tuner.solve(self._problem())  # the reference relaxation path
-            result.solve_time += elapsed
+        else:  # the reference tuner's escape / relaxation, without solving the failed QP again
+            result = self.tuner.solve_infeasible(self._problem(), elapsed, iterations)
             x = result.alpha
         command = np.empty(self.U.shape[0])
         kernel.finish(x, self.U, result.alpha, command)

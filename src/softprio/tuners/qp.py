@@ -109,6 +109,15 @@ class QPTuner(WeightTuner):
         x, iters, elapsed = self._backend(H, f, problem.matrix, problem.lower, problem.upper, lb, ub)
         if x is not None:
             return TuningResult(np.clip(x, 0.0, 1.0), "optimal", 0.0, elapsed, iters)
+        return self.solve_infeasible(problem, elapsed, iters)
+
+    def solve_infeasible(self, problem: WeightProblem, elapsed: float = 0.0, iters: int = 0) -> TuningResult:
+        """The answer for a problem already known to be infeasible as posed (the compiled tick
+        calls this after its own solve failed): escape authority, else slack, else fallback.
+        ``elapsed`` [s] and ``iters`` of the failed solve are added to the result's."""
+        n = problem.n_weights
+        H, f = self.hessian_and_gradient(problem)
+        lb, ub = np.zeros(n), np.ones(n)
         A, nd = problem.matrix, 0
         if problem.escape_metric is not None and problem.joint_rows is not None:
             W = np.asarray(problem.escape_metric(), dtype=float)
