@@ -169,3 +169,29 @@ def test_damping_brakes_exponentially(ur5: Robot) -> None:
         plant.step(ctrl.tick(plant.q.copy(), plant.v.copy(), Scene()).command)
     # Explicit Euler of v̇ = −k v over 1 s: (1 − kΔt)^1000.
     np.testing.assert_allclose(plant.v, v0 * (1 - 4.0 * DT) ** 1000, rtol=1e-9)
+
+
+def test_variable_damping_matches_the_svd_form_and_the_compiled_inverse() -> None:
+    """Near a singularity λ² = λ₀² + λ_max²(1 − σ²/ε²): checked against the SVD form of the damped
+    inverse, Σ σ_i/(σ_i² + λ²) v_i u_iᵀ, and against the compiled tick's own inverse."""
+    from softprio.fast.kernel import _dls_column
+    from softprio.linalg import damped_least_squares
+
+    rng = np.random.default_rng(4)
+    for trial in range(50):
+        m = 1 + trial % 3
+        J = rng.normal(size=(m, 6))
+        U, S, Vt = np.linalg.svd(J, full_matrices=False)
+        S[-1] = rng.uniform(0.0, 0.3)  # sometimes below the threshold, sometimes not
+        J = (U * S) @ Vt
+        rhs = rng.normal(size=m)
+        lam0, lam_max, eps = 0.01, 0.1, 0.15
+        lam2 = lam0**2 + (lam_max**2 * (1 - S[-1] ** 2 / eps**2) if S[-1] < eps else 0.0)
+        expected = Vt.T @ (S / (S**2 + lam2) * (U.T @ rhs))
+        got = damped_least_squares(J, rhs, lam0, lam_max, eps)
+        np.testing.assert_allclose(got, expected, atol=1e-10 * (1 + np.abs(expected).max()))
+        out = np.zeros(6)
+        _dls_column(np.ascontiguousarray(J), m, rhs.copy(), lam0, lam_max, eps, out)
+        np.testing.assert_allclose(-out, got, atol=1e-12 * (1 + np.abs(got).max()))
+        if S[-1] >= eps:  # away from singularities: the fixed damping, exactly
+            np.testing.assert_allclose(got, damped_least_squares(J, rhs, lam0), atol=1e-14)

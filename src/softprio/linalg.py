@@ -15,14 +15,35 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def damped_least_squares(jacobian: np.ndarray, rhs: np.ndarray, damping: float) -> np.ndarray:
+#: Default singular-value threshold ε of the variable damping (see :func:`damped_least_squares`).
+SINGULAR_THRESHOLD = 0.15
+
+
+def damped_least_squares(
+    jacobian: np.ndarray,
+    rhs: np.ndarray,
+    damping: float,
+    damping_max: float = 0.0,
+    threshold: float = SINGULAR_THRESHOLD,
+) -> np.ndarray:
     """Minimiser of ‖J x − rhs‖² + λ²‖x‖²: x = Jᵀ (J Jᵀ + λ² I)⁻¹ rhs.
 
     Solving the m×m normal equations (m = task dimension ≤ 6) is several times faster than
     ``np.linalg.pinv`` and exact for λ → 0 on full-row-rank Jacobians; λ bounds the gain
     ‖x‖/‖rhs‖ by 1/(2λ) at singularities.
+
+    Variable damping (``damping_max`` > 0, Nakamura-Hanafusa / Chiaverini): near a singularity,
+    where the smallest singular value σ of J falls below ``threshold`` ε,
+    λ² = damping² + damping_max²·(1 − (σ/ε)²), so the inverse stops amplifying the nearly
+    singular direction (whose large joint motions would otherwise disturb every other task and
+    can make the QP drop the task altogether); away from singularities λ = damping.
     """
     m = jacobian.shape[0]
     gram = jacobian @ jacobian.T
-    gram.flat[:: m + 1] += damping * damping
+    lam2 = damping * damping
+    if damping_max > 0.0:
+        sigma2 = max(float(np.linalg.eigvalsh(gram)[0]), 0.0)
+        if sigma2 < threshold * threshold:
+            lam2 += damping_max * damping_max * (1.0 - sigma2 / (threshold * threshold))
+    gram.flat[:: m + 1] += lam2
     return jacobian.T @ np.linalg.solve(gram, rhs)

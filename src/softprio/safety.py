@@ -65,8 +65,10 @@ PROJECTION_DAMPING = 1e-9
 #: Relative weight μ of the α objective in the escape problem, min ½δᵀWδ + μ(½αᵀHα + fᵀα):
 #: small enough that δ is least-norm to a relative O(μ), large enough to pick α sensibly.
 ESCAPE_OBJECTIVE_WEIGHT = 1e-3
-#: Ridge on α in the escape problem (keeps its Hessian positive definite).
-ESCAPE_RIDGE = 1e-8
+#: Ridge on α in the escape problem: keeps its Hessian positive definite and α well determined
+#: (with 1e-8 the compiled and reference paths' escape commands differed by 7e-9 relative,
+#: from 1e-16 differences in the rows; with 1e-6 by 8e-11; the mean ‖δ‖ changed by 2 %).
+ESCAPE_RIDGE = 1e-6
 
 
 @dataclass(frozen=True)

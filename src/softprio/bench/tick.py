@@ -124,7 +124,10 @@ def _torque_table(quick: bool) -> Table:
 
 
 #: The earlier improved settings (``qp-improved-before`` in the campaigns).
-BEFORE = ["safety.escape=false", "safety.slide=false", "tuner.smoothing_rule=absolute", "tuner.smoothing=0.1"]
+BEFORE = [
+    "safety.escape=false", "safety.slide=false", "control.singular_damping=0.0", "tuner.smoothing_rule=absolute",
+    "tuner.smoothing=0.1",
+]
 SAFETY_TARGET_RATIO = 1.5
 
 

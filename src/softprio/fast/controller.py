@@ -94,6 +94,7 @@ class CompiledController:
         self.post_mask = np.zeros((n_tasks, nv))
         for i, task in enumerate(ctrl.tasks):
             self.task_f[i, :3] = task.kp, task.kd, task.damping
+            self.task_f[i, 16:18] = task.damping_max, task.singular_threshold
             if isinstance(task, FramePositionTask):
                 self.task_i[i] = kernel.TASK_POSITION, slot[task.frame], self.targets.index(task.target), 0
             elif isinstance(task, AxisAlignmentTask):

@@ -9,7 +9,7 @@ that both give the same α and command to 1e-9.
 
 Encodings (built by :mod:`softprio.fast.encode`):
 - task_i[i] = (type, frame slot, object index, axis);
-  task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z, R*₀₀ … R*₂₂ row-major) — TASK_F columns
+  task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z, R*₀₀ … R*₂₂ row-major, λ_max, ε) — TASK_F columns
 - fun_i[j] = (type, frame slot, object index, axis);
   fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z, inflation)
 """
@@ -25,14 +25,15 @@ from softprio.tuners.qp import RELATIVE_FLOOR
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
 #: Columns of task_f.
-TASK_F = 16
+TASK_F = 18
 FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT, FUN_GAZE = 0, 1, 2, 3, 4
 BIG = 1e30
 
 
 @njit(cache=True, fastmath=False)
-def _dls_column(jac, m, rhs, damping, out):
-    """out = −Jᵀ (J Jᵀ + λ² I)⁻¹ rhs for an m×nv J (m ≤ 3), by Cholesky."""
+def _dls_column(jac, m, rhs, damping, damping_max, threshold, out):
+    """out = −Jᵀ (J Jᵀ + λ² I)⁻¹ rhs for an m×nv J (m ≤ 3), by Cholesky; λ as
+    :func:`softprio.linalg.damped_least_squares` (variable near singularities when damping_max > 0)."""
     nv = jac.shape[1]
     g = np.zeros((3, 3))
     for a in range(m):
@@ -41,7 +42,18 @@ def _dls_column(jac, m, rhs, damping, out):
             for c in range(nv):
                 s += jac[a, c] * jac[b, c]
             g[a, b] = s
-        g[a, a] += damping * damping
+    lam2 = damping * damping
+    if damping_max > 0.0:
+        full = np.empty((m, m))
+        for a in range(m):
+            for b in range(a + 1):
+                full[a, b] = g[a, b]
+                full[b, a] = g[a, b]
+        sigma2 = max(np.linalg.eigvalsh(full)[0], 0.0)
+        if sigma2 < threshold * threshold:
+            lam2 += damping_max * damping_max * (1.0 - sigma2 / (threshold * threshold))
+    for a in range(m):
+        g[a, a] += lam2
     # Cholesky g = L Lᵀ (lower, in place), then two triangular solves.
     for a in range(m):
         for b in range(a + 1):
@@ -332,7 +344,7 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
                 rhs[0] = (n_drift + (uu - nu * nu) / dd) + kd * (jn_v - n_vo) + kp * e
             else:
                 rhs[0] = kp * e - n_vo
-        _dls_column(jm[:m], m, rhs, lam, col)
+        _dls_column(jm[:m], m, rhs, lam, task_f[i, 16], task_f[i, 17], col)
         for c in range(nv):
             U[c, i] = col[c]
 

@@ -38,7 +38,10 @@ EPISODES = [
 ]
 #: "before" = the improved settings as they were (the campaigns' qp-improved-before).
 VARIANTS = {
-    "before": ["safety.escape=false", "safety.slide=false", "tuner.smoothing_rule=absolute", "tuner.smoothing=0.1"],
+    "before": [
+        "safety.escape=false", "safety.slide=false", "control.singular_damping=0.0", "tuner.smoothing_rule=absolute",
+        "tuner.smoothing=0.1",
+    ],
     "now": [],
 }
 

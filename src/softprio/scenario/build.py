@@ -174,6 +174,9 @@ def build_episode(scenario: s.Scenario) -> Episode:
         _check_length(scenario.robot.acceleration_limit, nv, "robot.acceleration_limit")
 
     tasks = [build_task(t) for t in scenario.tasks]
+    for task in tasks:  # variable damping of every damped-least-squares inverse
+        task.damping_max = scenario.control.singular_damping
+        task.singular_threshold = scenario.control.singular_threshold
     objectives = [Objective(build_function(o), o.weight) for o in scenario.objectives]
     constraints = [
         Constraint(build_function(c), float(c.bound), c.gain, c.kind, c.inflation)  # type: ignore[arg-type]

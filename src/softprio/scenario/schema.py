@@ -59,6 +59,12 @@ class ControlSpec(Strict):
     implementation: Literal["auto", "compiled", "reference"] = Field(
         "auto", description="compiled tick (Numba) or the plain reference; auto = compiled where supported"
     )
+    singular_damping: float = Field(
+        0.0, ge=0, description="λ_max of the tasks' variable damping near singularities (0 = fixed damping)"
+    )
+    singular_threshold: float = Field(
+        0.15, gt=0, description="smallest singular value of a task Jacobian below which damping grows"
+    )
 
     @model_validator(mode="after")
     def _ticks(self) -> ControlSpec:

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from softprio.linalg import damped_least_squares
+from softprio.linalg import SINGULAR_THRESHOLD, damped_least_squares
 from softprio.robot import Robot
 from softprio.scene import Scene
 
@@ -43,14 +43,27 @@ class TaskTerms(NamedTuple):
 class Task(ABC):
     """One sub-task controller; its output is one column of [q̈] (or [q̇])."""
 
-    def __init__(self, name: str, kp: float, kd: float, damping: float = DEFAULT_DAMPING) -> None:
-        for field, value in (("kp", kp), ("kd", kd), ("damping", damping)):
+    def __init__(
+        self,
+        name: str,
+        kp: float,
+        kd: float,
+        damping: float = DEFAULT_DAMPING,
+        damping_max: float = 0.0,
+        singular_threshold: float = SINGULAR_THRESHOLD,
+    ) -> None:
+        for field, value in (("kp", kp), ("kd", kd), ("damping", damping), ("damping_max", damping_max)):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"task {name!r}: {field} must be finite and ≥ 0, got {value}")
+        if not (np.isfinite(singular_threshold) and singular_threshold > 0):
+            raise ValueError(f"task {name!r}: singular_threshold must be finite and > 0, got {singular_threshold}")
         self.name = name
         self.kp = float(kp)
         self.kd = float(kd)
         self.damping = float(damping)
+        #: Variable damping near singularities (see :func:`softprio.linalg.damped_least_squares`).
+        self.damping_max = float(damping_max)
+        self.singular_threshold = float(singular_threshold)
 
     def bind(self, robot: Robot, scene: Scene) -> None:  # noqa: B027 - optional hook
         """Resolve frame and object names once, before the first tick."""
@@ -63,9 +76,9 @@ class Task(ABC):
         """Joint accelerations q̈_i [rad/s²] of eq. 7."""
         e, jac, drift, de_dt = self.terms(robot, scene)
         rhs = drift + self.kd * (jac @ robot.v + de_dt) + self.kp * e
-        return -damped_least_squares(jac, rhs, self.damping)
+        return -damped_least_squares(jac, rhs, self.damping, self.damping_max, self.singular_threshold)
 
     def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
         """Joint velocities q̇_i [rad/s] of the velocity-level law."""
         e, jac, _, de_dt = self.terms(robot, scene)
-        return -damped_least_squares(jac, self.kp * e + de_dt, self.damping)
+        return -damped_least_squares(jac, self.kp * e + de_dt, self.damping, self.damping_max, self.singular_threshold)

@@ -10,6 +10,6 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [tuner.method=qp]}
-  qp-improved-before: {scenario: paper-dynamic-target-improved, set: [safety.escape=false, safety.slide=false, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-before: {scenario: paper-dynamic-target-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {scenario: paper-dynamic-target-improved}
 success: {max_violation_m: 0.001, position_m: 0.03, alignment: 0.05}

@@ -11,7 +11,7 @@ vary:
     {type: near_segment, start: [0.307, 0.0, 0.487], end: [0.35, 0.45, 0.25], s_low: 0.35, s_high: 0.8, radius: 0.03}
 methods:
   fixed: {set: [tuner.method=fixed]}
-  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.slide=false]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

@@ -8,5 +8,5 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [tuner.method=qp]}
-  qp-improved-before: {scenario: paper-static-improved, set: [safety.escape=false, safety.slide=false, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-before: {scenario: paper-static-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {scenario: paper-static-improved}

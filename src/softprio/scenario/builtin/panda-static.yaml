@@ -9,7 +9,7 @@ name: panda-static
 description: Panda (7 DoF, 8 tasks) reaching past a static obstacle with whole-arm clearance
 seed: 0
 robot: {name: panda, acceleration_limit: 10.0, locked_joints: ["panda_finger_joint*"]}
-control: {level: acceleration, dt: 0.01, duration: 10.0}
+control: {level: acceleration, dt: 0.01, duration: 10.0, singular_damping: 0.1}
 start:
   q: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]
 world:
@@ -36,5 +36,6 @@ constraints:
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
-# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
+# safety.escape=false, safety.slide=false, control.singular_damping=0 give this scene's earlier
+# settings ("improved-before"); singular_damping is the tasks' variable damping near singularities.
 safety: {escape: true, slide: true}

@@ -12,7 +12,7 @@ name: paper-static-improved
 description: paper-static with softprio's improvements (half-squared position objective, joint damping task, alpha smoothing)
 seed: 0
 robot: {name: ur5, acceleration_limit: 10.0}
-control: {level: acceleration, dt: 0.01, duration: 8.0}
+control: {level: acceleration, dt: 0.01, duration: 8.0, singular_damping: 0.1}
 start:
   q: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0]
   v: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -36,5 +36,6 @@ limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
-# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
+# safety.escape=false, safety.slide=false, control.singular_damping=0 give this scene's earlier
+# settings ("improved-before"); singular_damping is the tasks' variable damping near singularities.
 safety: {escape: true, slide: true}

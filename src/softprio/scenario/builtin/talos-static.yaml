@@ -9,7 +9,7 @@ name: talos-static
 description: Talos upper body (20 DoF, 10 tasks) reaching with both hands past two static obstacles, gaze on the left goal
 seed: 0
 robot: {name: talos, acceleration_limit: 10.0, locked_joints: [root_joint, "leg_*"]}
-control: {level: acceleration, dt: 0.01, duration: 10.0}
+control: {level: acceleration, dt: 0.01, duration: 10.0, singular_damping: 0.1}
 start:
   q: [0.0, 0.0068, 0.2585, 0.173, -0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, -0.2585, -0.173, 0.0002, -0.5254, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0]
 world:
@@ -44,5 +44,6 @@ constraints:
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
-# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
+# safety.escape=false, safety.slide=false, control.singular_damping=0 give this scene's earlier
+# settings ("improved-before"); singular_damping is the tasks' variable damping near singularities.
 safety: {escape: true, slide: true}

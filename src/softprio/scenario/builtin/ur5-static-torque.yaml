@@ -17,7 +17,7 @@ name: ur5-static-torque
 description: the paper's static scene on MuJoCo physics at torque level (tau = M q̈* + h), whole-arm clearance, effort limits as QP rows
 seed: 0
 robot: {name: ur5, acceleration_limit: 10.0, joint_damping: 0.5}
-control: {level: torque, dt: 0.002, duration: 8.0}
+control: {level: torque, dt: 0.002, duration: 8.0, singular_damping: 0.1}
 plant: {type: mujoco, timestep: 0.0005, q_noise_std: 0.0, v_noise_std: 0.0}
 start:
   q: [-2.8, -2.0, -1.15, 0.0, 0.0, 0.0]
@@ -45,5 +45,6 @@ limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
-# safety.escape=false, safety.slide=false give this scene's earlier settings ("improved-before").
+# safety.escape=false, safety.slide=false, control.singular_damping=0 give this scene's earlier
+# settings ("improved-before"); singular_damping is the tasks' variable damping near singularities.
 safety: {escape: true, slide: true}
