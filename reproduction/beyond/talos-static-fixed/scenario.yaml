@@ -16,6 +16,8 @@ control:
   dt: 0.01
   duration: 10.0
   implementation: auto
+  singular_damping: 0.1
+  singular_threshold: 0.15
 plant:
   type: kinematic
   timestep: 0.001

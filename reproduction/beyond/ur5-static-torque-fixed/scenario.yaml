@@ -14,6 +14,8 @@ control:
   dt: 0.002
   duration: 8.0
   implementation: auto
+  singular_damping: 0.1
+  singular_threshold: 0.15
 plant:
   type: mujoco
   timestep: 0.0005

@@ -14,6 +14,8 @@ control:
   dt: 0.01
   duration: 8.0
   implementation: auto
+  singular_damping: 0.0
+  singular_threshold: 0.15
 plant:
   type: kinematic
   timestep: 0.001

@@ -10,10 +10,12 @@ At each state the same tuning problem is solved by the QP tuner (DAQP) and by on
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
 from softprio.bench.problems import make_controller, start_configuration
+from softprio.errors import SoftprioWarning
 from softprio.forecast import Forecast
 from softprio.sim import KinematicPlant
 from softprio.tuners import QPTuner
@@ -42,8 +44,10 @@ def measure(steps: int, sizes: tuple[int, ...] = SIZES, qp_repeats: int = 20) ->
         qp = QPTuner()
         qp_times, bo_times = [], []
         for _ in range(steps):
-            for _ in range(10):  # move on along the closed loop
-                plant.step(ctrl.tick(plant.q, plant.v, scene).command)
+            with warnings.catch_warnings():  # the states only feed the timing; their statuses do not matter
+                warnings.simplefilter("ignore", SoftprioWarning)
+                for _ in range(10):  # move on along the closed loop
+                    plant.step(ctrl.tick(plant.q, plant.v, scene).command)
             ctrl.robot.update(plant.q, plant.v)
             ctrl.compute_columns(scene)
             problem = ctrl.build_problem(scene)[0]
