@@ -82,7 +82,7 @@ def goal_reachability(ep: Episode, scene) -> dict:
                 continue
             if isinstance(g, SegmentClearance) and fn.frame in (g.frame_a, g.frame_b):
                 d = float(np.linalg.norm(goal - scene.obstacles[g.obstacle][0])) - g.radius
-            elif isinstance(g, Clearance) and not isinstance(g, SegmentClearance) and g.frame == fn.frame:
+            elif isinstance(g, Clearance) and g.frame == fn.frame:
                 d = float(np.linalg.norm(goal - scene.obstacles[g.obstacle][0]))
             else:
                 continue
