@@ -33,7 +33,7 @@ def test_start_inside_a_safety_distance_warns(compiled: bool) -> None:
         ctrl.tick(ep.plant.q.copy(), np.zeros(6), ep.world.scene(0.0))
 
 
-def test_fast_controller_compiles_or_says_why_and_refresh_follows_parameter_changes() -> None:
+def test_fast_controller_compiles_or_says_why_and_follows_live_parameter_changes() -> None:
     from softprio.fast import CompiledController, fast_controller
 
     ep = build_episode(load_scenario("paper-static-improved"))
@@ -43,17 +43,45 @@ def test_fast_controller_compiles_or_says_why_and_refresh_follows_parameter_chan
     ref = ref_ep.controller
     ref.bind(ref_ep.world.scene(0.0))
     for k in range(300):
-        if k == 100:  # change gains, a posture reference and an objective weight on both
+        # Change gains, a posture reference, an objective weight, a safety distance and the
+        # smoothing on both; the compiled tick notices by itself (no refresh call).
+        if k == 100:
             for c in (ep.controller, ref):
                 c.tasks[0].kp, c.tasks[0].kd = 40.0, 12.0
                 c.tasks[2].reference = c.tasks[2].reference + 0.1
                 c.objectives[1].weight = 0.2
-            fast.refresh(ep.world.scene(0.0))
+        if k == 200:
+            for c in (ep.controller, ref):
+                c.constraints[0].safety_distance = 0.12
+                c.tuner.smoothing = 5.0
         q, v, scene = ref_ep.plant.q.copy(), ref_ep.plant.v.copy(), ref_ep.world.scene(k * 0.01)
         a, b = ref.tick(q, v, scene), fast.tick(q, v, scene)
         np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
         ref_ep.plant.step(a.command)
+    assert fast.refreshes == 2  # once per change, not per tick
+    assert ref.constraints[0].bound == -0.12
     # Something without a compiled form: the reference controller, with a warning saying why.
     slow = build_episode(load_scenario("paper-static", ["tuner.solver=quadprog"]))
     with pytest.warns(SoftprioWarning, match="quadprog"):
         assert fast_controller(slow.controller, slow.world.scene(0.0)) is slow.controller
+
+
+def test_live_parameters_reject_bad_values_and_in_place_edits() -> None:
+    ep = build_episode(load_scenario("paper-static-improved"))
+    ctrl = ep.controller
+    with pytest.raises(ValueError, match="kp must be finite and ≥ 0"):
+        ctrl.tasks[0].kp = float("nan")
+    with pytest.raises(ValueError, match="weight must be finite and ≥ 0"):
+        ctrl.objectives[0].weight = -1.0
+    with pytest.raises(ValueError, match="gain must be finite and > 0"):
+        ctrl.constraints[0].gain = 0.0
+    with pytest.raises(ValueError, match="safety_distance must be finite and > 0"):
+        ctrl.constraints[0].safety_distance = -0.1
+    posture = next(t for t in ctrl.tasks if hasattr(t, "reference"))
+    with pytest.raises(ValueError, match="read-only"):  # would bypass the change counter
+        posture.reference[0] = 0.0
+    caller = np.zeros_like(posture.reference)
+    posture.reference = caller
+    caller[0] = 1.0  # the task keeps its own copy
+    assert posture.reference[0] == 0.0
+    assert ctrl.constraints[0].safety_distance == pytest.approx(0.1)

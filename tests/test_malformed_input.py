@@ -90,8 +90,10 @@ OVERRIDES = [
     ("world.targets.goal.motion.position=[.nan, 0, 0]", "position"),
     ("world.targets.goal.motion={type: linear, position: [0.6, -0.5, 0.11], velocity: [.inf, 0, 0]}", "velocity"),
     ("world.targets.goal.motion={type: circular, center: [0, 0, 0], radius: -1, rate: 1}", "radius"),
-    ("world.targets.goal.motion={type: random_walk, start: [0, 0, 0], low: [0, 0, 0], high: [1, 1, 1], speed: 0}",
-     "speed"),
+    (
+        "world.targets.goal.motion={type: random_walk, start: [0, 0, 0], low: [0, 0, 0], high: [1, 1, 1], speed: 0}",
+        "speed",
+    ),
     ("sensor.rate=.inf", "sensor.rate"),
     ("sensor.rate=0", "sensor.rate"),
     ("sensor.noise_std=.inf", "noise_std"),
@@ -177,8 +179,10 @@ def test_malformed_scenario_file(capsys, tmp_path, case: str, command: str) -> N
 CAMPAIGNS = {
     "billion-laughs": ("name: c\nbase: paper-static\nm: &m {qp: {}}\nmethods: *m\n", "aliases"),
     "episodes": ("name: c\nbase: paper-static\nepisodes: 10000000\nmethods: {qp: {}}\n", "episodes"),
-    "nan": ("name: c\nbase: paper-static\nvary: {seed: {type: uniform, low: .nan, high: 1}}\nmethods: {qp: {}}\n",
-            "low"),
+    "nan": (
+        "name: c\nbase: paper-static\nvary: {seed: {type: uniform, low: .nan, high: 1}}\nmethods: {qp: {}}\n",
+        "low",
+    ),
     "no-methods": ("name: c\nbase: paper-static\nmethods: {}\n", "methods"),
     "duplicate": ("name: c\nname: d\nbase: paper-static\nmethods: {qp: {}}\n", "duplicate key"),
     "unknown-field": ("name: c\nbase: paper-static\nmethods: {qp: {}}\nworkers: 3\n", "workers"),

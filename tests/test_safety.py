@@ -12,7 +12,7 @@ from softprio.fast import compile_controller
 from softprio.fast.kernel import _cone_projection
 from softprio.runs import run_episode
 from softprio.runs.metrics import stall_mask
-from softprio.safety import SafetySettings, cone_projection, sliding_columns
+from softprio.safety import DESCENT, DescentTerm, SafetySettings, cone_projection, sliding_columns
 from softprio.scenario import build_episode, load_scenario
 from softprio.tuners import QPTuner, WeightProblem
 from softprio.tuners.solvers import make_qpsolvers_backend
@@ -68,6 +68,39 @@ def test_circulation_breaks_the_symmetric_case() -> None:
     np.testing.assert_allclose(bonus, [-0.2 * 0.3])
     S0, b0 = sliding_columns(u, np.array([-0.3]), g, np.zeros(1), np.ones(1, bool), 0.02, 0.0, circ)
     assert np.abs(S0).max() < 1e-8 and not b0.any()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_descent_column_decreases_the_objectives_where_projected_task_columns_do_not(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    found_uphill = False
+    for _ in range(300):
+        nv, k = 7, int(rng.integers(1, 4))
+        grads, grad_f, u = rng.normal(size=(k, nv)), rng.normal(size=nv), rng.normal(size=(nv, 1))
+        term = DescentTerm(grad_f, error=0.3, rate=0.0, kp=25.0, kd=10.0, damping=0.01)
+        S, _ = sliding_columns(u, grad_f @ u, grads, np.zeros(k), np.ones(k, bool), 0.02, 0.0, np.eye(nv)[0], term)
+        d = cone_projection(grads, -grad_f)
+        assert S.shape == (nv, 2)
+        assert (grads @ S[:, 1] <= 1e-7).all()  # slides: no active row is pushed
+        # Moreau: ∇fᵀd = −‖d‖², so the column's rate is the PD law's −k_p e_f (damped by λ²).
+        np.testing.assert_allclose(grad_f @ S[:, 1], -25.0 * 0.3 * (d @ d) / (d @ d + 1e-4), rtol=1e-6, atol=1e-9)
+        found_uphill |= bool(grad_f @ u[:, 0] < 0 and grad_f @ S[:, 0] > 1e-3)
+    assert found_uphill  # the case the descent column is for: a projected task column goes uphill
+
+
+def test_descent_column_resolves_the_wrist_deadlock() -> None:
+    """static-placements-whole-arm episode 1: without the descent column the tool rests on the
+    wrist capsule's boundary 0.37 m from the goal (every projected task column increases the
+    distance there); with it, the tool reaches the goal."""
+    from softprio.campaign.spec import episode_overrides, load_campaign
+
+    name, overrides = episode_overrides(load_campaign("static-placements-whole-arm"), 1, "qp-improved")
+    errors = {}
+    for descent in (False, True):
+        summary = run_episode(load_scenario(name, [*overrides, f"safety.slide_descent={str(descent).lower()}"])).summary
+        errors[descent] = summary["objectives"]["distance_tool0_goal"]["final_error"]
+        assert summary["min_margin_m"] > -1e-3
+    assert errors[False] > 0.3 and errors[True] < 5e-3
 
 
 def _infeasible_problem(with_escape: bool) -> WeightProblem:
@@ -150,9 +183,9 @@ def test_compiled_matches_reference_with_safety_on(level: str) -> None:
     ep = build_episode(sc)
     ep.controller.bind(ep.world.scene(0.0))
     fast = compile_controller(build_episode(sc).controller, ep.world.scene(0.0))
-    assert fast.slide_idx.size == 2 and fast.escape
+    assert fast.slide_idx.size == 3 and fast.slide_idx[-1] == DESCENT and fast.escape
     rng = np.random.default_rng(0)
-    statuses, slid = set(), False
+    statuses, slid, descended = set(), False, False
     # Identical states from the reference's own closed loop, perturbed so that constraints are
     # approached fast (escape ticks) and sliding columns are active.
     for k in range(round(sc.control.duration / sc.control.dt)):
@@ -165,11 +198,12 @@ def test_compiled_matches_reference_with_safety_on(level: str) -> None:
         np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
         np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
         statuses.add(a.result.status)
-        slid |= bool(np.abs(ep.controller.columns[:, -2:]).max() > 0)
+        slid |= bool(np.abs(ep.controller.columns[:, -3:-1]).max() > 0)
+        descended |= bool(np.abs(ep.controller.columns[:, -1]).max() > 0)
         ep.plant.step(a.command)
         if level != "torque" and k % 50 == 0:
             ep.plant.v = ep.plant.v + 0.05 * rng.normal(size=ep.plant.v.size)
-    assert slid
+    assert slid and descended
     if level in ("acceleration", "torque"):
         assert "escape" in statuses
 

@@ -95,7 +95,7 @@ def test_replay_of_a_humanoid_with_primitive_shapes(tmp_path: Path) -> None:
     np.testing.assert_allclose(turn[:3, :3] @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
 
 
-PAYLOAD = "</script><img src=x onerror=\"window.__pwned=1\"><!--"
+PAYLOAD = '</script><img src=x onerror="window.__pwned=1"><!--'
 
 
 @pytest.fixture(scope="module")

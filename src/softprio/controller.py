@@ -32,7 +32,14 @@ from softprio.errors import MeasurementError, SoftprioError, SoftprioWarning
 from softprio.limits import LimitSettings, joint_limit_rows
 from softprio.objectives.base import Constraint, Objective
 from softprio.robot import Robot
-from softprio.safety import SafetySettings, circulation_vector, sliding_columns, sliding_task_indices
+from softprio.safety import (
+    DESCENT,
+    DescentTerm,
+    SafetySettings,
+    circulation_vector,
+    sliding_columns,
+    sliding_task_indices,
+)
 from softprio.scene import Scene
 from softprio.tasks.base import Task
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
@@ -146,7 +153,9 @@ class SoftPriorityController:
         self.limits = limits or LimitSettings()
         self.safety = safety or SafetySettings()
         #: Tasks that get a sliding column (when ``safety.slide`` and the tuner solves rows).
-        self.slide_indices = sliding_task_indices(tasks, self.safety.slide_tasks) if self.safety.slide else []
+        self.slide_indices = (
+            sliding_task_indices(tasks, self.safety.slide_tasks, self.safety.slide_descent) if self.safety.slide else []
+        )
         self._circulation = circulation_vector(self.safety, robot.nv)
         self.alpha = np.ones(self.n_weights)
         self.columns = np.zeros((robot.nv, self.n_weights))
@@ -180,8 +189,11 @@ class SoftPriorityController:
 
     @property
     def weight_names(self) -> list[str]:
-        """Names of the weights: the tasks, then ``<task>~slide`` per sliding column."""
-        return self.task_names + [f"{self.tasks[i].name}~slide" for i in self.sliding]
+        """Names of the weights: the tasks, then ``<task>~slide`` per sliding column (and
+        ``objectives~slide`` for the descent column)."""
+        return self.task_names + [
+            "objectives~slide" if i == DESCENT else f"{self.tasks[i].name}~slide" for i in self.sliding
+        ]
 
     def bind(self, scene: Scene) -> None:
         """Resolve every frame/object name against the robot and scene (raises on a bad name)."""
@@ -219,12 +231,16 @@ class SoftPriorityController:
         q, v, nv = robot.q, robot.v, robot.nv
         n_o = len(self.objectives)
         obj_values, obj_errors = np.zeros(n_o), np.zeros(n_o)
-        grad = np.zeros(nv)
+        grad, goal_grad, goal_error, goal_rate = np.zeros(nv), np.zeros(nv), 0.0, 0.0
         for j, objective in enumerate(self.objectives):
             ev = objective.function.evaluate(robot, scene)
             obj_values[j] = ev.value
             obj_errors[j] = objective.function.error(robot, scene)
             grad += objective.weight * ev.gradient
+            if objective.function.lowest is not None:
+                goal_grad += objective.weight * ev.gradient
+                goal_error += objective.weight * (ev.value - objective.function.lowest)
+                goal_rate += objective.weight * ev.rate
 
         n_c = len(self.constraints)
         scale = dt if self.motion_level == "acceleration" else 1.0
@@ -247,10 +263,15 @@ class SoftPriorityController:
         if slide:
             enforced = np.array([c.enforced_bound - g for c, g in zip(self.constraints, con_values, strict=True)])
             inequality = np.array([c.kind == "inequality" for c in self.constraints], dtype=bool)
-            own_cost = dt * (grad @ U[:, slide])
+            tasks = [i for i in slide if i != DESCENT]
+            descent = None
+            if len(tasks) < len(slide):
+                lead = self.tasks[tasks[0]]
+                descent = DescentTerm(goal_grad, goal_error, goal_rate + float(goal_grad @ v), lead.kp, lead.kd,
+                                      lead.damping)  # fmt: skip
             U[:, nt:], bonus = sliding_columns(
-                U[:, slide], own_cost, gradients, enforced, inequality, self.safety.slide_activation,
-                self.safety.slide_circulation, self._circulation,
+                U[:, tasks], dt * (grad @ U[:, tasks]), gradients, enforced, inequality,
+                self.safety.slide_activation, self.safety.slide_circulation, self._circulation, descent,
             )  # fmt: skip
         cost = dt * (grad @ U)
         if slide:

@@ -45,6 +45,12 @@ a box image of the task columns. Two things go wrong at constraint boundaries:
   incentive −γ κ |c_i| (c_i the task's own cost), so the QP takes it unless it hurts the
   objectives more.
 
+  A projected task column need not decrease the objectives (when the task's descent lies
+  along an active normal its projection can point uphill), so with ``slide_descent`` one more
+  column, ``objectives~slide``, projects the steepest descent of the goal objectives instead
+  (:class:`DescentTerm`): ∇fᵀP_K(−∇f) = −‖P_K(−∇f)‖² < 0 at every boundary point that is not
+  stationary for f.
+
 Both are off in the paper-faithful scenarios and on in the improved ones.
 """
 
@@ -67,8 +73,9 @@ PROJECTION_DAMPING = 1e-9
 ESCAPE_OBJECTIVE_WEIGHT = 1e-3
 #: Ridge on α in the escape problem: keeps its Hessian positive definite and α well determined
 #: (with 1e-8 the compiled and reference paths' escape commands differed by 7e-9 relative,
-#: from 1e-16 differences in the rows; with 1e-6 by 8e-11; the mean ‖δ‖ changed by 2 %).
-ESCAPE_RIDGE = 1e-6
+#: from 1e-16 differences in the rows; with 1e-6 by 8e-11, and by 4e-9 once the descent column
+#: was added; with 1e-5 by < 1e-9 on every tick of the parity tests).
+ESCAPE_RIDGE = 1e-5
 
 
 @dataclass(frozen=True)
@@ -83,6 +90,8 @@ class SafetySettings:
             columns [constraint units; m for clearances].
         slide_tasks: names of the tasks that get a sliding column; None = every frame
             position, axis alignment, orientation and gaze task.
+        slide_descent: with ``slide``, one more sliding column (``objectives~slide``): the
+            steepest descent −∇f of the weighted objectives projected onto the tangent cone.
         slide_circulation: κ, the ratio ‖N u‖ / ‖u‖ below which the circulation rule blends in.
         circulation_direction: the joint-space direction c (nv,), None = the first joint.
     """
@@ -92,6 +101,7 @@ class SafetySettings:
     slide: bool = False
     slide_activation: float = 0.02
     slide_tasks: tuple[str, ...] | None = None
+    slide_descent: bool = True
     slide_circulation: float = 0.2
     circulation_direction: tuple[float, ...] | None = None
 
@@ -112,15 +122,48 @@ class SafetySettings:
 SLIDING_KINDS = ("FramePositionTask", "AxisAlignmentTask", "OrientationTask", "GazeTask")
 
 
-def sliding_task_indices(tasks: Sequence[object], names: Sequence[str] | None) -> list[int]:
-    """Indices of the tasks that get a sliding column (raises on an unknown name)."""
+#: Entry of the sliding indices that stands for the objectives' descent column (not a task).
+DESCENT = -1
+
+
+def sliding_task_indices(tasks: Sequence[object], names: Sequence[str] | None, descent: bool = False) -> list[int]:
+    """Indices of the tasks that get a sliding column (raises on an unknown name), then
+    :data:`DESCENT` when ``descent`` (and at least one task slides: its columns set the scale)."""
     all_names = [t.name for t in tasks]  # type: ignore[attr-defined]
     if names is None:
-        return [i for i, t in enumerate(tasks) if type(t).__name__ in SLIDING_KINDS]
-    unknown = [n for n in names if n not in all_names]
-    if unknown:
-        raise ValueError(f"safety.slide_tasks names unknown tasks {unknown}; tasks are {all_names}")
-    return [all_names.index(n) for n in names]
+        out = [i for i, t in enumerate(tasks) if type(t).__name__ in SLIDING_KINDS]
+    else:
+        unknown = [n for n in names if n not in all_names]
+        if unknown:
+            raise ValueError(f"safety.slide_tasks names unknown tasks {unknown}; tasks are {all_names}")
+        out = [all_names.index(n) for n in names]
+    return [*out, DESCENT] if descent and out else out
+
+
+@dataclass(frozen=True)
+class DescentTerm:
+    """The weighted goal objectives (those with a lowest value g_j*: target distances,
+    alignments, gaze) as one scalar task for the descent column (see :func:`sliding_columns`).
+
+    Attributes:
+        gradient: ∇f = Σ w_j ∂g_j/∂q (nv,).
+        error: e_f = Σ w_j (g_j − g_j*) ≥ 0.
+        rate: ∇fᵀq̇ + ∂f/∂t, the objectives' current rate.
+        kp, kd, damping: gains and damping λ of the first sliding task.
+    """
+
+    gradient: np.ndarray
+    error: float
+    rate: float
+    kp: float
+    kd: float
+    damping: float
+
+    def column(self, direction: np.ndarray) -> np.ndarray:
+        """The acceleration along ``direction`` d that makes ∇fᵀq̈ = −(k_p e_f + k_d ḟ) when
+        ∇fᵀd = −‖d‖², as for d = P_K(−∇f) (damped: ÷ (‖d‖² + λ²))."""
+        dd = float(direction @ direction)
+        return direction * (self.kp * self.error + self.kd * self.rate) / (dd + self.damping**2)
 
 
 def circulation_vector(settings: SafetySettings, nv: int) -> np.ndarray:
@@ -170,8 +213,17 @@ def sliding_columns(
     activation: float,
     kappa: float,
     circulation: np.ndarray,
+    descent: DescentTerm | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Sliding columns S (nv, ns) and their cost incentives (ns,) ≤ 0.
+    """Sliding columns S (nv, ns [+ 1]) and their cost incentives (ns [+ 1],) ≤ 0.
+
+    With ``descent``, a last column slides the goal objectives themselves: the steepest descent
+    −∇f projected onto the cone, d = P_K(−∇f), scaled by :meth:`DescentTerm.column` so that
+    the objectives' predicted rate is a PD law. By Moreau's decomposition ∇fᵀd = −‖d‖² < 0
+    wherever the boundary point is not stationary for f on the cone, so the column decreases
+    the objectives there even when every projected task column increases them (the
+    projection of a task column whose descent lies along an active normal can point uphill).
+    It gets no circulation: at a stationary point it vanishes.
 
     Args:
         columns: the selected task columns u_i (nv, ns).
@@ -182,9 +234,11 @@ def sliding_columns(
         activation: the activation margin.
         kappa: the circulation ratio κ.
         circulation: the unit circulation direction c (nv,).
+        descent: the goal objectives as a scalar task, or None (no descent column).
     """
     nv, ns = columns.shape
-    out, bonus = np.zeros((nv, ns)), np.zeros(ns)
+    n_out = ns + (descent is not None)
+    out, bonus = np.zeros((nv, n_out)), np.zeros(n_out)
     active = np.flatnonzero(inequality & (enforced_margins < activation))
     if ns == 0 or active.size == 0:
         return out, bonus
@@ -204,4 +258,6 @@ def sliding_columns(
             s = s + gamma * (u_norm / circ_norm) * circ
             bonus[i] = -gamma * kappa * abs(task_costs[i])
         out[:, i] = phi * s
+    if descent is not None:
+        out[:, ns] = phi * descent.column(cone_projection(Gc, -descent.gradient))
     return out, phi * bonus

@@ -125,7 +125,10 @@ def _torque_table(quick: bool) -> Table:
 
 #: The earlier improved settings (``qp-improved-before`` in the campaigns).
 BEFORE = [
-    "safety.escape=false", "safety.slide=false", "control.singular_damping=0.0", "tuner.smoothing_rule=absolute",
+    "safety.escape=false",
+    "safety.slide=false",
+    "control.singular_damping=0.0",
+    "tuner.smoothing_rule=absolute",
     "tuner.smoothing=0.1",
 ]
 SAFETY_TARGET_RATIO = 1.5
@@ -158,6 +161,7 @@ def _safety_table(quick: bool) -> Table:
         )
     table.notes.append(
         "'on' = the scene as shipped (safety.escape, safety.slide, relative smoothing); 'off' = "
-        + ", ".join(BEFORE) + ". Escape ticks solve a second QP in Python (rare; in the p99, not the median)."
+        + ", ".join(BEFORE)
+        + ". Escape ticks solve a second QP in Python (rare; in the p99, not the median)."
     )
     return table

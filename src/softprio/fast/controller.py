@@ -20,6 +20,7 @@ import daqp
 import numpy as np
 import pinocchio as pin
 
+from softprio import params
 from softprio.controller import (
     ACC_SLACK_WEIGHT,
     SoftPriorityController,
@@ -119,7 +120,9 @@ class CompiledController:
         self.obj_i, self.obj_f = np.zeros((no, 4), dtype=np.int64), np.zeros((no, 8))
         for j, o in enumerate(ctrl.objectives):
             ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot)
-            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, 0.0, 0.0, *nd, 0.0)
+            lowest = o.function.lowest
+            goal = (0.0, 0.0) if lowest is None else (lowest, 1.0)
+            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, *goal, *nd, 0.0)
         self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 8))
         for j, c in enumerate(ctrl.constraints):
             ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot)
@@ -193,15 +196,22 @@ class CompiledController:
         )
         #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
         self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
+        #: The parameter generation encoded (softprio.params); a tick re-encodes when it moved.
+        self._generation = params.generation()
+        #: Re-encodings made because a live parameter changed.
+        self.refreshes = getattr(self, "refreshes", 0)
 
     def refresh(self, scene: Scene) -> None:
         """Re-read every parameter from the reference objects (tasks' gains and references,
         objectives' weights, constraints' bounds, gains and inflations, the tuner's settings),
-        keeping the current weights and the last valid scene. Call it after changing any of them;
-        targets and obstacles move through the measured scene and need no refresh."""
+        keeping the current weights and the last valid scene. A tick does this by itself when a
+        live parameter was assigned (:mod:`softprio.params`); call it after changes the counter
+        cannot see (a task list or tuner swapped). Targets and obstacles move through the
+        measured scene and need no refresh."""
         alpha, valid, have = self.alpha, self._valid, self._have_scene
-        fallbacks, counts = self.scene_fallbacks, self.status_counts
+        fallbacks, counts, refreshes = self.scene_fallbacks, self.status_counts, self.refreshes
         self.__init__(self.reference, scene)  # type: ignore[misc]
+        self.refreshes = refreshes + 1
         if alpha.shape == self.alpha.shape:
             self.alpha[:] = alpha
         for new, old in zip(self._valid, valid, strict=True):
@@ -284,6 +294,8 @@ class CompiledController:
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
         self._q = q
+        if params.generation() != self._generation:
+            self.refresh(scene)
         self._load_scene(scene)
         self._kinematics(q, v)
         code = self._run_kernel(q, v, self._fresh)

@@ -11,7 +11,9 @@ Encodings (built by :mod:`softprio.fast.encode`):
 - task_i[i] = (type, frame slot, object index, axis);
   task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z, R*₀₀ … R*₂₂ row-major, λ_max, ε) — TASK_F columns
 - fun_i[j] = (type, frame slot, object index, axis);
-  fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z, inflation)
+  fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z, inflation);
+  for objectives the bound and equality slots hold the lowest value g* and a goal flag (1: g* exists)
+- slide_idx: the tasks with a sliding column, then DESCENT (−1) for the objectives' descent column
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 from numba import carray, farray, njit, types
 from numba.extending import intrinsic
 
-from softprio.safety import MAX_ACTIVE, PROJECTION_DAMPING
+from softprio.safety import DESCENT, MAX_ACTIVE, PROJECTION_DAMPING
 from softprio.tuners.qp import RELATIVE_FLOOR
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
@@ -477,9 +479,11 @@ def _cone_projection(Gc, x, out):
 
 
 @njit(cache=True)
-def _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out_value, con_f, activation, kappa, circ, bonus):
+def _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out_value, con_f, activation, kappa, circ, bonus,
+             goal, goal_error, goal_rate, gains):  # fmt: skip
     """The sliding columns U[:, n_tasks:] and their cost incentives, as
-    :func:`softprio.safety.sliding_columns`."""
+    :func:`softprio.safety.sliding_columns` (the descent column from the goal objectives'
+    gradient, error and rate and the gains (k_p, k_d, λ) of the first sliding task)."""
     nv, ns, nc = U.shape[0], slide_idx.size, cgrad.shape[0]
     for s in range(ns):
         bonus[s] = 0.0
@@ -512,6 +516,14 @@ def _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out_value, con_f, acti
     u = np.zeros(nv)
     t = np.zeros(nv)
     for s in range(ns):
+        if slide_idx[s] == DESCENT:
+            for c in range(nv):
+                u[c] = -goal[c]
+            _cone_projection(Gc, u, t)
+            scale = phi * (gains[0] * goal_error + gains[1] * goal_rate) / (np.sum(t * t) + gains[2] * gains[2])
+            for c in range(nv):
+                U[c, n_tasks + s] = scale * t[c]
+            continue
         own = 0.0
         for c in range(nv):
             u[c] = U[c, slide_idx[s]]
@@ -555,13 +567,23 @@ def tick_kernel(
     _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task_f, post_ref, post_mask, U)
     grad = np.zeros(nv)
     total = np.zeros(nv)
+    goal = np.zeros(nv)
+    goal_error, goal_rate = 0.0, 0.0
     for j in range(obj_i.shape[0]):
-        value, _, err = _evaluate(obj_i[j, 0], obj_i[j, 1], obj_i[j, 2], obj_i[j, 3], obj_f[j, 1], obj_f[j, 4:7],
-                                  pos, rot, jac, tgt, obs, grad)  # fmt: skip
+        value, rate, err = _evaluate(obj_i[j, 0], obj_i[j, 1], obj_i[j, 2], obj_i[j, 3], obj_f[j, 1], obj_f[j, 4:7],
+                                     pos, rot, jac, tgt, obs, grad)  # fmt: skip
         obj_out[j, 0] = value
         obj_out[j, 1] = err
+        w = obj_f[j, 0]
         for c in range(nv):
-            total[c] += obj_f[j, 0] * grad[c]
+            total[c] += w * grad[c]
+        if obj_f[j, 3] != 0.0:
+            goal_error += w * (value - obj_f[j, 2])
+            goal_rate += w * rate
+            for c in range(nv):
+                goal[c] += w * grad[c]
+    for c in range(nv):
+        goal_rate += goal[c] * v[c]
     n = nt
     for i in range(n):
         bl[i] = 0.0
@@ -585,7 +607,9 @@ def tick_kernel(
         con_out[j, 1] = -abs(value - bound) if equality else bound - value
     bonus = np.zeros(nt - n_tasks)
     if nt > n_tasks:
-        _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out[:, 0], con_f, activation, kappa, circ, bonus)
+        lead = slide_idx[0] if slide_idx.size > 0 and slide_idx[0] >= 0 else 0
+        _sliding(U, n_tasks, slide_idx, total, dt, cgrad, con_out[:, 0], con_f, activation, kappa, circ, bonus,
+                 goal, goal_error, goal_rate, task_f[lead, 0:3])  # fmt: skip
     for i in range(nt):
         s = 0.0
         for c in range(nv):

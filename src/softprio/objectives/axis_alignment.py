@@ -18,6 +18,7 @@ class AxisAlignment(GlobalFunction):
     """
 
     kind = "axis_alignment"
+    lowest = -1.0
 
     def __init__(self, frame: str, axis: str, direction: np.ndarray | list[float], name: str | None = None) -> None:
         self.frame = frame

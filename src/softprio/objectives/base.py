@@ -13,6 +13,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from softprio.params import LiveParameters
 from softprio.robot import Robot
 from softprio.scene import Scene
 
@@ -34,6 +35,9 @@ class GlobalFunction(ABC):
     name: str
     #: Short type tag used in run files (``target_distance``, ``axis_alignment``, ...).
     kind: str = "function"
+    #: The smallest value g can take, reached at the goal; None for functions without one
+    #: (clearances), which are not goals (used by the sliding descent column, softprio.safety).
+    lowest: float | None = None
 
     def bind(self, robot: Robot, scene: Scene) -> None:  # noqa: B027 - optional hook
         """Resolve frame and object names once, before the first tick."""
@@ -48,8 +52,10 @@ class GlobalFunction(ABC):
 
 
 @dataclass
-class Objective:
-    """An objective term ε·g of eq. 10 (``weight`` is ε)."""
+class Objective(LiveParameters):
+    """An objective term ε·g of eq. 10 (``weight`` is ε; live, :mod:`softprio.params`)."""
+
+    _non_negative = ("weight",)
 
     function: GlobalFunction
     weight: float = 1.0
@@ -60,9 +66,10 @@ class Objective:
 
 
 @dataclass
-class Constraint:
+class Constraint(LiveParameters):
     """A constraint g ≤ b (``inequality``) or g = b (``equality``) enforced through
-    ġ ≤ −k (g − b_c) (eq. 11), with ``gain`` k [1/s].
+    ġ ≤ −k (g − b_c) (eq. 11), with ``gain`` k [1/s]. Bound, gain and inflation are live
+    (:mod:`softprio.params`); for clearances :attr:`safety_distance` = −b [m].
 
     ``inflation`` ≥ 0 (units of g) tightens what the controller enforces, b_c = b − inflation,
     to absorb sensing errors (noise, latency, sampling), while margins are still reported
@@ -74,6 +81,32 @@ class Constraint:
     gain: float
     kind: Literal["inequality", "equality"] = "inequality"
     inflation: float = 0.0
+
+    _positive = ("gain",)
+    _finite = ("bound",)
+    _non_negative = ("inflation",)
+
+    @property
+    def safety_distance(self) -> float:
+        """d = −b [m] of a clearance constraint g = −distance ≤ −d (from the obstacle's centre
+        to the point, or to the capsule's surface for a segment clearance; the obstacle's
+        radius does not count)."""
+        self._require_clearance()
+        return -self.bound
+
+    @safety_distance.setter
+    def safety_distance(self, d: float) -> None:
+        self._require_clearance()
+        if not (np.isfinite(d) and d > 0):
+            raise ValueError(f"constraint {self.function.name!r}: safety_distance must be finite and > 0, got {d}")
+        self.bound = -float(d)
+
+    def _require_clearance(self) -> None:
+        if self.function.kind not in CLEARANCE_KINDS or self.kind != "inequality":
+            raise AttributeError(
+                f"constraint {self.function.name!r} ({self.function.kind}, {self.kind}) has no safety distance; "
+                "set its bound"
+            )
 
     @property
     def enforced_bound(self) -> float:

@@ -23,6 +23,7 @@ class GazeAlignment(GlobalFunction):
     """
 
     kind = "gaze_alignment"
+    lowest = -1.0
 
     def __init__(self, frame: str, axis: str, target: str, name: str | None = None) -> None:
         self.frame = frame

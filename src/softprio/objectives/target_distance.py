@@ -22,6 +22,7 @@ class TargetDistance(GlobalFunction):
     """
 
     kind = "target_distance"
+    lowest = 0.0
 
     def __init__(
         self,

@@ -39,7 +39,10 @@ EPISODES = [
 #: "before" = the improved settings as they were (the campaigns' qp-improved-before).
 VARIANTS = {
     "before": [
-        "safety.escape=false", "safety.slide=false", "control.singular_damping=0.0", "tuner.smoothing_rule=absolute",
+        "safety.escape=false",
+        "safety.slide=false",
+        "control.singular_damping=0.0",
+        "tuner.smoothing_rule=absolute",
         "tuner.smoothing=0.1",
     ],
     "now": [],
@@ -167,4 +170,3 @@ def _campaign_table() -> list[str]:
         *rows,
         "",
     ]
-

@@ -382,6 +382,9 @@ class SafetySpec(Strict):
         0.02, gt=0, description="enforced margin below which a constraint is active [constraint units; m]"
     )
     slide_tasks: list[str] | None = Field(None, description="tasks with a sliding column; null = every goal task")
+    slide_descent: bool = Field(
+        True, description="with slide: one more column, the objectives' steepest descent within the tangent cone"
+    )
     slide_circulation: float = Field(0.2, ge=0, lt=1, description="kappa: symmetric-case circulation threshold")
     circulation_direction: list[float] | None = Field(None, description="joint-space direction; null = first joint")
 

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from softprio.linalg import SINGULAR_THRESHOLD, damped_least_squares
+from softprio.params import LiveParameters
 from softprio.robot import Robot
 from softprio.scene import Scene
 
@@ -40,8 +41,13 @@ class TaskTerms(NamedTuple):
     error_rate: np.ndarray
 
 
-class Task(ABC):
-    """One sub-task controller; its output is one column of [q̈] (or [q̇])."""
+class Task(LiveParameters, ABC):
+    """One sub-task controller; its output is one column of [q̈] (or [q̇]).
+
+    Gains and references are live (:mod:`softprio.params`): assign them between ticks."""
+
+    _non_negative = ("kp", "kd", "damping", "damping_max")
+    _positive = ("singular_threshold",)
 
     def __init__(
         self,
@@ -65,7 +71,7 @@ class Task(ABC):
         self.damping_max = float(damping_max)
         self.singular_threshold = float(singular_threshold)
 
-    def bind(self, robot: Robot, scene: Scene) -> None:  # noqa: B027 - optional hook
+    def bind(self, robot: Robot, scene: Scene) -> None:
         """Resolve frame and object names once, before the first tick."""
 
     @abstractmethod

@@ -41,6 +41,7 @@ from typing import Literal
 import numpy as np
 
 from softprio.errors import SolverError
+from softprio.params import LiveParameters
 from softprio.safety import ESCAPE_OBJECTIVE_WEIGHT, ESCAPE_RIDGE
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 from softprio.tuners.solvers import get_backend
@@ -52,7 +53,7 @@ SmoothingRule = Literal["absolute", "relative"]
 RELATIVE_FLOOR = 1e-6
 
 
-class QPTuner(WeightTuner):
+class QPTuner(LiveParameters, WeightTuner):
     """Weights by a small QP per tick, solved by DAQP (default) or any qpsolvers backend."""
 
     name = "qp"

@@ -12,6 +12,9 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-before: {set: [objectives.0.form=half_squared, safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
+  # Ablations: the earlier half-squared position objective; no descent column.
+  qp-improved-half-squared: {set: [objectives.0.form=half_squared]}
+  qp-improved-no-descent: {set: [safety.slide_descent=false]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

@@ -1,0 +1,61 @@
+"""Live parameters: gains, references, weights and bounds that may change between ticks.
+
+Tasks, objectives, constraints and the QP tuner keep their parameters as plain attributes
+(``task.kp = 40``, ``posture.reference = q_ref``, ``objective.weight = 0.2``,
+``constraint.safety_distance = 0.12``). Assigning a public attribute bumps a process-wide
+generation counter; a compiled controller compares it with the generation it encoded and
+re-encodes before its next tick, so both paths always run the same parameters (a refresh
+costs about a millisecond, see ``softprio bench tick``). Arrays are stored as read-only
+copies: an in-place edit (``posture.reference[2] = 0.1``) would bypass the counter, so it
+raises NumPy's "assignment destination is read-only" instead of being silently ignored;
+assign a new array instead.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+_generation = 0
+
+
+def generation() -> int:
+    """The number of public parameter assignments so far in this process."""
+    return _generation
+
+
+def frozen_copy(value: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``value``."""
+    out = np.array(value, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+def _check(owner: str, name: str, x: float, non_negative: bool, positive: bool) -> None:
+    if np.isfinite(x) and (x >= 0 or not non_negative) and (x > 0 or not positive):
+        return
+    rule = " and ≥ 0" if non_negative else " and > 0" if positive else ""
+    raise ValueError(f"{owner}.{name} must be finite{rule}, got {x!r}")
+
+
+class LiveParameters:
+    """Mixin: public attribute assignments bump :func:`generation`; arrays are frozen.
+
+    Scalars named in ``_non_negative`` / ``_positive`` / ``_finite`` are checked on every
+    assignment (finite and ≥ 0 / > 0 / finite), so a bad live value raises at once, naming
+    the attribute, instead of reaching a tick."""
+
+    _non_negative: tuple[str, ...] = ()
+    _positive: tuple[str, ...] = ()
+    _finite: tuple[str, ...] = ()
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if not name.startswith("_"):
+            global _generation
+            _generation += 1
+            if isinstance(value, np.ndarray):
+                value = frozen_copy(value)
+            elif name in self._non_negative or name in self._positive or name in self._finite:
+                _check(type(self).__name__, name, float(value), name in self._non_negative, name in self._positive)
+        object.__setattr__(self, name, value)
