@@ -104,7 +104,9 @@ def _keys(d: dict, prefix: str = "") -> set[str]:
     out = set()
     for k, v in d.items():
         name = "*" if prefix.rstrip(".") in {"constraints", "objectives", "physics.constraints"} else k
-        if prefix.endswith(("error_at_s.", "mean.", "final.", "max_abs_Nm.", "min_mesh_clearance_m.")):
+        if prefix.endswith(
+            ("error_at_s.", "mean.", "final.", "max_abs_Nm.", "min_mesh_clearance_m.", "min_distance_to_centre_m.")
+        ):
             continue
         key = f"{prefix}{name}"
         out.add(key)

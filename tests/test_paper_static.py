@@ -64,8 +64,9 @@ def test_improved_settings_converge_and_are_smoother(faithful_qp: dict, improved
 
 
 def test_whole_arm_clearance_protects_every_link() -> None:
-    """Constraining only the tool lets the wrist capsule 9-10 cm into the safety sphere;
-    with capsule constraints on the forearm and wrist every link keeps its distance."""
+    """Constraining only the tool lets the wrist capsule 9-10 cm into the safety sphere; hand-
+    placed capsules keep their own margins while the wrist_2 mesh goes inside; with the
+    collision meshes as constraints every mesh keeps its distance."""
     import numpy as np
 
     from softprio.objectives import SegmentClearance
@@ -73,9 +74,13 @@ def test_whole_arm_clearance_protects_every_link() -> None:
     from softprio.scene import Scene
 
     whole = summary("paper-static-whole-arm")
-    assert len(whole["constraints"]) == 4
+    assert len(whole["constraints"]) == 9  # the tool point and the UR5's 8 collision geometries
     assert all(c["min_margin_m"] >= -1e-3 for c in whole["constraints"].values())
+    assert whole["mesh"]["min_margin_m"] >= -1e-3
     assert whole["time_to_converge_s"] is not None
+    capsules = summary("paper-static-whole-arm-capsules")
+    assert all(c["min_margin_m"] >= -1e-3 for c in capsules["constraints"].values())
+    assert capsules["mesh"]["min_margin_m"] < -5e-3  # the capsules hold, the wrist_2 mesh does not
     tool_only = run_episode(load_scenario("paper-static-improved")).arrays["q"]
     robot = Robot.from_name("ur5")
     scene = Scene({}, {"ball": (np.array([0.575, -0.2, 0.425]), np.zeros(3))})

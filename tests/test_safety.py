@@ -89,12 +89,13 @@ def test_descent_column_decreases_the_objectives_where_projected_task_columns_do
 
 
 def test_descent_column_resolves_the_wrist_deadlock() -> None:
-    """static-placements-whole-arm episode 1: without the descent column the tool rests on the
-    wrist capsule's boundary 0.37 m from the goal (every projected task column increases the
-    distance there); with it, the tool reaches the goal."""
+    """static-placements-whole-arm episode 1 with the capsule constraints: without the descent
+    column the tool rests on the wrist capsule's boundary 0.37 m from the goal (every projected
+    task column increases the distance there); with it, the tool reaches the goal."""
     from softprio.campaign.spec import episode_overrides, load_campaign
 
-    name, overrides = episode_overrides(load_campaign("static-placements-whole-arm"), 1, "qp-improved")
+    _, overrides = episode_overrides(load_campaign("static-placements-whole-arm"), 1, "qp-improved")
+    name = "paper-static-whole-arm-capsules"
     errors = {}
     for descent in (False, True):
         summary = run_episode(load_scenario(name, [*overrides, f"safety.slide_descent={str(descent).lower()}"])).summary
@@ -160,9 +161,9 @@ def test_escape_keeps_the_whole_arm_out_where_the_mixture_cannot() -> None:
     before = run_episode(load_scenario("paper-static-whole-arm", ["safety.escape=false", "safety.slide=false",
                                                                   CIRCLING, "control.duration=10"]))  # fmt: skip
     now = run_episode(load_scenario("paper-static-whole-arm", [*SAFE, CIRCLING, "control.duration=10"]))
-    assert before.summary["qp"]["relaxed_ticks"] > 0 and before.summary["min_margin_m"] < -0.02
+    assert before.summary["qp"]["relaxed_ticks"] > 0 and before.summary["min_margin_m"] < -0.004
     assert now.summary["qp"]["relaxed_ticks"] == 0
-    assert now.summary["min_margin_m"] > -1e-3
+    assert now.summary["min_margin_m"] > -1e-3 and now.summary["mesh"]["min_margin_m"] > -1e-3
 
 
 LEVELS = {

@@ -157,8 +157,14 @@ def test_ur5_static_torque_meets_the_acceptance():
     assert s["torque"]["ticks_over_limit"] == 0
     assert s["objectives"]["distance_tool0_goal"]["final_error"] <= 5e-3
     assert s["time_to_converge_s"] is not None
-    # MuJoCo's clearance and the controller's agree (same geometry, independent kinematics).
-    np.testing.assert_allclose(a["mujoco_margin"], a["margin_true"], atol=1e-9)
+    # MuJoCo's clearance and the controller's agree (same geometry, independent kinematics): to
+    # 1e-9 for the tool point; for the link meshes, MuJoCo's GJK on its own convex hull of the
+    # same mesh against coal's on softprio's, to 1e-6 m (MuJoCo's convergence tolerance).
+    types = [c["type"] for c in result.meta["constraints"]]
+    point = np.array([t == "clearance" for t in types])
+    np.testing.assert_allclose(a["mujoco_margin"][:, point], a["margin_true"][:, point], atol=1e-9)
+    np.testing.assert_allclose(a["mujoco_margin"][:, ~point], a["margin_true"][:, ~point], atol=1e-6)
+    assert s["mesh"]["min_margin_m"] >= -1e-3
 
 
 def test_fixed_weights_hit_the_obstacle_on_mujoco():

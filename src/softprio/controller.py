@@ -249,9 +249,12 @@ class SoftPriorityController:
         con_values, margins = np.zeros(n_c), np.zeros(n_c)
         for j, con in enumerate(self.constraints):
             ev = con.function.evaluate(robot, scene)
-            gradients[j] = ev.gradient
             con_values[j] = ev.value
             margins[j] = con.margin(ev.value)
+            if not con.active(ev.value):  # outside its activation margin: the row is left out
+                upper[j] = np.inf
+                continue
+            gradients[j] = ev.gradient
             rhs = -con.gain * (ev.value - con.enforced_bound) - ev.rate
             if self.motion_level == "acceleration":
                 rhs -= ev.gradient @ v

@@ -13,11 +13,15 @@ import functools
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from softprio.errors import UnknownFrameError, UnknownRobotError
+
+if TYPE_CHECKING:
+    from softprio.geometry import CollisionModel
 
 #: Default joint acceleration limit [rad/s²]. The UR5 URDF has none; 10 rad/s² is below
 #: the UR e-Series' documented maximum joint acceleration and well above what the paper's
@@ -144,6 +148,9 @@ class Robot:
         self._zero = np.zeros(model.nv)
         self.q = pin.neutral(model)
         self.v = np.zeros(model.nv)
+        #: Counts kinematics passes on ``data`` (this object's and the compiled tick's), so
+        #: collision geometry knows when its placements are stale.
+        self.stamp = 0
         self._alloc()
 
     # ------------------------------------------------------------------ construction
@@ -254,6 +261,18 @@ class Robot:
         self.velocity = np.zeros((n, 6))
         self.drift = np.zeros((n, 6))
 
+    @property
+    def collision(self) -> CollisionModel:
+        """The :class:`~softprio.geometry.CollisionModel` of this robot (convex hulls of its
+        URDF collision meshes), built on first use and shared by its collision constraints."""
+        if getattr(self, "_collision", None) is None:
+            if self.collision_model is None or self.collision_model.ngeoms == 0:
+                raise UnknownFrameError(f"robot {self.name!r} has no collision geometry (load it with its meshes)")
+            from softprio.geometry import CollisionModel
+
+            self._collision = CollisionModel(self)
+        return self._collision
+
     # ------------------------------------------------------------------ kinematics
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """The tick's single kinematics pass: placements, Jacobians, velocities and J̇q̇."""
@@ -261,6 +280,7 @@ class Robot:
         # Copied: callers may pass arrays they later modify in place (a plant's state).
         self.q[:] = q
         self.v[:] = v
+        self.stamp += 1
         pin.forwardKinematics(m, d, q, v, self._zero)
         pin.computeJointJacobians(m, d)
         pin.updateFramePlacements(m, d)

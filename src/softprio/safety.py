@@ -67,15 +67,21 @@ EscapeMetric = Literal["inertia", "identity"]
 #: Tikhonov term ε of the tangent projection's Gram matrix (units of ∂g/∂q squared): keeps
 #: nearly dependent active gradients (two links touching the same obstacle) well posed.
 PROJECTION_DAMPING = 1e-9
+#: Relative tolerance of the cone projection's feasibility test G_j d ≤ tol·(1 + ‖G‖‖x‖):
+#: near a tie two subsets pass, whose projections differ by about this; the descent column
+#: multiplies d by up to k_p e_f / λ², so 1e-10 let the compiled and reference ticks differ by
+#: 3e-7, and 1e-13 (still far above rounding) keeps them within 1e-9.
+PROJECTION_TOLERANCE = 1e-13
 
 #: Relative weight μ of the α objective in the escape problem, min ½δᵀWδ + μ(½αᵀHα + fᵀα):
 #: small enough that δ is least-norm to a relative O(μ), large enough to pick α sensibly.
 ESCAPE_OBJECTIVE_WEIGHT = 1e-3
-#: Ridge on α in the escape problem: keeps its Hessian positive definite and α well determined
-#: (with 1e-8 the compiled and reference paths' escape commands differed by 7e-9 relative,
-#: from 1e-16 differences in the rows; with 1e-6 by 8e-11, and by 4e-9 once the descent column
-#: was added; with 1e-5 by < 1e-9 on every tick of the parity tests).
-ESCAPE_RIDGE = 1e-5
+#: Ridge on α in the escape problem: keeps its Hessian positive definite and α well determined,
+#: so that 1e-16 differences in the rows do not move the solution (compiled and reference escape
+#: commands: 7e-9 apart with 1e-8, 1.1e-9 with 1e-5 once the collision rows came, 2e-11 with
+#: 1e-3). Its price: the mean ‖δ‖ of the circling-ball test scene is 4 % larger than with 1e-5
+#: (0.51 vs 0.49), the same worst ‖δ‖ and margins.
+ESCAPE_RIDGE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -188,7 +194,7 @@ def cone_projection(Gc: np.ndarray, x: np.ndarray) -> np.ndarray:
     least-squares multipliers, found as the subset S whose equality solve
     (G_S G_Sᵀ + εI) λ_S = G_S x has λ_S ≥ 0 and leaves G_j d ≤ 0 for every j (the KKT point)."""
     k = Gc.shape[0]
-    scale = 1e-10 * (1.0 + float(np.linalg.norm(Gc)) * float(np.linalg.norm(x)))
+    scale = PROJECTION_TOLERANCE * (1.0 + float(np.linalg.norm(Gc)) * float(np.linalg.norm(x)))
     for mask in range(1 << k):  # subsets in a fixed order; the first KKT point is the projection
         S = [j for j in range(k) if mask >> j & 1]
         rest = [j for j in range(k) if not mask >> j & 1]

@@ -164,10 +164,11 @@ def build_replay(run_dir: Path) -> str:
         _add_geometry(root[geom.name], geom, g)
     safety = {c["obstacle"]: -c["bound"] for c in meta["constraints"] if c["type"] in CLEARANCE_KINDS and c["obstacle"]}
     for k, (name, info) in enumerate(meta["obstacles"].items()):
-        vis[f"softprio/obstacles/{name}/body"].set_object(
-            g.Sphere(max(info["radius"], 0.01)), g.MeshLambertMaterial(color=COLOURS["obstacle"])
-        )
-        if name in safety:
+        body = vis[f"softprio/obstacles/{name}/body"]
+        for part, (shape, local) in enumerate(_obstacle_parts(info, g)):
+            body[str(part)].set_object(shape, g.MeshLambertMaterial(color=COLOURS["obstacle"]))
+            body[str(part)].set_transform(local)
+        if name in safety and info.get("shape", "sphere") == "sphere":
             vis[f"softprio/obstacles/{name}/safety"].set_object(
                 g.Sphere(safety[name]), g.MeshLambertMaterial(color=COLOURS["safety"], opacity=0.25, transparent=True)
             )
@@ -248,6 +249,37 @@ def _add_geometry(node, geom, g) -> None:
     scale = np.eye(4)
     scale[:3, :3] = np.diag(geom.meshScale)
     node["mesh"].set_transform(scale)
+
+
+def _obstacle_parts(info: dict, g) -> list[tuple[object, np.ndarray]]:
+    """(meshcat shape, transform in the obstacle's frame) of each part drawing an obstacle:
+    its fixed rotation, and meshcat's y-axis cylinders turned onto the shape's z axis; a
+    capsule is a cylinder and two spheres, a plane a 2 m × 2 m slab just below its surface."""
+    kind = info.get("shape", "sphere")
+    rot = np.eye(4)
+    rot[:3, :3] = np.asarray(info.get("rotation", np.eye(3)), dtype=float)
+    turn = np.eye(4)
+    turn[1:3, 1:3] = [[0.0, -1.0], [1.0, 0.0]]
+
+    def shifted(z: float) -> np.ndarray:
+        t = np.eye(4)
+        t[2, 3] = z
+        return rot @ t
+
+    r, length = float(info["radius"]), float(info.get("length") or 0.0)
+    if kind == "box":
+        return [(g.Box(list(info["size"])), rot)]
+    if kind == "cylinder":
+        return [(g.Cylinder(length, r), rot @ turn)]
+    if kind == "capsule":
+        return [
+            (g.Cylinder(length, r), rot @ turn),
+            (g.Sphere(r), shifted(length / 2)),
+            (g.Sphere(r), shifted(-length / 2)),
+        ]
+    if kind == "plane":
+        return [(g.Box([2.0, 2.0, 0.002]), shifted(-0.001))]
+    return [(g.Sphere(max(r, 0.01)), rot)]
 
 
 def _primitive(geom, g):

@@ -60,6 +60,11 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
         for c in summary["constraints"].values()
         if c["min_margin_m"] is not None
     ]
+    # And the robot's collision meshes against the obstacles' centre-measured safety distances:
+    # a capsule can keep its own margin while the link mesh it stands for does not.
+    mesh = summary.get("mesh", {}).get("min_margin_m")
+    if mesh is not None:
+        margins.append(mesh)
     worst = min(margins) if margins else float("nan")
     objectives = list(summary["objectives"].values())
     pos = [o["final_error"] for o in objectives if o["type"] == "target_distance"]
@@ -81,6 +86,7 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
         "mujoco_min_margin_m": np.nan if physics.get("min_margin_m") is None else physics["min_margin_m"],
         "contact_ticks": physics.get("contact_ticks", 0),
         "min_margin_m": worst,
+        "mesh_min_margin_m": np.nan if mesh is None else mesh,
         "violation": violated,
         "success": (not violated) and converged_end,
         "final_position_m": max(pos) if pos else float("nan"),

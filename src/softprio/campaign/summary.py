@@ -182,7 +182,9 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
         "(each episode's seed derives from it, so any episode can be rerun alone). Varied: "
         + (", ".join(f"`{k}`" for k in spec["vary"]) or "nothing")
         + f". Success: no clearance violation beyond {s['max_violation_m'] * 1000:.1f} mm, and at the end every "
-        f"position error ≤ {s['position_m'] * 1000:.0f} mm and alignment error ≤ {s['alignment']}.",
+        f"position error ≤ {s['position_m'] * 1000:.0f} mm and alignment error ≤ {s['alignment']}. Margins are "
+        "those of the constraints (at the ticks and, on kinematic plants, between them) and of the robot's "
+        "collision meshes (convex hulls) against every safety distance measured from an obstacle's centre.",
         "",
         "| method | episodes | success (95 % CI) | success, reachable goals (95 % CI) | violation (95 % CI) | "
         "worst margin | median margin | converged | time to converge, median (95 % CI) | stalled at the end | "

@@ -46,7 +46,14 @@ from softprio.tasks import (
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
-def _encode_function(fn: GlobalFunction, targets: list[str], obstacles: list[str], slot: dict[str, int]):
+def _encode_function(
+    fn: GlobalFunction, targets: list[str], obstacles: list[str], slot: dict[str, int], external: list
+):
+    """The kernel's encoding of a global function; one without a compiled form is appended to
+    ``external`` and encoded as FUN_EXTERNAL (evaluated in Python each tick)."""
+    if type(fn) not in NATIVE_FUNCTIONS:
+        external.append(fn)
+        return (kernel.FUN_EXTERNAL, 0, len(external) - 1, 0), 0.0, (0.0, 0.0, 0.0)
     if isinstance(fn, TargetDistance):
         form = 0.0 if fn.form == "norm" else 1.0
         return (kernel.FUN_DISTANCE, slot[fn.frame], targets.index(fn.target), 0), form, (0.0, 0.0, 0.0)
@@ -57,9 +64,11 @@ def _encode_function(fn: GlobalFunction, targets: list[str], obstacles: list[str
     if isinstance(fn, SegmentClearance):
         ints = (kernel.FUN_SEGMENT, slot[fn.frame_a], obstacles.index(fn.obstacle), slot[fn.frame_b])
         return ints, 0.0, (fn.radius, 0.0, 0.0)
-    if isinstance(fn, Clearance):
-        return (kernel.FUN_CLEARANCE, slot[fn.frame], obstacles.index(fn.obstacle), 0), 0.0, (0.0, 0.0, 0.0)
-    raise NotCompilableError(f"global function {type(fn).__name__} ({fn.name!r}) has no compiled implementation")
+    return (kernel.FUN_CLEARANCE, slot[fn.frame], obstacles.index(fn.obstacle), 0), 0.0, (0.0, 0.0, 0.0)
+
+
+#: Global functions the kernel evaluates itself; every other one is evaluated in Python.
+NATIVE_FUNCTIONS = (TargetDistance, AxisAlignment, GazeAlignment, SegmentClearance, Clearance)
 
 
 class CompiledController:
@@ -117,16 +126,33 @@ class CompiledController:
             else:
                 raise NotCompilableError(f"task {task.name!r} ({type(task).__name__}) has no compiled implementation")
         no, nc = len(ctrl.objectives), len(ctrl.constraints)
+        external: list[GlobalFunction] = []
         self.obj_i, self.obj_f = np.zeros((no, 4), dtype=np.int64), np.zeros((no, 8))
         for j, o in enumerate(ctrl.objectives):
-            ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot)
+            ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot, external)
             lowest = o.function.lowest
             goal = (0.0, 0.0) if lowest is None else (lowest, 1.0)
             self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, *goal, *nd, 0.0)
         self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 8))
+        ext_constraints: dict[int, object] = {}
         for j, c in enumerate(ctrl.constraints):
-            ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot)
+            ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot, external)
+            if ints[0] == kernel.FUN_EXTERNAL:
+                ext_constraints[ints[2]] = c
+            elif c.activation is not None:
+                raise NotCompilableError(
+                    f"constraint {c.function.name!r}: an activation margin is compiled for Python-evaluated "
+                    "functions (collision clearances) only"
+                )
             self.con_i[j], self.con_f[j] = ints, (c.gain, form, c.bound, float(c.kind == "equality"), *nd, c.inflation)
+        #: Functions evaluated in Python each tick (collision distances, user functions), with the
+        #: constraint each belongs to (None for objectives); their rows of ``ext`` feed the kernel.
+        self.external = [(fn, ext_constraints.get(i)) for i, fn in enumerate(external)]
+        self.ext = np.zeros((len(external), kernel.EXT_HEAD + nv))
+        #: True when some external function reads the robot's per-frame buffers, which the
+        #: compiled kinematics pass does not fill (a second, full pass per tick then).
+        self._update_robot = any(not getattr(fn, "reads_data_only", False) for fn in external)
+        self._external_scene: Scene | None = None
         lim = ctrl.limits
         self.lim_flags = np.array([lim.position, lim.velocity, lim.acceleration, lim.viability], dtype=np.int64)
         _, _, _, lim_names = joint_limit_rows(
@@ -272,6 +298,7 @@ class CompiledController:
         m, d = self._model, self._data
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
         pin.updateFramePlacements(m, d)  # the kernel reads them in place (read_placements)
+        self.robot.stamp += 1
 
     def _load_scene(self, scene: Scene) -> None:
         targets, obstacles = scene.targets, scene.obstacles
@@ -285,8 +312,35 @@ class CompiledController:
 
     def _run_kernel(self, q: np.ndarray, v: np.ndarray, scene: tuple[np.ndarray, np.ndarray]) -> int:
         return kernel.tick_packed(
-            q, v, self._jw, self._djw, scene[0], scene[1], self.alpha, self._ci, self._cf, self._work
+            q, v, self._jw, self._djw, scene[0], scene[1], self.ext, self.alpha, self._ci, self._cf, self._work
         )
+
+    def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> None:
+        """Rows of ``ext`` for the Python-evaluated functions, in the scene the reference
+        would use (the last finite one when this one is not)."""
+        if scene.is_finite():
+            self._external_scene = scene
+        elif self._external_scene is None:
+            return  # the kernel reports the bad first scene
+        if self._update_robot:
+            self.robot.update(q, v)
+        scene = self._external_scene
+        for row, (fn, con) in enumerate(self.external):
+            out = self.ext[row]
+            if con is not None and con.activation is not None:
+                # A row outside its activation margin is left out (as the reference's): g only.
+                value = fn.value(self.robot, scene) if hasattr(fn, "value") else fn.evaluate(self.robot, scene).value
+                if not con.active(value):
+                    out[0], out[1], out[2] = value, 0.0, 0.0
+                    out[kernel.EXT_HEAD :] = 0.0
+                    continue
+            ev = fn.evaluate(self.robot, scene)
+            out[0], out[1] = ev.value, ev.rate
+            if con is None:
+                out[2] = fn.error(self.robot, scene)
+            else:
+                out[2] = 1.0 if con.active(ev.value) else 0.0
+            out[kernel.EXT_HEAD :] = ev.gradient
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """Compute the command, exactly as :meth:`SoftPriorityController.tick` would."""
@@ -298,6 +352,8 @@ class CompiledController:
             self.refresh(scene)
         self._load_scene(scene)
         self._kinematics(q, v)
+        if self.external:
+            self._evaluate_external(q, v, scene)
         code = self._run_kernel(q, v, self._fresh)
         fallback = code == kernel.BAD_SCENE
         if code == kernel.BAD_STATE:
@@ -317,7 +373,12 @@ class CompiledController:
         if result.correction is not None:
             command += result.correction
         if not (np.isfinite(command).all() and np.isfinite(result.alpha).all()):
-            return self.reference.tick(q, v, scene)  # same fallback or named error as the reference
+            # The reference's fallback or named error; its weights become this path's too, so
+            # the next tick starts from the same α as the reference's would.
+            self.alpha = self.reference.alpha.copy()
+            out = self.reference.tick(q, v, scene)
+            self.alpha = out.alpha.copy()
+            return out
         acceleration = command
         if self.torque:  # τ = M q̈* + h with this tick's M and h (the effort rows' own)
             command = self._mass @ acceleration + self._bias

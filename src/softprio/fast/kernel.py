@@ -22,13 +22,18 @@ import numpy as np
 from numba import carray, farray, njit, types
 from numba.extending import intrinsic
 
-from softprio.safety import DESCENT, MAX_ACTIVE, PROJECTION_DAMPING
+from softprio.safety import DESCENT, MAX_ACTIVE, PROJECTION_DAMPING, PROJECTION_TOLERANCE
 from softprio.tuners.qp import RELATIVE_FLOOR
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
 #: Columns of task_f.
 TASK_F = 18
 FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT, FUN_GAZE = 0, 1, 2, 3, 4
+#: A function evaluated outside the kernel (e.g. coal distances): its row of ``ext`` holds
+#: (value, ∂g/∂t, active flag (constraints; 0 = the row gets no upper bound) or reported error
+#: (objectives), ∂g/∂q (nv)).
+FUN_EXTERNAL = 5
+EXT_HEAD = 3
 BIG = 1e30
 
 
@@ -352,10 +357,15 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
 
 
 @njit(cache=True)
-def _evaluate(kind, k, obj, axis, form, nd, pos, rot, jac, tgt, obs, grad):
+def _evaluate(kind, k, obj, axis, form, nd, pos, rot, jac, tgt, obs, grad, ext):
     """Value, ∂g/∂t and reported error of a global function; ∂g/∂q written into grad.
-    For FUN_SEGMENT, ``axis`` is the second frame's slot and nd[0] the capsule radius."""
+    For FUN_SEGMENT, ``axis`` is the second frame's slot and nd[0] the capsule radius; for
+    FUN_EXTERNAL, ``obj`` is the function's row of ``ext``."""
     nv = grad.size
+    if kind == FUN_EXTERNAL:
+        for c in range(nv):
+            grad[c] = ext[obj, EXT_HEAD + c]
+        return ext[obj, 0], ext[obj, 1], ext[obj, 2]
     if kind == FUN_SEGMENT:
         ab = pos[axis] - pos[k]
         ao = obs[obj, :3] - pos[k]
@@ -440,7 +450,7 @@ def _block(A, G, bl, bu, row, n, U, scale, lo, up):
 def _cone_projection(Gc, x, out):
     """out = the point of {d : G_c d ≤ 0} closest to x, as :func:`softprio.safety.cone_projection`."""
     k, nv = Gc.shape
-    scale = 1e-10 * (1.0 + np.sqrt(np.sum(Gc * Gc)) * np.sqrt(np.sum(x * x)))
+    scale = PROJECTION_TOLERANCE * (1.0 + np.sqrt(np.sum(Gc * Gc)) * np.sqrt(np.sum(x * x)))
     d = np.empty(nv)
     for mask in range(1 << k):
         size = 0
@@ -547,7 +557,7 @@ OK, BAD_STATE, BAD_SCENE = 0, 1, 2
 
 @njit(cache=True)
 def tick_kernel(
-    level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
+    level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs, ext,
     task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
     lim_flags, q_min, q_max, v_max, a_max, q_rule, q_fixed, smoothing, relative, alpha_prev,
     slide_idx, activation, kappa, circ,
@@ -571,7 +581,7 @@ def tick_kernel(
     goal_error, goal_rate = 0.0, 0.0
     for j in range(obj_i.shape[0]):
         value, rate, err = _evaluate(obj_i[j, 0], obj_i[j, 1], obj_i[j, 2], obj_i[j, 3], obj_f[j, 1], obj_f[j, 4:7],
-                                     pos, rot, jac, tgt, obs, grad)  # fmt: skip
+                                     pos, rot, jac, tgt, obs, grad, ext)  # fmt: skip
         obj_out[j, 0] = value
         obj_out[j, 1] = err
         w = obj_f[j, 0]
@@ -592,7 +602,7 @@ def tick_kernel(
     nc = con_i.shape[0]
     for j in range(nc):
         value, rate, _ = _evaluate(con_i[j, 0], con_i[j, 1], con_i[j, 2], con_i[j, 3], con_f[j, 1], con_f[j, 4:7],
-                                   pos, rot, jac, tgt, obs, grad)  # fmt: skip
+                                   pos, rot, jac, tgt, obs, grad, ext)  # fmt: skip
         gain, bound, equality = con_f[j, 0], con_f[j, 2], con_f[j, 3] != 0.0
         rhs = -gain * (value - (bound - con_f[j, 7])) - rate
         if level == 0:
@@ -602,6 +612,8 @@ def tick_kernel(
             cgrad[j, c] = grad[c]
             G[j, c] = scale * grad[c]
         bu[n + j] = min(rhs, BIG)
+        if con_i[j, 0] == FUN_EXTERNAL and ext[con_i[j, 2], 2] == 0.0:
+            bu[n + j] = BIG
         bl[n + j] = max(rhs, -BIG) if equality else -BIG
         con_out[j, 0] = value
         con_out[j, 1] = -abs(value - bound) if equality else bound - value
@@ -762,7 +774,7 @@ def int_header(level, q_rule, nt, nv, no, nc, nf, m, ns):
 
 
 @njit(cache=True)
-def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
+def tick_packed(q, v, jw, djw, tgt, obs, ext, alpha_prev, ci, cf, work):
     """:func:`tick_kernel` on the packed arrays (see the block offsets above)."""
     level, q_rule, nt, nv, no, nc, nf, m, ns = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8]
     n_tasks = nt - ns
@@ -800,7 +812,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, alpha_prev, ci, cf, work):
     cgrad = work[ow[16] : ow[17]].reshape((nc, nv))
     read_placements(placements, frame_h)
     return tick_kernel(
-        level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs,
+        level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs, ext,
         task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
         lim_flags, lim[0], lim[1], lim[2], lim[3], q_rule, q_fixed, smoothing, relative, alpha_prev,
         slide_idx, activation, kappa, circ,

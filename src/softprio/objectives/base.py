@@ -18,7 +18,7 @@ from softprio.robot import Robot
 from softprio.scene import Scene
 
 #: Kinds of global function that measure a distance to an obstacle (drawn against the safety distance).
-CLEARANCE_KINDS = ("clearance", "segment_clearance")
+CLEARANCE_KINDS = ("clearance", "segment_clearance", "collision_clearance", "self_collision")
 
 
 class Evaluation(NamedTuple):
@@ -81,6 +81,9 @@ class Constraint(LiveParameters):
     gain: float
     kind: Literal["inequality", "equality"] = "inequality"
     inflation: float = 0.0
+    #: Enforced margin above which the row is left out of the QP (no bound), in g's units
+    #: [m for clearances]; None = always in. See :func:`safe_activation` for a sound value.
+    activation: float | None = None
 
     _positive = ("gain",)
     _finite = ("bound",)
@@ -122,9 +125,31 @@ class Constraint(LiveParameters):
             raise ValueError(f"constraint {self.function.name!r}: bound and inflation must be finite")
         if self.inflation < 0 or (self.inflation > 0 and self.kind == "equality"):
             raise ValueError(f"constraint {self.function.name!r}: inflation must be ≥ 0, and 0 for equalities")
+        if self.activation is not None and not (
+            np.isfinite(self.activation) and self.activation > 0 and self.kind == "inequality"
+        ):
+            raise ValueError(f"constraint {self.function.name!r}: activation must be finite and > 0 (inequalities)")
+
+    def active(self, value: float) -> bool:
+        """Whether the row enters the QP at g = ``value``."""
+        return self.activation is None or self.enforced_bound - value <= self.activation
 
     def margin(self, value: float) -> float:
         """b − g for an inequality (negative when violated); −|g − b| for an equality."""
         if self.kind == "inequality":
             return self.bound - value
         return -abs(value - self.bound)
+
+
+def safe_activation(gain: float, speed: float, dt: float) -> float:
+    """An activation margin [m] that cannot leave out a row that would bind, for points that
+    approach an obstacle at ≤ ``speed`` [m/s]: the row keeps the predicted approach speed
+    below k·m (m = d − d_s, the enforced margin), so while m > v/k it cannot bind, and within
+    one tick of Δt [s] m falls by at most v Δt; a row left out at m > v/k + v Δt is back in
+    before m reaches v/k.
+
+        activation = v / k + v Δt
+    """
+    if not (speed > 0 and gain > 0 and dt > 0):
+        raise ValueError("speed, gain and dt must be > 0")
+    return speed / gain + speed * dt

@@ -156,7 +156,19 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         summary["torque"] = _torque_metrics(arrays, meta)
     if "mujoco_margin" in arrays:
         summary["physics"] = _physics_metrics(arrays, meta)
+    summary["mesh"] = _mesh_metrics(arrays, meta)
     return summary
+
+
+def _mesh_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
+    """The robot's collision hulls against each obstacle's centre (see runs.runner.mesh_distances):
+    the closest approach, and its margin to the largest centre-measured safety distance."""
+    if "mesh_distance" not in arrays or not len(arrays["mesh_distance"]):
+        return {"min_distance_to_centre_m": {}, "min_margin_m": None}
+    mesh, safety = arrays["mesh_distance"], meta.get("centre_safety_distance", {})
+    closest = {name: float(mesh[:, k].min()) for k, name in enumerate(meta["obstacles"])}
+    margins = [closest[n] - d for n, d in safety.items() if n in closest]
+    return {"min_distance_to_centre_m": closest, "min_margin_m": min(margins) if margins else None}
 
 
 def _torque_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:

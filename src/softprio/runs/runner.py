@@ -54,7 +54,16 @@ def _meta(ep: Episode) -> dict:
             }
             for c in ctrl.constraints
         ],
-        "obstacles": {k: {"radius": o.radius} for k, o in ep.world.obstacles.items()},
+        "obstacles": {
+            k: {
+                "radius": o.radius,
+                "shape": o.geometry.type,
+                "size": None if o.geometry.size is None else list(o.geometry.size),
+                "length": o.geometry.length,
+                "rotation": [list(r) for r in o.geometry.rotation],
+            }
+            for k, o in ep.world.obstacles.items()
+        },
         "targets": list(ep.world.targets),
     }
 
@@ -91,6 +100,49 @@ def goal_reachability(ep: Episode, scene) -> dict:
                     f"goal {fn.target!r} lies {(-c.bound - d) * 1000:.1f} mm inside the safety distance of {g.name!r}"
                 )
     return {"reachable": not reasons, "reasons": reasons}
+
+
+def centre_safety_distances(ep: Episode) -> dict[str, float]:
+    """Per obstacle, the largest safety distance [m] that a constraint on the robot's body
+    measures from its centre (segment clearances, collision clearances with ``measure_from:
+    centre``): the distance the scene promises to keep the whole robot from it. A scene that
+    protects points only (the paper's tool point) promises nothing for the links."""
+    from softprio.objectives import CollisionClearance, SegmentClearance
+
+    out: dict[str, float] = {}
+    for c in ep.controller.constraints:
+        fn = c.function
+        centre = isinstance(fn, SegmentClearance) or (
+            isinstance(fn, CollisionClearance) and fn.shape.type == "sphere" and fn.shape.radius == 0.0
+        )
+        if centre and c.kind == "inequality":
+            out[fn.obstacle] = max(out.get(fn.obstacle, 0.0), -c.bound)
+    return out
+
+
+def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | None:
+    """(ticks, n_obstacles): the smallest distance [m] from any of the robot's collision
+    geometries (convex hulls of its URDF meshes, coal) to each obstacle's centre, on the true
+    trajectory and the true obstacle positions; None when the robot has no collision geometry.
+    What a hand-placed capsule protects is checked here against the real link shapes."""
+    if ep.robot.collision_model is None or ep.robot.collision_model.ngeoms == 0 or not ep.world.obstacles:
+        return None
+    from softprio.geometry import Shape
+
+    model = ep.robot.collision
+    names = list(ep.world.obstacles)
+    keys = [f"measure:{n}" for n in names]
+    for key in keys:
+        model.add_obstacle(key, Shape("sphere"))
+    pairs = [[model.pair(g, key, obstacle=True) for g in model.robot_geometries] for key in keys]
+    out = np.full((len(arrays["t"]), len(names)), np.nan)
+    for k, (t, q) in enumerate(zip(arrays["t"], arrays["q"], strict=True)):
+        ep.robot.update(q, np.zeros_like(q))
+        scene = ep.world.scene(float(t))
+        model.update({key: scene.obstacles[n][0] for key, n in zip(keys, names, strict=True)})
+        for i, row in enumerate(pairs):
+            out[k, i] = min(model.distance(p)[0] for p in row)
+    return out
 
 
 def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray:
@@ -200,6 +252,10 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     arrays, meta = rec.arrays(), _meta(ep)
     if not physics:
         arrays["margin_between_ticks"] = margins_between_ticks(ep, arrays)
+    mesh = mesh_distances(ep, arrays)
+    if mesh is not None:
+        arrays["mesh_distance"] = mesh
+    meta["centre_safety_distance"] = centre_safety_distances(ep)
     meta["implementation"] = implementation
     meta["plant"] = scenario.plant.model_dump() if physics else {"type": "kinematic"}
     meta["torque_limits"] = ep.robot.limits.tau_max.tolist()

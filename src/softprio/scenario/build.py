@@ -9,17 +9,21 @@ import numpy as np
 import pinocchio as pin
 
 from softprio.controller import SoftPriorityController
-from softprio.errors import ScenarioError
+from softprio.errors import ScenarioError, UnknownFrameError
+from softprio.geometry import Shape
 from softprio.limits import LimitSettings
 from softprio.objectives import (
     AxisAlignment,
     Clearance,
+    CollisionClearance,
     Constraint,
     GazeAlignment,
     Objective,
     SegmentClearance,
+    SelfCollisionClearance,
     TargetDistance,
 )
+from softprio.objectives.base import safe_activation
 from softprio.robot import Robot
 from softprio.safety import SafetySettings
 from softprio.scenario import schema as s
@@ -100,7 +104,8 @@ def build_world(spec: s.WorldSpec, seed: int) -> World:
     targets = {k: build_motion(t.motion, ints[i]) for i, (k, t) in enumerate(spec.targets.items())}
     off = len(spec.targets)
     obstacles = {
-        k: Obstacle(build_motion(o.motion, ints[off + i]), o.radius) for i, (k, o) in enumerate(spec.obstacles.items())
+        k: Obstacle(build_motion(o.motion, ints[off + i]), o.radius, build_shape(o))
+        for i, (k, o) in enumerate(spec.obstacles.items())
     }
     return World(targets, obstacles)
 
@@ -137,6 +142,55 @@ def build_function(
     if isinstance(spec, s.AxisAlignmentSpec):
         return AxisAlignment(spec.frame, spec.axis, spec.direction)
     return Clearance(spec.frame, spec.obstacle)
+
+
+def build_shape(spec: s.ObstacleSpec) -> Shape:
+    """The obstacle's geometry (fixed orientation from its rpy)."""
+    rot = pin.rpy.rpyToMatrix(*spec.rpy)
+    return Shape(
+        spec.shape,
+        radius=spec.radius,
+        size=None if spec.size is None else tuple(spec.size),  # type: ignore[arg-type]
+        length=spec.length or 0.0,
+        rotation=tuple(map(tuple, rot)),
+    )
+
+
+#: Approach speed [m/s] the default activation margin of collision rows is sized for.
+ACTIVATION_SPEED = 1.0
+
+
+def build_collision_constraints(
+    spec: s.ConstraintCollisionClearance | s.ConstraintSelfCollision, index: int, robot: Robot, world: s.WorldSpec,
+    dt: float,
+) -> list[Constraint]:  # fmt: skip
+    """One constraint row per selected geometry (or geometry pair), names checked."""
+    field = f"field 'constraints.{index}'"
+    try:
+        collision = robot.collision
+    except UnknownFrameError as exc:
+        raise ScenarioError(f"{field}: {exc}") from exc
+    activation = spec.activation or safe_activation(spec.gain, ACTIVATION_SPEED, dt)
+    bound = -spec.safety_distance
+    if isinstance(spec, s.ConstraintCollisionClearance):
+        if spec.obstacle not in world.obstacles:
+            raise ScenarioError(
+                f"{field}.obstacle: no obstacle {spec.obstacle!r}; the world has {list(world.obstacles)}"
+            )
+        shape = build_shape(world.obstacles[spec.obstacle]) if spec.measure_from == "surface" else Shape("sphere")
+        try:
+            names = collision.select(spec.links)
+        except UnknownFrameError as exc:
+            raise ScenarioError(f"{field}.links: {exc}") from exc
+        functions = [CollisionClearance(n, spec.obstacle, shape) for n in names]
+    else:
+        pairs = collision.self_pairs() if spec.pairs == "srdf" else [tuple(p) for p in spec.pairs]
+        known = set(collision.robot_geometries)
+        for a, b in pairs:
+            if a not in known or b not in known:
+                raise ScenarioError(f"{field}.pairs: unknown geometry in {[a, b]}; the robot has {sorted(known)}")
+        functions = [SelfCollisionClearance(a, b) for a, b in pairs]
+    return [Constraint(fn, bound, spec.gain, "inequality", spec.inflation, activation) for fn in functions]
 
 
 def build_safety(spec: s.SafetySpec, nv: int, task_names: list[str]) -> SafetySettings:
@@ -178,10 +232,12 @@ def build_episode(scenario: s.Scenario) -> Episode:
         task.damping_max = scenario.control.singular_damping
         task.singular_threshold = scenario.control.singular_threshold
     objectives = [Objective(build_function(o), o.weight) for o in scenario.objectives]
-    constraints = [
-        Constraint(build_function(c), float(c.bound), c.gain, c.kind, c.inflation)  # type: ignore[arg-type]
-        for c in scenario.constraints
-    ]
+    constraints: list[Constraint] = []
+    for i, c in enumerate(scenario.constraints):
+        if isinstance(c, s.ConstraintCollisionClearance | s.ConstraintSelfCollision):
+            constraints += build_collision_constraints(c, i, robot, scenario.world, scenario.control.dt)
+        else:
+            constraints.append(Constraint(build_function(c), float(c.bound), c.gain, c.kind, c.inflation))  # type: ignore[arg-type]
     tuner_spec = scenario.tuner
     _check_length(tuner_spec.fixed_weights, len(tasks), "tuner.fixed_weights")  # checked whatever the method
     if tuner_spec.method == "qp":

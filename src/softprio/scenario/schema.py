@@ -132,7 +132,25 @@ class TargetSpec(Strict):
 
 class ObstacleSpec(Strict):
     motion: MotionSpec
-    radius: float = Field(0.05, ge=0, description="physical radius [m] (drawing, physics)")
+    shape: Literal["sphere", "box", "capsule", "cylinder", "plane"] = Field(
+        "sphere", description="geometry of collision constraints, drawing and physics; the motion moves its centre"
+    )
+    radius: float = Field(0.05, ge=0, description="[m] sphere, capsule, cylinder")
+    size: Vec3 | None = Field(None, description="box full extents along its x, y, z [m]")
+    length: float | None = Field(None, gt=0, description="capsule / cylinder length along its z [m]")
+    rpy: Vec3 = Field([0.0, 0.0, 0.0], description="fixed orientation in world, roll-pitch-yaw [rad]; plane: +z out")
+
+    @model_validator(mode="after")
+    def _shape(self) -> ObstacleSpec:
+        if self.shape == "box" and self.size is None:
+            raise ValueError("a box needs size: [x, y, z] full extents [m]")
+        if self.shape == "box" and min(self.size) <= 0:  # type: ignore[arg-type]
+            raise ValueError("box size entries must be > 0 m")
+        if self.shape in ("capsule", "cylinder") and (self.length is None or self.radius <= 0):
+            raise ValueError(f"a {self.shape} needs radius > 0 and length [m]")
+        if self.shape != "box" and self.size is not None:
+            raise ValueError(f"size is for boxes; a {self.shape} has radius/length")
+        return self
 
 
 class WorldSpec(Strict):
@@ -318,6 +336,44 @@ class ConstraintTargetDistance(TargetDistanceSpec, BoundRequired):
     pass
 
 
+class CollisionFields(ConstraintFields):
+    safety_distance: float = Field(gt=0, description="[m] between the geometries' surfaces (see measure_from)")
+    activation: float | None = Field(
+        None, gt=0, description="[m] rows with a larger margin leave the QP; null = v/k + v·dt for v = 1 m/s"
+    )
+
+    @model_validator(mode="after")
+    def _bound(self) -> CollisionFields:
+        if self.kind != "inequality":
+            raise ValueError("collision constraints are inequalities")
+        if self.bound is not None and not np.isclose(self.bound, -self.safety_distance):
+            raise ValueError("bound must equal -safety_distance")
+        self.bound = -self.safety_distance
+        return self
+
+
+class ConstraintCollisionClearance(CollisionFields):
+    """One row per selected robot collision geometry (convex hull of its URDF mesh)."""
+
+    type: Literal["collision_clearance"]
+    links: list[str] | Literal["all"] = Field(
+        "all", description="collision geometry names or glob patterns (e.g. wrist_*), or all"
+    )
+    obstacle: str
+    measure_from: Literal["surface", "centre"] = Field(
+        "surface", description="the obstacle's surface (its shape), or its centre (a point, as clearance does)"
+    )
+
+
+class ConstraintSelfCollision(CollisionFields):
+    """One row per pair of the robot's collision geometries."""
+
+    type: Literal["self_collision"]
+    pairs: list[Annotated[list[str], Field(min_length=2, max_length=2)]] | Literal["srdf"] = Field(
+        "srdf", description="geometry name pairs, or srdf: the model's pairs minus same/adjacent-joint ones"
+    )
+
+
 class ConstraintAxisAlignment(AxisAlignmentSpec, BoundRequired):
     pass
 
@@ -333,6 +389,8 @@ ConstraintSpec = Annotated[
         ConstraintTargetDistance,
         ConstraintAxisAlignment,
         ConstraintGazeAlignment,
+        ConstraintCollisionClearance,
+        ConstraintSelfCollision,
     ],
     Field(discriminator="type"),
 ]

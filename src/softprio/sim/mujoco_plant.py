@@ -180,11 +180,14 @@ class MujocoPlant:
         for geom in spec.geoms:
             geom.contype, geom.conaffinity = _ROBOT_CONTYPE, _ROBOT_CONAFFINITY
         self.obstacle_names = list(world.obstacles)
+        self._solid = {}
         for name, obstacle in world.obstacles.items():
             body = spec.worldbody.add_body(name=f"obstacle/{name}", mocap=True)
-            if obstacle.radius > 0:
+            kind, size, quat = self._obstacle_geom(obstacle.geometry)
+            self._solid[name] = kind is not None
+            if kind is not None:
                 body.add_geom(
-                    name=f"obstacle/{name}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[obstacle.radius, 0, 0],
+                    name=f"obstacle/{name}", type=kind, size=size, quat=quat,
                     contype=_OBSTACLE_CONTYPE, conaffinity=_OBSTACLE_CONAFFINITY, rgba=[0.9, 0.2, 0.2, 0.6],
                 )  # fmt: skip
         self._sites: dict[str, str] = {}
@@ -202,10 +205,11 @@ class MujocoPlant:
         self._act = np.array([m.actuator(n).id for n in robot.joint_names])
         m.dof_damping[self._vadr] = robot.joint_damping
         self._mocap = [m.body_mocapid[m.body(f"obstacle/{n}").id] for n in self.obstacle_names]
-        self._obstacle_geoms = [
-            m.geom(f"obstacle/{n}").id if world.obstacles[n].radius > 0 else -1 for n in self.obstacle_names
-        ]
+        self._obstacle_geoms = [m.geom(f"obstacle/{n}").id if self._solid[n] else -1 for n in self.obstacle_names]
         self._robot_geoms = [g for g in range(m.ngeom) if not m.geom(g).name.startswith(("obstacle/", "softprio/"))]
+        #: Per collision-clearance constraint: (the MuJoCo geoms of its link, the geom measured
+        #: against, and what to subtract from their distance to get the margin [m]).
+        self._collision_probes = [self._resolve_collision_probe(m, c) for c in self.constraints]
         self._probes = [
             None if names is None else (m.geom(names[0]).id, m.geom(names[1]).id, names[2])
             for names in self._probe_names
@@ -222,6 +226,52 @@ class MujocoPlant:
         self._check_frames()
 
     # ------------------------------------------------------------------ construction helpers
+    def _obstacle_geom(self, shape):
+        """(MuJoCo geom type, size, quat) of an obstacle shape; type None for a point (radius 0)."""
+        import pinocchio as pin
+
+        mujoco = self._mj
+        q = pin.Quaternion(shape.matrix)
+        quat = [q.w, q.x, q.y, q.z]
+        if shape.type == "sphere":
+            return (mujoco.mjtGeom.mjGEOM_SPHERE if shape.radius > 0 else None), [shape.radius, 0, 0], quat
+        if shape.type == "box":
+            return mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in shape.size], quat
+        if shape.type in ("capsule", "cylinder"):
+            kind = mujoco.mjtGeom.mjGEOM_CAPSULE if shape.type == "capsule" else mujoco.mjtGeom.mjGEOM_CYLINDER
+            return kind, [shape.radius, shape.length / 2, 0], quat
+        return mujoco.mjtGeom.mjGEOM_PLANE, [5.0, 5.0, 0.01], quat
+
+    def _resolve_collision_probe(self, m, c: Constraint):
+        """For a collision clearance: the link's MuJoCo geoms (MuJoCo collides a mesh by its
+        convex hull, as softprio does) and the obstacle geom, or the constraint's safety sphere
+        when it measures from the centre, with the offset that turns their distance into b − g."""
+        from softprio.objectives import CollisionClearance
+
+        fn = c.function
+        if not isinstance(fn, CollisionClearance):
+            return None
+        model = self.robot.collision
+        geom = model.geometry.geometryObjects[model.geometry.getGeometryId(fn.geometry)]
+        link = self.robot.model.frames[geom.parentFrame].name
+        try:  # the link's own body (links on fixed joints, e.g. a hand, are bodies in MuJoCo)
+            body = m.body(link).id
+            geoms = [g for g in self._robot_geoms if m.geom_bodyid[g] == body]
+        except KeyError:  # merged into its parent: every geom welded to the joint's body
+            joint = geom.parentJoint
+            weld = m.body_weldid[m.body(self._body_name(joint)).id] if joint > 0 else 0
+            geoms = [g for g in self._robot_geoms if m.body_weldid[m.geom_bodyid[g]] == weld]
+        if not geoms:
+            return None
+        centre = fn.shape.type == "sphere" and fn.shape.radius == 0.0
+        if centre:
+            return geoms, m.geom(f"softprio/collision_safety/{fn.obstacle}/{-c.bound:.6f}").id, 0.0
+        target = m.geom(f"obstacle/{fn.obstacle}").id if self._solid[fn.obstacle] else -1
+        return (geoms, target, -c.bound) if target >= 0 else None
+
+    def _body_name(self, joint: int) -> str:
+        return self.spec.joint(self.robot.model.names[joint]).parent.name
+
     def _lock(self, spec, joint, value: float) -> None:
         """Weld a hinge or slide joint at ``value`` [rad or m]: move its body as the joint would
         (about / along its axis through its anchor) and delete it, with the equalities (URDF
@@ -296,6 +346,17 @@ class MujocoPlant:
         """The probe and safety geoms of constraint j (None if it is not a clearance or the
         capsule spans two bodies)."""
         mujoco, fn = self._mj, c.function
+        from softprio.objectives import CollisionClearance
+
+        if isinstance(fn, CollisionClearance):  # measured from the link's own geoms (see clearances)
+            if fn.shape.type == "sphere" and fn.shape.radius == 0.0:
+                name = f"softprio/collision_safety/{fn.obstacle}/{-c.bound:.6f}"
+                if not any(g.name == name for g in spec.geoms):
+                    spec.body(f"obstacle/{fn.obstacle}").add_geom(
+                        name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[-c.bound, 0, 0], group=5, mass=0.0,
+                        rgba=[0.0, 0.0, 0.0, 0.0], contype=0, conaffinity=_SAFETY_CONAFFINITY,
+                    )  # fmt: skip
+            return None
         if not isinstance(fn, (Clearance, SegmentClearance)):
             return None
         # Collision bits that match nothing (probe 2/0, safety 0/4): no contact, yet not "visual"
@@ -417,6 +478,9 @@ class MujocoPlant:
             elif isinstance(fn, Clearance):
                 p_o = scene.obstacles[fn.obstacle][0]
                 margin[j] = c.margin(-np.linalg.norm(d.site_xpos[self._site_ids[fn.frame]] - p_o))
+            elif self._collision_probes[j] is not None:  # the link's meshes against the obstacle
+                geoms, target, offset = self._collision_probes[j]
+                margin[j] = min(mj.mj_geomDistance(m, d, g, target, DISTMAX, fromto) for g in geoms) - offset
         mesh = np.full(len(self.obstacle_names), np.nan)
         for k, g_obs in enumerate(self._obstacle_geoms):
             if g_obs >= 0:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from softprio.geometry import Shape
 from softprio.scene import Scene
 
 
@@ -116,11 +117,19 @@ class RandomWaypointMotion(Motion):
 
 @dataclass
 class Obstacle:
-    """A spherical obstacle: centre motion and physical radius [m] (for drawing/physics;
-    the constraints' safety distances are measured from the centre)."""
+    """An obstacle: centre motion, physical radius [m] and shape (default a sphere of that
+    radius), for drawing, physics and collision constraints. Point clearances
+    (``clearance``, ``segment_clearance``) measure their safety distance from the centre;
+    ``collision_clearance`` from the shape's surface unless told ``measure_from: centre``."""
 
     motion: Motion
     radius: float = 0.0
+    shape: Shape | None = None
+
+    @property
+    def geometry(self) -> Shape:
+        """The obstacle's shape (a sphere of ``radius`` when none was given)."""
+        return self.shape if self.shape is not None else Shape("sphere", self.radius)
 
 
 @dataclass

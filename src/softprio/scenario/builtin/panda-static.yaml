@@ -3,8 +3,7 @@
 # damping. The hand reaches sideways and down past a static obstacle placed on the way
 # (the conflict is made by construction, as in the UR5 scenes; see the README, "Why the obstacle is not the authors'"): with fixed weights alpha = 1 the
 # postures stall the hand 0.35 m short, where its capsule is 5 cm inside the safety sphere.
-# Clearance is kept for the hand point, the forearm capsule (joint 4 to joint 6) and the hand
-# capsule (joint 6 to the TCP).
+# Clearance is kept for the hand point and every collision mesh of the robot.
 name: panda-static
 description: Panda (7 DoF, 8 tasks) reaching past a static obstacle with whole-arm clearance
 seed: 0
@@ -34,8 +33,9 @@ objectives:
   - {type: axis_alignment, frame: panda_hand_tcp, axis: z, direction: [0.0, 0.0, 1.0], weight: 0.3}
 constraints:
   - {type: clearance, frame: panda_hand_tcp, obstacle: ball, safety_distance: 0.1}
-  - {type: segment_clearance, frame_a: panda_joint4, frame_b: panda_joint6, obstacle: ball, radius: 0.06, safety_distance: 0.1}
-  - {type: segment_clearance, frame_a: panda_joint6, frame_b: panda_hand_tcp, obstacle: ball, radius: 0.05, safety_distance: 0.1}
+  # Every collision mesh of the arm, hand and fingers (convex hulls, coal) 0.1 m from the ball's
+  # centre; the earlier forearm/hand capsules let the hand mesh 40 mm inside it.
+  - {type: collision_clearance, links: all, obstacle: ball, measure_from: centre, safety_distance: 0.1}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and

@@ -1,7 +1,9 @@
-# paper-static-improved with whole-arm clearance: besides the tool point, the forearm and the
-# wrist are capsules (segments between joint origins, radii 5 and 4.5 cm) that must keep
-# 0.1 m from the obstacle centre. With only tool0 constrained the wrist passes 5-8 cm into
-# the safety sphere.
+# paper-static-improved with whole-arm clearance: besides the tool point, every collision
+# geometry of the UR5 (the convex hull of each URDF collision mesh) must keep 0.1 m from the
+# obstacle centre (collision_clearance, measure_from: centre; coal distances). With only tool0
+# constrained the wrist passes 5-8 cm into the safety sphere; with hand-placed capsules between
+# joint origins (paper-static-whole-arm-capsules, the cheaper approximation) the wrist_2 mesh,
+# which sits off that line, still went up to 24 mm inside it.
 #
 # Conflict by construction (README, "Why the obstacle is not the authors'"): with example-robot-data frames the authors'
 # obstacle (0.3, -0.25, 0.19) m lies 4.7 cm outside the fixed-weight path, so there would be
@@ -11,7 +13,7 @@
 # Orientation: at q* the tool z axis points away from the goal direction, so the objective
 # uses the tool x axis with n_d = (0, -1, 0): g_o2 = x^T n_d -> -1 when x = (0, 1, 0).
 name: paper-static-whole-arm
-description: paper-static-improved with clearance constraints on the forearm and wrist capsules, not only the tool
+description: paper-static-improved with clearance constraints on every collision mesh of the arm, not only the tool
 seed: 0
 robot: {name: ur5, acceleration_limit: 10.0}
 control: {level: acceleration, dt: 0.01, duration: 8.0, singular_damping: 0.1}
@@ -34,9 +36,7 @@ objectives:
   - {type: axis_alignment, frame: tool0, axis: x, direction: [0.0, -1.0, 0.0], weight: 0.39}
 constraints:
   - {type: clearance, frame: tool0, obstacle: ball, safety_distance: 0.1, gain: 4.0}
-  - {type: segment_clearance, frame_a: elbow_joint, frame_b: wrist_1_joint, obstacle: ball, radius: 0.05, safety_distance: 0.1, gain: 4.0}
-  - {type: segment_clearance, frame_a: wrist_1_joint, frame_b: wrist_2_joint, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
-  - {type: segment_clearance, frame_a: wrist_2_joint, frame_b: tool0, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
+  - {type: collision_clearance, links: all, obstacle: ball, measure_from: centre, safety_distance: 0.1, gain: 4.0}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,

@@ -1,5 +1,5 @@
-# The paper's static scene (as paper-static-whole-arm: tool point plus forearm and wrist
-# capsules kept 0.1 m from the obstacle centre) on MuJoCo rigid-body physics at torque level.
+# The paper's static scene (as paper-static-whole-arm: tool point plus every collision mesh of
+# the arm kept 0.1 m from the obstacle centre) on MuJoCo rigid-body physics at torque level.
 # The controller computes q̈* = U α as at acceleration level and commands
 # τ = M(q) q̈* + h(q, q̇) (Pinocchio RNEA plus the joint damping it knows); the UR5's effort
 # limits (150/150/150/28/28/28 N·m) are rows of the QP. MuJoCo simulates at 2 kHz with the
@@ -38,9 +38,8 @@ objectives:
   - {type: axis_alignment, frame: tool0, axis: x, direction: [0.0, -1.0, 0.0], weight: 0.39}
 constraints:
   - {type: clearance, frame: tool0, obstacle: ball, safety_distance: 0.1, gain: 4.0}
-  - {type: segment_clearance, frame_a: elbow_joint, frame_b: wrist_1_joint, obstacle: ball, radius: 0.05, safety_distance: 0.1, gain: 4.0}
-  - {type: segment_clearance, frame_a: wrist_1_joint, frame_b: wrist_2_joint, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
-  - {type: segment_clearance, frame_a: wrist_2_joint, frame_b: tool0, obstacle: ball, radius: 0.045, safety_distance: 0.1, gain: 4.0}
+  # Every collision mesh of the arm (convex hulls, coal distances) 0.1 m from the ball's centre.
+  - {type: collision_clearance, links: all, obstacle: ball, measure_from: centre, safety_distance: 0.1, gain: 4.0}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,

@@ -1,0 +1,101 @@
+"""Clearance between the robot's collision geometry and an obstacle shape, or between two of
+the robot's own geometries (self-collision), from coal distance queries (softprio.geometry)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from softprio.errors import UnknownFrameError
+from softprio.geometry import Shape
+from softprio.objectives.base import Evaluation, GlobalFunction
+from softprio.robot import Robot
+from softprio.scene import Scene
+
+#: An obstacle whose measured centre lies farther than this from the world origin [m] is taken
+#: as far away: g = −‖p_o‖ with zero gradient (coal's distances are garbage at 1e300 m).
+FAR = 1e4
+
+
+class CollisionClearance(GlobalFunction):
+    """g = −d [m], d the signed distance between one robot collision geometry (the convex hull
+    of its URDF mesh) and an obstacle's shape placed at its measured centre; as a constraint
+    g ≤ −d_safe keeps the geometry d_safe from the obstacle's surface.
+
+    With p_r the witness point on the robot and n the unit normal from the obstacle to the
+    robot: ∂g/∂q = −nᵀ J_p(p_r) (p_r's Jacobian on its link) and ∂g/∂t = nᵀ ṗ_o (the obstacle
+    translates with its measured velocity; its orientation is fixed). Both are exact where the
+    witness points are unique (the hulls are strictly convex there) and one-sided on a face or
+    edge contact, as for any distance between polytopes. The reported error is d [m].
+    """
+
+    kind = "collision_clearance"
+    #: Evaluated from Pinocchio's data (joint placements and Jacobians) alone, so the compiled
+    #: tick can evaluate it without the reference robot's per-frame buffers.
+    reads_data_only = True
+
+    def __init__(self, geometry: str, obstacle: str, shape: Shape, name: str | None = None) -> None:
+        self.geometry = geometry
+        self.obstacle = obstacle
+        self.shape = shape
+        self.name = name or f"collision_{geometry}_{obstacle}"
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        if self.obstacle not in scene.obstacles:
+            raise UnknownFrameError(f"{self.name}: the world has no obstacle {self.obstacle!r}")
+        self._model = robot.collision
+        self._model.add_obstacle(self.obstacle, self.shape)
+        self._pair = self._model.pair(self.geometry, self.obstacle, obstacle=True)
+
+    def value(self, robot: Robot, scene: Scene) -> float:
+        """g alone (one distance query, no gradient): for rows outside their activation margin."""
+        p_o = scene.obstacles[self.obstacle][0]
+        if not np.abs(p_o).max() <= FAR:
+            return -float(np.linalg.norm(p_o))
+        self._model.update({self.obstacle: p_o})
+        return -self._model.distance(self._pair)[0]
+
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        p_o, v_o = scene.obstacles[self.obstacle]
+        if not np.abs(p_o).max() <= FAR:  # coal's GJK returns garbage (0, −inf) at such coordinates
+            return Evaluation(-float(np.linalg.norm(p_o)), np.zeros(robot.nv), 0.0)
+        model = self._model
+        model.update({self.obstacle: p_o})
+        d, p_r, _, n = model.distance(self._pair)
+        grad = -model.distance_gradient(model.geometry_index(self._pair, 0), p_r, n)
+        return Evaluation(-d, grad, float(n @ v_o))
+
+    def error(self, robot: Robot, scene: Scene) -> float:
+        return -self.evaluate(robot, scene).value
+
+
+class SelfCollisionClearance(GlobalFunction):
+    """g = −d [m], d the signed distance between two of the robot's collision geometries
+    (convex hulls). ∂g/∂q = −nᵀ (J_a(p_a) − J_b(p_b)), n the unit normal from b to a at the
+    witness points p_a, p_b; ∂g/∂t = 0."""
+
+    kind = "self_collision"
+    reads_data_only = True
+
+    def __init__(self, first: str, second: str, name: str | None = None) -> None:
+        self.first, self.second = first, second
+        self.name = name or f"self_{first}_{second}"
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        self._model = robot.collision
+        self._pair = self._model.pair(self.first, self.second, obstacle=False)
+
+    def value(self, robot: Robot, scene: Scene) -> float:
+        """g alone (one distance query, no gradient): for rows outside their activation margin."""
+        self._model.update({})
+        return -self._model.distance(self._pair)[0]
+
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        model = self._model
+        model.update({})
+        d, p_a, p_b, n = model.distance(self._pair)
+        ga = model.distance_gradient(model.geometry_index(self._pair, 0), p_a, n)
+        gb = model.distance_gradient(model.geometry_index(self._pair, 1), p_b, n)
+        return Evaluation(-d, -(ga - gb), 0.0)
+
+    def error(self, robot: Robot, scene: Scene) -> float:
+        return -self.evaluate(robot, scene).value
