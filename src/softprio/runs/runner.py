@@ -121,10 +121,11 @@ def centre_safety_distances(ep: Episode) -> dict[str, float]:
 
 
 def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | None:
-    """(ticks, n_obstacles): the smallest distance [m] from any of the robot's collision
-    geometries (convex hulls of its URDF meshes, coal) to each obstacle's centre, on the true
-    trajectory and the true obstacle positions; None when the robot has no collision geometry.
-    What a hand-placed capsule protects is checked here against the real link shapes."""
+    """(ticks, n_obstacles): the smallest distance [m] from any of the robot's movable collision
+    geometries (convex hulls of its URDF meshes, coal; those fixed to the world, such as a base
+    or locked legs, cannot get out of the way and are left out) to each obstacle's centre, on the
+    true trajectory and the true obstacle positions; None when the robot has no collision
+    geometry. What a hand-placed capsule protects is checked here against the real link shapes."""
     if ep.robot.collision_model is None or ep.robot.collision_model.ngeoms == 0 or not ep.world.obstacles:
         return None
     from softprio.geometry import Shape
@@ -134,7 +135,8 @@ def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | N
     keys = [f"measure:{n}" for n in names]
     for key in keys:
         model.add_obstacle(key, Shape("sphere"))
-    pairs = [[model.pair(g, key, obstacle=True) for g in model.robot_geometries] for key in keys]
+    movable = [o.name for o in model.geometry.geometryObjects[: len(model.robot_geometries)] if o.parentJoint > 0]
+    pairs = [[model.pair(g, key, obstacle=True) for g in movable] for key in keys]
     out = np.full((len(arrays["t"]), len(names)), np.nan)
     for k, (t, q) in enumerate(zip(arrays["t"], arrays["q"], strict=True)):
         ep.robot.update(q, np.zeros_like(q))

@@ -16,6 +16,9 @@ methods:
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
   # Ablation: escape and sliding on, the earlier absolute smoothing.
   qp-improved-absolute-smoothing: {set: [tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  # The same controller protecting hand-placed capsules instead of the meshes (margins are
+  # still measured on the meshes).
+  qp-improved-capsules: {scenario: paper-static-whole-arm-capsules, set: [safety.escape=true, safety.slide=true]}
   # Ablation: sliding columns without the objectives' descent column.
   qp-improved-no-descent: {set: [safety.slide_descent=false]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

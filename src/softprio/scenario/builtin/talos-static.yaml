@@ -3,8 +3,10 @@
 # orientations (log3; a grasp orientation for each goal), a gaze at the left goal, torso and whole-body postures, two
 # repulsions and joint damping. Each hand reaches a goal past an obstacle placed under its
 # fixed-weight path (the conflict is made by construction, as in the UR5 scenes; see the README, "Why the obstacle is not the authors'"): with fixed weights
-# alpha = 1 the postures hold the hands low, where the hand capsules enter the 0.1 m safety
-# spheres. Clearance is kept for both hand points, forearm capsules and hand capsules.
+# alpha = 1 the postures hold the hands low, where the gripper meshes enter the 0.1 m safety
+# spheres. Clearance is kept for both hand points and every arm and gripper collision mesh; the
+# balls sit 4 cm further out than with the earlier capsules, whose start pose had the gripper
+# motor meshes 3 cm inside.
 name: talos-static
 description: Talos upper body (20 DoF, 10 tasks) reaching with both hands past two static obstacles, gaze on the left goal
 seed: 0
@@ -17,8 +19,8 @@ world:
     left_goal: {motion: {type: static, position: [0.45, 0.25, 1.0]}}
     right_goal: {motion: {type: static, position: [0.45, -0.2, 0.85]}}
   obstacles:
-    ball_left: {radius: 0.05, motion: {type: static, position: [0.19, 0.31, 0.72]}}
-    ball_right: {radius: 0.05, motion: {type: static, position: [0.21, -0.33, 0.70]}}
+    ball_left: {radius: 0.05, motion: {type: static, position: [0.207, 0.274, 0.725]}}
+    ball_right: {radius: 0.05, motion: {type: static, position: [0.243, -0.30, 0.695]}}
 tasks:
   - {type: frame_position, name: left_hand, frame: gripper_left_base_link, target: left_goal}
   - {type: frame_position, name: right_hand, frame: gripper_right_base_link, target: right_goal}
@@ -37,10 +39,9 @@ objectives:
 constraints:
   - {type: clearance, frame: gripper_left_base_link, obstacle: ball_left, safety_distance: 0.1}
   - {type: clearance, frame: gripper_right_base_link, obstacle: ball_right, safety_distance: 0.1}
-  - {type: segment_clearance, frame_a: arm_left_4_joint, frame_b: arm_left_7_joint, obstacle: ball_left, radius: 0.06, safety_distance: 0.1}
-  - {type: segment_clearance, frame_a: arm_right_4_joint, frame_b: arm_right_7_joint, obstacle: ball_right, radius: 0.06, safety_distance: 0.1}
-  - {type: segment_clearance, frame_a: arm_left_7_joint, frame_b: gripper_left_base_link, obstacle: ball_left, radius: 0.05, safety_distance: 0.1}
-  - {type: segment_clearance, frame_a: arm_right_7_joint, frame_b: gripper_right_base_link, obstacle: ball_right, radius: 0.05, safety_distance: 0.1}
+  # Every collision mesh of each arm and gripper and of the torso (convex hulls, coal) 0.1 m from the ball on its side.
+  - {type: collision_clearance, links: ["arm_left_*", "gripper_left_*", "torso_*"], obstacle: ball_left, measure_from: centre, safety_distance: 0.1}
+  - {type: collision_clearance, links: ["arm_right_*", "gripper_right_*", "torso_*"], obstacle: ball_right, measure_from: centre, safety_distance: 0.1}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
