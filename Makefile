@@ -38,9 +38,9 @@ reproduce: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/softprio bench --out benchmarks/results
 
-# Regenerates every committed campaign from scratch (≈ 12 min on 2 cores).
+# Regenerates every committed campaign from scratch (≈ 30 min on 2 cores).
 CAMPAIGNS := static-placements static-placements-whole-arm torque-placements panda-placements \
-	talos-placements whole-arm-moving moving-obstacle moving-target
+	talos-placements whole-arm-moving moving-obstacle moving-target cell-placements
 campaigns: $(STAMP)
 	for c in $(CAMPAIGNS); do $(BIN)/softprio campaign $$c --out campaigns/$$c --workers 2 --fresh --quiet || exit 1; done
 

@@ -124,8 +124,8 @@ def test_builtin_campaigns_load() -> None:
     from softprio.campaign import builtin_campaigns
 
     assert builtin_campaigns() == [
-        "moving-obstacle", "moving-target", "panda-placements", "static-placements", "static-placements-whole-arm",
-        "talos-placements", "torque-placements", "whole-arm-moving",
+        "cell-placements", "moving-obstacle", "moving-target", "panda-placements", "static-placements",
+        "static-placements-whole-arm", "talos-placements", "torque-placements", "whole-arm-moving",
     ]  # fmt: skip
     for name in builtin_campaigns():
         spec = load_campaign(name)

@@ -93,10 +93,12 @@ def test_console_script_runs() -> None:
 
 def test_readme_python_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
     blocks = re.findall(r"```python\n(.*?)```", README, flags=re.S)
-    assert len(blocks) == 1
+    assert len(blocks) >= 1
     assert len(blocks[0].strip().splitlines()) <= 20
     exec(compile(blocks[0], "README-example", "exec"), {})
     assert capsys.readouterr().out.startswith("alpha")
+    for k, block in enumerate(blocks[1:], start=2):  # the other snippets run as written too
+        exec(compile(block, f"README-example-{k}", "exec"), {})
 
 
 def _keys(d: dict, prefix: str = "") -> set[str]:

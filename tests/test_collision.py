@@ -9,10 +9,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from softprio.fast import compile_controller
 from softprio.geometry import Shape
 from softprio.objectives import CollisionClearance, SelfCollisionClearance
 from softprio.objectives.base import safe_activation
 from softprio.robot import Robot
+from softprio.runs import run_episode
+from softprio.scenario import build_episode, load_scenario
 from softprio.scene import Scene
 
 SHAPES = {
@@ -154,3 +157,59 @@ def test_safe_activation_formula() -> None:
     assert safe_activation(4.0, 1.0, 0.01) == pytest.approx(0.26)
     with pytest.raises(ValueError):
         safe_activation(0.0, 1.0, 0.01)
+
+
+def test_batched_rows_equal_the_functions_one_by_one() -> None:
+    ep = build_episode(load_scenario("ur5-cell"))
+    scene = ep.world.scene(1.0)
+    fast = compile_controller(ep.controller, scene)
+    ((model, rows, pairs, names, _, _),) = fast._batches
+    assert len(rows) == len(fast.external) > 30
+    q = np.array(ep.scenario.start.q) + 0.1
+    ep.robot.update(q, np.zeros(6))
+    centres = {n: scene.obstacles[n][0] for n in set(names) if n is not None}
+    vel = np.array([np.zeros(3) if n is None else scene.obstacles[n][1] for n in names])
+    value, grad, rate = model.evaluate_pairs(pairs, centres, vel)
+    for i, row in enumerate(rows):
+        ev = fast.external[row][0].evaluate(ep.robot, scene)
+        assert value[i] == pytest.approx(ev.value, abs=1e-12)
+        np.testing.assert_allclose(grad[i], ev.gradient, atol=1e-12)
+        assert rate[i] == pytest.approx(ev.rate, abs=1e-12)
+
+
+def test_compiled_matches_reference_in_the_cell() -> None:
+    """Shelves (boxes), a sweeping cylinder, the table (plane) and self-collision pairs, with
+    rows entering and leaving through their activation margin, on both paths."""
+    sc = load_scenario("ur5-cell", ["control.duration=3"])
+    ep = build_episode(sc)
+    ep.controller.bind(ep.world.scene(0.0))
+    fast = compile_controller(build_episode(sc).controller, ep.world.scene(0.0))
+    changed = 0
+    last = None
+    for k in range(round(sc.control.duration / sc.control.dt)):
+        q, v, scene = ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * sc.control.dt)
+        a, b = ep.controller.tick(q, v, scene), fast.tick(q, v, scene)
+        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
+        np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
+        active = fast.ext[:, 2].copy()
+        changed += last is not None and bool((active != last).any())
+        last = active
+        ep.plant.step(a.command)
+    assert 0 < last.sum() < last.size and changed > 0  # some rows in, some out, and the set moved
+
+
+def test_left_out_rows_would_not_have_acted() -> None:
+    """The activation margin is sound: the cell run with the default margins gives the same
+    trajectory as with every row always in the QP."""
+    base = run_episode(load_scenario("ur5-cell", ["control.duration=4"]))
+    always = [f"constraints.{i}.activation=100.0" for i in range(5)]
+    full = run_episode(load_scenario("ur5-cell", ["control.duration=4", *always]))
+    np.testing.assert_allclose(base.arrays["q"], full.arrays["q"], atol=1e-9)
+
+
+def test_the_cell_keeps_every_mesh_out_where_fixed_weights_collide() -> None:
+    qp = run_episode(load_scenario("ur5-cell")).summary
+    fixed = run_episode(load_scenario("ur5-cell", ["tuner.method=fixed"])).summary
+    assert all(c["min_margin_m"] >= -1e-3 for c in qp["constraints"].values())
+    assert qp["objectives"]["distance_tool0_goal"]["final_error"] < 5e-3
+    assert min(c["min_margin_m"] for c in fixed["constraints"].values()) < -0.05

@@ -185,10 +185,17 @@ class CollisionModel:
                 np.array([self.model.joints[j].idx_v for j in self.model.supports[g.parentJoint][1:]], dtype=np.int64)
                 for g in self.geometry.geometryObjects
             ]
+            # (n_geometries, nv): 1 on the joints that move each geometry (0 for obstacles).
+            self._support_mask = np.zeros((len(self._support), self.model.nv))
+            for k, cols in enumerate(self._support):
+                if k < len(self.robot_geometries):
+                    self._support_mask[k, cols] = 1.0
             # Pinocchio may order pairs itself; map each of ours to its index in the model.
             self._gdata = pin.GeometryData(self.geometry)
             self._stamp = -1  # new data: placements not computed yet
             self._keys = list(self._pairs)
+            self._pair_geometries = np.array(self._keys, dtype=np.int64).reshape(-1, 2)
+            self._mask_cache: dict = {}
             self._index = [self.geometry.findCollisionPair(pin.CollisionPair(a, b)) for a, b in self._keys]
             for req in self._gdata.distanceRequests:
                 req.enable_signed_distance = True
@@ -237,6 +244,47 @@ class CollisionModel:
             w = np.array([nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx])
             out[cols] = w @ self.data.J[:, cols]
         return out
+
+    def evaluate_pairs(
+        self, pairs: np.ndarray, obstacles: dict[str, np.ndarray], velocities: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Many pairs at once, as their functions' ``evaluate`` would give them one by one:
+        g = −d (n,), ∂g/∂q (n, nv) and ∂g/∂t = nᵀ ṗ_o (n,), with ``velocities`` (n, 3) the
+        second body's velocity (the obstacle's; 0 for a robot geometry). Why: one Python call per
+        pair costs ≈ 11 µs, here ≈ 3 µs (one distance query and the results' reads per pair, the
+        gradients as one product with the world joint Jacobians)."""
+        gd = self._ensure()
+        self.update(obstacles)
+        geometry, index = self.geometry, self._index
+        n = len(pairs)
+        value = np.empty(n)
+        # Per pair: [n; p_a × n] and [n; p_b × n], filled in place (n×3 array ops cost more
+        # than they save at a few dozen pairs).
+        wa, wb = np.empty((n, 6)), np.empty((n, 6))
+        for i, p in enumerate(pairs):
+            r = pin.computeDistance(geometry, gd, index[p])
+            value[i] = -r.min_distance
+            wa[i, :3] = wb[i, :3] = -r.normal
+            wa[i, 3:] = r.getNearestPoint1()
+            wb[i, 3:] = r.getNearestPoint2()
+        nrm, pa, pb = wa[:, :3], wa[:, 3:].copy(), wb[:, 3:].copy()
+        for w, p in ((wa, pa), (wb, pb)):
+            w[:, 3] = p[:, 1] * nrm[:, 2] - p[:, 2] * nrm[:, 1]
+            w[:, 4] = p[:, 2] * nrm[:, 0] - p[:, 0] * nrm[:, 2]
+            w[:, 5] = p[:, 0] * nrm[:, 1] - p[:, 1] * nrm[:, 0]
+        J = self.data.J
+        masks = self._pair_masks(pairs)
+        grad = (wb @ J) * masks[1] - (wa @ J) * masks[0]
+        rate = (nrm * velocities).sum(axis=1)
+        return value, grad, rate
+
+    def _pair_masks(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Support masks (n, nv) of the pairs' first and second bodies (cached per pair list)."""
+        key = pairs.tobytes()
+        if self._mask_cache.get("key") != key:
+            g = self._pair_geometries[pairs]
+            self._mask_cache = {"key": key, "masks": (self._support_mask[g[:, 0]], self._support_mask[g[:, 1]])}
+        return self._mask_cache["masks"]
 
     def geometry_index(self, pair: int, which: int) -> int:
         """The geometry index of a pair's first (0) or second (1) body."""

@@ -95,14 +95,14 @@ def run(quick: bool) -> list[Table]:
         "Rows 'compiled' and 'reference' alternate tick by tick on the same recorded states in one process "
         "(each evicts the other from the caches); 'compiled, alone' runs back to back as in a control loop."
     )
-    return [whole, phases, _torque_table(quick), _safety_table(quick)]
+    return [whole, phases, _torque_table(quick), _safety_table(quick), _geometry_table(quick)]
 
 
 def _torque_table(quick: bool) -> Table:
     """Torque level (``ur5-static-torque``, states of a MuJoCo episode): the same tick plus
     CRBA, the bias forces, the effort rows and RNEA."""
     table = Table(
-        "Torque level, ur5-static-torque (UR5 on MuJoCo, 4 tasks, 4 clearance constraints, effort rows)",
+        "Torque level, ur5-static-torque (UR5 on MuJoCo, 4 tasks, tool point and 8 collision meshes, effort rows)",
         ["implementation", "median µs", "p95 µs", "p99 µs", "ticks", "reference / compiled"],
     )
     states, ep = recorded_states("ur5-static-torque", ["control.duration=1.0" if quick else "control.duration=4.0"])
@@ -163,5 +163,48 @@ def _safety_table(quick: bool) -> Table:
         "'on' = the scene as shipped (safety.escape, safety.slide, relative smoothing); 'off' = "
         + ", ".join(BEFORE)
         + ". Escape ticks solve a second QP in Python (rare; in the p99, not the median)."
+    )
+    return table
+
+
+#: Target of the issue on collision geometry: the compiled ur5-cell tick, median [µs].
+CELL_TARGET_US = 150.0
+
+
+def _geometry_table(quick: bool) -> Table:
+    """Collision geometry on the compiled tick: capsules against the collision meshes on one
+    scene, and the ur5-cell with shelves, a moving cylinder, the table and self-collision; the
+    share of the tick spent in the Python-side distance queries is timed apart on the same states."""
+    table = Table(
+        "Collision geometry: compiled tick alone, by scene",
+        ["scene", "collision rows", "median µs", "p95 µs", "p99 µs", "distance queries, median µs", "ticks"],
+    )
+    for name, dur in (
+        ("paper-static-whole-arm-capsules", "8.0"),
+        ("paper-static-whole-arm", "8.0"),
+        ("ur5-cell", "10.0"),
+    ):
+        states, ep = recorded_states(name, [f"control.duration={'1.0' if quick else dur}"])
+        fast = compile_controller(ep.controller, states[0][2])
+        tick = stats_us(alternate({"tick": lambda i, c=fast, s=states: c.tick(*s[i])}, len(states))["tick"])
+
+        def queries(i: int, c=fast, s=states) -> None:
+            c._kinematics(np.ascontiguousarray(s[i][0]), np.ascontiguousarray(s[i][1]))
+            c._evaluate_external(s[i][0], s[i][1], s[i][2])
+
+        ext = stats_us(alternate({"q": queries}, len(states))["q"])
+        rows = len(fast.external)
+        table.add(name, rows, tick["median_us"], tick["p95_us"], tick["p99_us"], ext["median_us"] if rows else 0.0,
+                  tick["n"])  # fmt: skip
+        if name == "ur5-cell":
+            met = tick["median_us"] <= CELL_TARGET_US
+            table.notes.append(
+                f"ur5-cell: median {tick['median_us']:.0f} µs against a target of {CELL_TARGET_US:.0f} µs: "
+                f"{'met' if met else 'NOT met'}; the distance queries and their gradients (one coal query "
+                "per pair, from Python) are most of it."
+            )
+    table.notes.append(
+        "Collision rows are evaluated in Python (coal through Pinocchio, batched per robot) and fed to the "
+        "kernel; 'distance queries' includes the kinematics pass they need."
     )
     return table

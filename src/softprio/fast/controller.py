@@ -153,6 +153,7 @@ class CompiledController:
         #: compiled kinematics pass does not fill (a second, full pass per tick then).
         self._update_robot = any(not getattr(fn, "reads_data_only", False) for fn in external)
         self._external_scene: Scene | None = None
+        self._batches = self._collision_batches()
         lim = ctrl.limits
         self.lim_flags = np.array([lim.position, lim.velocity, lim.acceleration, lim.viability], dtype=np.int64)
         _, _, _, lim_names = joint_limit_rows(
@@ -315,6 +316,47 @@ class CompiledController:
             q, v, self._jw, self._djw, scene[0], scene[1], self.ext, self.alpha, self._ci, self._cf, self._work
         )
 
+    def _collision_batches(self) -> list[tuple]:
+        """Collision-clearance constraints grouped per collision model, to be evaluated in one
+        call (:meth:`CollisionModel.evaluate_pairs`): (model, ext rows, pair indices, obstacle of
+        each row or None, enforced bounds, activation margins)."""
+        from softprio.objectives import CollisionClearance, SelfCollisionClearance
+
+        groups: dict[int, list] = {}
+        for row, (fn, con) in enumerate(self.external):
+            if con is not None and isinstance(fn, CollisionClearance | SelfCollisionClearance):
+                groups.setdefault(id(fn._model), []).append((row, fn, con))
+        out = []
+        for items in groups.values():
+            rows = np.array([r for r, _, _ in items], dtype=np.int64)
+            pairs = np.array([fn._pair for _, fn, _ in items], dtype=np.int64)
+            names = [getattr(fn, "obstacle", None) for _, fn, _ in items]
+            bounds = np.array([c.enforced_bound for _, _, c in items])
+            act = np.array([np.inf if c.activation is None else c.activation for _, _, c in items])
+            out.append((items[0][1]._model, rows, pairs, names, bounds, act))
+        return out
+
+    def _evaluate_batches(self, scene: Scene) -> set[int]:
+        """Fill the ext rows of every collision batch; returns the rows done (a batch whose
+        obstacle lies beyond FAR is left to the per-function path, which handles it)."""
+        from softprio.objectives.collision_clearance import FAR
+
+        done: set[int] = set()
+        for model, rows, pairs, names, bounds, act in self._batches:
+            centres = {n: scene.obstacles[n][0] for n in set(names) if n is not None}
+            if any(not np.abs(c).max() <= FAR for c in centres.values()):
+                continue
+            vel = np.array([np.zeros(3) if n is None else scene.obstacles[n][1] for n in names])
+            value, grad, rate = model.evaluate_pairs(pairs, centres, vel)
+            active = bounds - value <= act
+            ext = self.ext
+            ext[rows, 0] = value
+            ext[rows, 1] = np.where(active, rate, 0.0)
+            ext[rows, 2] = active
+            ext[rows, kernel.EXT_HEAD :] = grad * active[:, None]
+            done.update(rows.tolist())
+        return done
+
     def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> None:
         """Rows of ``ext`` for the Python-evaluated functions, in the scene the reference
         would use (the last finite one when this one is not)."""
@@ -325,7 +367,10 @@ class CompiledController:
         if self._update_robot:
             self.robot.update(q, v)
         scene = self._external_scene
+        done = self._evaluate_batches(scene) if self._batches else set()
         for row, (fn, con) in enumerate(self.external):
+            if done and row in done:
+                continue
             out = self.ext[row]
             if con is not None and con.activation is not None:
                 # A row outside its activation margin is left out (as the reference's): g only.

@@ -20,7 +20,9 @@ world:
     right_goal: {motion: {type: static, position: [0.45, -0.2, 0.85]}}
   obstacles:
     ball_left: {radius: 0.05, motion: {type: circular, center: [0.207, 0.274, 0.755], radius: 0.06, rate: 0.8, normal: [0.0, 1.0, 0.0]}}
-    ball_right: {radius: 0.05, motion: {type: linear, position: [0.36, -0.33, 0.71], velocity: [-0.03, 0.0, 0.0]}}
+    # 5 cm lower than with the earlier capsules: at 0.71 m the drifting ball pinned the whole
+    # (now protected) right arm against the torso, 0.55 m from its goal.
+    ball_right: {radius: 0.05, motion: {type: linear, position: [0.36, -0.33, 0.66], velocity: [-0.03, 0.0, 0.0]}}
 tasks:
   - {type: frame_position, name: left_hand, frame: gripper_left_base_link, target: left_goal}
   - {type: frame_position, name: right_hand, frame: gripper_right_base_link, target: right_goal}

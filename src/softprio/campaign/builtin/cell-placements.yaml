@@ -1,0 +1,19 @@
+name: cell-placements
+description: >-
+  ur5-cell (UR5 on a table reaching between the shelves of a rack, a forearm-sized cylinder sweeping
+  across; every movable collision mesh and the self-collision pairs constrained) with the goal anywhere
+  between the shelves (0.45-0.65 m in x, 0.35-0.5 m deep in y, 0.2-0.3 m high) and the cylinder starting
+  anywhere 0.3-0.45 m out in x and 0.35-0.55 m in y, at 0.3-0.5 m height, sweeping at 5-12 cm/s.
+base: ur5-cell
+episodes: 50
+seed: 0
+vary:
+  world.targets.goal.motion.position: {type: uniform, low: [0.45, -0.50, 0.20], high: [0.65, -0.35, 0.30]}
+  world.obstacles.forearm.motion.position: {type: uniform, low: [0.30, 0.35, 0.30], high: [0.45, 0.55, 0.50]}
+  world.obstacles.forearm.motion.velocity: {type: uniform, low: [0.0, -0.12, 0.0], high: [0.0, -0.05, 0.0]}
+methods:
+  fixed: {set: [tuner.method=fixed]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved: {set: [safety.escape=true, safety.slide=true]}
+success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}
