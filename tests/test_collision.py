@@ -213,3 +213,29 @@ def test_the_cell_keeps_every_mesh_out_where_fixed_weights_collide() -> None:
     assert all(c["min_margin_m"] >= -1e-3 for c in qp["constraints"].values())
     assert qp["objectives"]["distance_tool0_goal"]["final_error"] < 5e-3
     assert min(c["min_margin_m"] for c in fixed["constraints"].values()) < -0.05
+
+
+def test_a_failed_deep_penetration_query_is_replaced_and_counted(ur5: Robot, monkeypatch) -> None:
+    """coal answers −DBL_MAX when EPA fails on a deep penetration (seen with a link hull
+    through the thin cylinder of ur5-cell-torque under fixed weights); the row is replaced by a
+    finite centre-line estimate pushing the link out, on both evaluation paths, and counted."""
+    import softprio.geometry as geometry
+
+    fn = CollisionClearance("forearm_link_0", "rod", Shape("cylinder", 0.005, length=2.0), name="rod_check")
+    scene = Scene({}, {"rod": (np.array([0.3, 0.1, 0.4]), np.zeros(3))})
+    fn.bind(ur5, scene)
+    ur5.update(np.full(6, 0.3), np.zeros(6))
+    real = geometry.pin.computeDistance
+
+    class Failed:
+        min_distance = -1.7976931348623157e308
+
+    monkeypatch.setattr(geometry.pin, "computeDistance", lambda *a: (real(*a), Failed())[1])
+    model = ur5.collision
+    before = model.deep_penetrations
+    ev = fn.evaluate(ur5, scene)
+    assert model.deep_penetrations == before + 1
+    assert 0 < ev.value < 1 and np.isfinite(ev.gradient).all() and np.abs(ev.gradient).max() > 0
+    value, grad, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
+    assert value[0] == pytest.approx(ev.value) and np.allclose(grad[0], ev.gradient)
+    assert model.deep_penetrations == before + 2

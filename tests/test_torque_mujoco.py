@@ -242,3 +242,15 @@ def test_a_locked_floating_base_is_refused_on_mujoco():
     robot = Robot.from_name("talos", locked_joints=["root_joint", "leg_*"])
     with pytest.raises(SoftprioError, match="floating base"):
         MujocoPlant(robot, robot.q.copy(), np.zeros(robot.nv), 0.002, World({}, {}), [], timestep=0.001)
+
+
+def test_the_cell_on_mujoco_keeps_every_mesh_out_and_fixed_weights_collide():
+    """ur5-cell-torque: the shelves, table and sweeping cylinder are MuJoCo geoms; MuJoCo measures
+    every collision row on its own hulls of the meshes."""
+    qp = run_episode(load_scenario("ur5-cell-torque")).summary
+    assert qp["physics"]["min_margin_m"] >= -1e-3 and qp["physics"]["contact_ticks"] == 0
+    assert len(qp["physics"]["constraints"]) == len(qp["constraints"]) > 30
+    assert qp["torque"]["ticks_over_limit"] == 0
+    assert qp["objectives"]["distance_tool0_goal"]["final_error"] < 5e-3
+    fixed = run_episode(load_scenario("ur5-cell-torque", ["tuner.method=fixed"])).summary
+    assert fixed["physics"]["contact_ticks"] > 0 and fixed["physics"]["min_margin_m"] < -0.05

@@ -27,6 +27,10 @@ from softprio.errors import UnknownFrameError
 if TYPE_CHECKING:
     from softprio.robot import Robot
 
+#: coal reports −DBL_MAX when EPA fails on a deep penetration (a link hull through a thin
+#: cylinder); such a query is replaced by the centre-to-centre estimate below, and counted.
+EPA_FAILED = -1e3
+
 #: Convergence tolerance of coal's GJK distance queries [m] (and of EPA in penetration).
 GJK_TOLERANCE, EPA_TOLERANCE = 1e-11, 1e-9
 
@@ -114,6 +118,8 @@ class CollisionModel:
         ]  # pairs example-robot-data keeps after its SRDF's disabled ones
         self._obstacles: dict[str, int] = {}
         self._shapes: dict[str, Shape] = {}
+        #: Queries whose EPA failed on a deep penetration (replaced, see :meth:`_deep`).
+        self.deep_penetrations = 0
         self._pairs: dict[tuple[int, int], int] = {}
         self._gdata: pin.GeometryData | None = None
 
@@ -229,8 +235,25 @@ class CollisionModel:
         normal from the second body to the first (the direction that increases d)."""
         gd = self._ensure()
         res = pin.computeDistance(self.geometry, gd, self._index[pair])
+        if not res.min_distance > EPA_FAILED:
+            return self._deep(pair)
         n = -res.normal  # coal's normal points from the first body to the second
         return float(res.min_distance), res.getNearestPoint1(), res.getNearestPoint2(), n
+
+    def _deep(self, pair: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """A failed deep-penetration query: d = −(the first body's bounding radius), normal
+        along the line between the bodies' frames, witness points at those frames; the
+        constraint then pushes the link out along that line. Counted in ``deep_penetrations``."""
+        self.deep_penetrations += 1
+        gd = self._gdata
+        a, b = self._keys[pair]
+        pa, pb = gd.oMg[a].translation.copy(), gd.oMg[b].translation.copy()
+        u = pa - pb
+        norm = float(np.linalg.norm(u))
+        n = u / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
+        shape = self.geometry.geometryObjects[a].geometry
+        shape.computeLocalAABB()
+        return -float(shape.aabb_radius), pa, pb, n
 
     def distance_gradient(self, geometry: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """nᵀ J_p (nv,): the rate of d per joint velocity when a world point rigidly attached to
@@ -263,10 +286,14 @@ class CollisionModel:
         wa, wb = np.empty((n, 6)), np.empty((n, 6))
         for i, p in enumerate(pairs):
             r = pin.computeDistance(geometry, gd, index[p])
-            value[i] = -r.min_distance
-            wa[i, :3] = wb[i, :3] = -r.normal
-            wa[i, 3:] = r.getNearestPoint1()
-            wb[i, 3:] = r.getNearestPoint2()
+            if r.min_distance > EPA_FAILED:
+                value[i] = -r.min_distance
+                wa[i, :3] = wb[i, :3] = -r.normal
+                wa[i, 3:] = r.getNearestPoint1()
+                wb[i, 3:] = r.getNearestPoint2()
+            else:
+                d, pa, pb, nrm = self._deep(p)
+                value[i], wa[i, :3], wb[i, :3], wa[i, 3:], wb[i, 3:] = -d, nrm, nrm, pa, pb
         nrm, pa, pb = wa[:, :3], wa[:, 3:].copy(), wb[:, 3:].copy()
         for w, p in ((wa, pa), (wb, pb)):
             w[:, 3] = p[:, 1] * nrm[:, 2] - p[:, 2] * nrm[:, 1]

@@ -118,12 +118,13 @@ def run_safety(out: Path, quick: bool = False) -> list[str]:
     lines = [
         "## Beyond the paper: escape authority and sliding columns",
         "",
-        "`paper-static-whole-arm` (tool point and three arm capsules 0.1 m from the ball) with the improved "
-        "settings before (`safety.escape=false`, `safety.slide=false`, absolute α smoothing 0.1) and now (both on, "
-        "relative smoothing: the scenario's defaults). "
+        "`paper-static-whole-arm` (tool point and every collision mesh of the arm 0.1 m from the ball) with the "
+        "improved settings before (`safety.escape=false`, `safety.slide=false`, absolute α smoothing 0.1) and now "
+        "(both on, relative smoothing: the scenario's defaults). "
         "Escape authority commands U α + δ, δ the least-inertia-norm joint correction that satisfies every row, on "
-        "ticks where no α ∈ [0, 1] mixture can; sliding columns offer each goal task's column projected onto the "
-        "tangent cone of the active clearances (see `softprio.safety`). Stalled: not converged and no position "
+        "ticks where no α ∈ [0, 1] mixture can; sliding columns offer each goal task's column, and the objectives' "
+        "steepest descent, projected onto the tangent cone of the active clearances (see `softprio.safety`). "
+        "Stalled: not converged and no position "
         "error fell by more than 2 mm over the last second.",
         "",
         "| episode | variant | worst margin | final position error | converged at | escape ticks | max ‖δ‖ | "

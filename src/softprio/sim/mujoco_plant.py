@@ -246,13 +246,27 @@ class MujocoPlant:
         """For a collision clearance: the link's MuJoCo geoms (MuJoCo collides a mesh by its
         convex hull, as softprio does) and the obstacle geom, or the constraint's safety sphere
         when it measures from the centre, with the offset that turns their distance into b − g."""
-        from softprio.objectives import CollisionClearance
+        from softprio.objectives import CollisionClearance, SelfCollisionClearance
 
         fn = c.function
+        if isinstance(fn, SelfCollisionClearance):  # the two links' geoms against each other
+            first, second = self._link_geoms(m, fn.first), self._link_geoms(m, fn.second)
+            return (first, second, -c.bound) if first and second else None
         if not isinstance(fn, CollisionClearance):
             return None
+        geoms = self._link_geoms(m, fn.geometry)
+        if not geoms:
+            return None
+        centre = fn.shape.type == "sphere" and fn.shape.radius == 0.0
+        if centre:
+            return geoms, [m.geom(f"softprio/collision_safety/{fn.obstacle}/{-c.bound:.6f}").id], 0.0
+        target = m.geom(f"obstacle/{fn.obstacle}").id if self._solid[fn.obstacle] else -1
+        return (geoms, [target], -c.bound) if target >= 0 else None
+
+    def _link_geoms(self, m, geometry: str) -> list[int]:
+        """MuJoCo's robot geoms of the link that carries a softprio collision geometry."""
         model = self.robot.collision
-        geom = model.geometry.geometryObjects[model.geometry.getGeometryId(fn.geometry)]
+        geom = model.geometry.geometryObjects[model.geometry.getGeometryId(geometry)]
         link = self.robot.model.frames[geom.parentFrame].name
         try:  # the link's own body (links on fixed joints, e.g. a hand, are bodies in MuJoCo)
             body = m.body(link).id
@@ -261,13 +275,7 @@ class MujocoPlant:
             joint = geom.parentJoint
             weld = m.body_weldid[m.body(self._body_name(joint)).id] if joint > 0 else 0
             geoms = [g for g in self._robot_geoms if m.body_weldid[m.geom_bodyid[g]] == weld]
-        if not geoms:
-            return None
-        centre = fn.shape.type == "sphere" and fn.shape.radius == 0.0
-        if centre:
-            return geoms, m.geom(f"softprio/collision_safety/{fn.obstacle}/{-c.bound:.6f}").id, 0.0
-        target = m.geom(f"obstacle/{fn.obstacle}").id if self._solid[fn.obstacle] else -1
-        return (geoms, target, -c.bound) if target >= 0 else None
+        return geoms
 
     def _body_name(self, joint: int) -> str:
         return self.spec.joint(self.robot.model.names[joint]).parent.name
@@ -478,9 +486,11 @@ class MujocoPlant:
             elif isinstance(fn, Clearance):
                 p_o = scene.obstacles[fn.obstacle][0]
                 margin[j] = c.margin(-np.linalg.norm(d.site_xpos[self._site_ids[fn.frame]] - p_o))
-            elif self._collision_probes[j] is not None:  # the link's meshes against the obstacle
-                geoms, target, offset = self._collision_probes[j]
-                margin[j] = min(mj.mj_geomDistance(m, d, g, target, DISTMAX, fromto) for g in geoms) - offset
+            elif self._collision_probes[j] is not None:  # the link's meshes against the obstacle / link
+                geoms, targets, offset = self._collision_probes[j]
+                margin[j] = (
+                    min(mj.mj_geomDistance(m, d, g, t, DISTMAX, fromto) for g in geoms for t in targets) - offset
+                )
         mesh = np.full(len(self.obstacle_names), np.nan)
         for k, g_obs in enumerate(self._obstacle_geoms):
             if g_obs >= 0:
