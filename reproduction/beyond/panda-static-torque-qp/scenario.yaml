@@ -49,7 +49,14 @@ world:
         - 0.4
         - 0.22
         - 0.4
+      shape: sphere
       radius: 0.05
+      size: null
+      length: null
+      rpy:
+      - 0.0
+      - 0.0
+      - 0.0
 sensor:
   rate: null
   noise_std: 0.0
@@ -144,7 +151,7 @@ objectives:
 - type: target_distance
   frame: panda_hand_tcp
   target: goal
-  form: half_squared
+  form: norm
   weight: 1.0
 - type: axis_alignment
   frame: panda_hand_tcp
@@ -167,22 +174,12 @@ constraints:
   gain: 4.0
   bound: -0.1
   inflation: 0.0
-  type: segment_clearance
-  frame_a: panda_joint4
-  frame_b: panda_joint6
-  obstacle: ball
-  radius: 0.06
   safety_distance: 0.1
-- kind: inequality
-  gain: 4.0
-  bound: -0.1
-  inflation: 0.0
-  type: segment_clearance
-  frame_a: panda_joint6
-  frame_b: panda_hand_tcp
+  activation: null
+  type: collision_clearance
+  links: all
   obstacle: ball
-  radius: 0.05
-  safety_distance: 0.1
+  measure_from: centre
 limits:
   position: true
   velocity: true
@@ -208,5 +205,6 @@ safety:
   slide: true
   slide_activation: 0.02
   slide_tasks: null
+  slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null

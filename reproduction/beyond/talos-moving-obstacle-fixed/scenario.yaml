@@ -71,9 +71,9 @@ world:
       motion:
         type: circular
         center:
-        - 0.19
-        - 0.31
-        - 0.75
+        - 0.207
+        - 0.274
+        - 0.755
         radius: 0.06
         rate: 0.8
         normal:
@@ -81,19 +81,33 @@ world:
         - 1.0
         - 0.0
         phase: 0.0
+      shape: sphere
       radius: 0.05
+      size: null
+      length: null
+      rpy:
+      - 0.0
+      - 0.0
+      - 0.0
     ball_right:
       motion:
         type: linear
         position:
         - 0.36
         - -0.33
-        - 0.71
+        - 0.66
         velocity:
         - -0.03
         - 0.0
         - 0.0
+      shape: sphere
       radius: 0.05
+      size: null
+      length: null
+      rpy:
+      - 0.0
+      - 0.0
+      - 0.0
 sensor:
   rate: null
   noise_std: 0.0
@@ -273,42 +287,28 @@ constraints:
   gain: 4.0
   bound: -0.1
   inflation: 0.0
-  type: segment_clearance
-  frame_a: arm_left_4_joint
-  frame_b: arm_left_7_joint
+  safety_distance: 0.1
+  activation: null
+  type: collision_clearance
+  links:
+  - arm_left_*
+  - gripper_left_*
+  - torso_*
   obstacle: ball_left
-  radius: 0.06
-  safety_distance: 0.1
+  measure_from: centre
 - kind: inequality
   gain: 4.0
   bound: -0.1
   inflation: 0.0
-  type: segment_clearance
-  frame_a: arm_right_4_joint
-  frame_b: arm_right_7_joint
+  safety_distance: 0.1
+  activation: null
+  type: collision_clearance
+  links:
+  - arm_right_*
+  - gripper_right_*
+  - torso_*
   obstacle: ball_right
-  radius: 0.06
-  safety_distance: 0.1
-- kind: inequality
-  gain: 4.0
-  bound: -0.1
-  inflation: 0.0
-  type: segment_clearance
-  frame_a: arm_left_7_joint
-  frame_b: gripper_left_base_link
-  obstacle: ball_left
-  radius: 0.05
-  safety_distance: 0.1
-- kind: inequality
-  gain: 4.0
-  bound: -0.1
-  inflation: 0.0
-  type: segment_clearance
-  frame_a: arm_right_7_joint
-  frame_b: gripper_right_base_link
-  obstacle: ball_right
-  radius: 0.05
-  safety_distance: 0.1
+  measure_from: centre
 limits:
   position: true
   velocity: true
@@ -334,5 +334,6 @@ safety:
   slide: true
   slide_activation: 0.02
   slide_tasks: null
+  slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null

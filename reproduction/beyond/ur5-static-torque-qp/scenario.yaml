@@ -53,7 +53,14 @@ world:
         - 0.575
         - -0.2
         - 0.425
+      shape: sphere
       radius: 0.05
+      size: null
+      length: null
+      rpy:
+      - 0.0
+      - 0.0
+      - 0.0
 sensor:
   rate: null
   noise_std: 0.0
@@ -128,32 +135,12 @@ constraints:
   gain: 4.0
   bound: -0.1
   inflation: 0.0
-  type: segment_clearance
-  frame_a: elbow_joint
-  frame_b: wrist_1_joint
-  obstacle: ball
-  radius: 0.05
   safety_distance: 0.1
-- kind: inequality
-  gain: 4.0
-  bound: -0.1
-  inflation: 0.0
-  type: segment_clearance
-  frame_a: wrist_1_joint
-  frame_b: wrist_2_joint
+  activation: null
+  type: collision_clearance
+  links: all
   obstacle: ball
-  radius: 0.045
-  safety_distance: 0.1
-- kind: inequality
-  gain: 4.0
-  bound: -0.1
-  inflation: 0.0
-  type: segment_clearance
-  frame_a: wrist_2_joint
-  frame_b: tool0
-  obstacle: ball
-  radius: 0.045
-  safety_distance: 0.1
+  measure_from: centre
 limits:
   position: true
   velocity: true
@@ -179,5 +166,6 @@ safety:
   slide: true
   slide_activation: 0.02
   slide_tasks: null
+  slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null

@@ -64,7 +64,14 @@ world:
         speed: 0.15
         pause: 0.0
         seed: null
+      shape: sphere
       radius: 0.05
+      size: null
+      length: null
+      rpy:
+      - 0.0
+      - 0.0
+      - 0.0
 sensor:
   rate: 30.0
   noise_std: 0.002
@@ -146,5 +153,6 @@ safety:
   slide: false
   slide_activation: 0.02
   slide_tasks: null
+  slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null

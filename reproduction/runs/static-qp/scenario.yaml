@@ -53,7 +53,14 @@ world:
         - 0.575
         - -0.2
         - 0.425
+      shape: sphere
       radius: 0.05
+      size: null
+      length: null
+      rpy:
+      - 0.0
+      - 0.0
+      - 0.0
 sensor:
   rate: null
   noise_std: 0.0
@@ -146,5 +153,6 @@ safety:
   slide: false
   slide_activation: 0.02
   slide_tasks: null
+  slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null
