@@ -22,6 +22,8 @@ SCENES = [
     ("panda-moving-obstacle", "Panda, moving obstacle", 4.0),
     ("talos-static", "Talos upper body, two static obstacles", 4.0),
     ("talos-moving-obstacle", "Talos upper body, two moving obstacles and a moving goal", 4.0),
+    ("ur5-cell", "UR5 cell: between two shelves, a sweeping cylinder, the table, self-collision", 4.0),
+    ("ur5-cell-torque", "UR5 cell at torque level on MuJoCo", 2.0),
 ]
 METHODS = ["qp", "fixed"]
 
@@ -65,9 +67,10 @@ def run_beyond(out: Path, quick: bool = False, progress: bool = True) -> list[st
         plot_worst_margin_comparison(runs, out / "beyond" / f"compare-{scenario}.png", title)
         figures.append((scenario, title))
     lines = [
-        "## Beyond the paper: torque control on MuJoCo, Panda and a Talos humanoid",
+        "## Beyond the paper: torque control on MuJoCo, Panda, a Talos humanoid and a UR5 cell",
         "",
-        "Whole-arm clearance (capsules on the forearm and hand as well as the tool point) in every scene. "
+        "Whole-robot clearance (every collision mesh of the arm, as well as the tool point) in every scene; "
+        "`ur5-cell` adds box shelves, a sweeping cylinder, the table plane and self-collision pairs. "
         "`ur5-static-torque` commands τ = M(q) q̈* + h(q, q̇) by Pinocchio's RNEA on MuJoCo rigid-body physics "
         "(2 kHz, controller at 500 Hz, gravity, 0.5 N·m·s/rad joint damping, a 5 cm mocap obstacle the arm can "
         "hit); MuJoCo's columns are its own clearance measurement (worst margin / ticks with a robot-obstacle "
@@ -75,7 +78,7 @@ def run_beyond(out: Path, quick: bool = False, progress: bool = True) -> list[st
         "Panda (URDF damping 0.003 N·m·s/rad). The margin is b − g over all "
         "clearance constraints; the position error is the worst over the hands.",
         "",
-        "| scene | method | DoF | tasks | clearance constraints | worst margin | MuJoCo: margin / contact ticks / "
+        "| scene | method | DoF | tasks | clearance rows | worst margin | MuJoCo: margin / contact ticks / "
         "mesh distance | max τ / τ_max | final position error | relaxed ticks | tick median |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
         *rows,
