@@ -39,6 +39,18 @@ def _bound(robot: Robot, fn, centre: np.ndarray) -> Scene:
     return scene
 
 
+def _fd_gradient(robot: Robot, fn, scene: Scene, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Central finite differences of g over the joints at q (robot left at q ± h afterwards)."""
+    fd, v = np.zeros(q.size), np.zeros(q.size)
+    for i in range(q.size):
+        dq = np.eye(q.size)[i] * h
+        robot.update(q + dq, v)
+        up = fn.evaluate(robot, scene).value
+        robot.update(q - dq, v)
+        fd[i] = (up - fn.evaluate(robot, scene).value) / (2 * h)
+    return fd
+
+
 @pytest.mark.parametrize("shape", list(SHAPES))
 def test_gradient_and_time_derivative_match_finite_differences(ur5: Robot, shape: str) -> None:
     rng = np.random.default_rng(1)
@@ -49,13 +61,7 @@ def test_gradient_and_time_derivative_match_finite_differences(ur5: Robot, shape
             q, v, h = rng.uniform(-2, 2, 6), np.zeros(6), 1e-6
             ur5.update(q, v)
             ev = fn.evaluate(ur5, scene)
-            fd = np.zeros(6)
-            for i in range(6):
-                dq = np.eye(6)[i] * h
-                ur5.update(q + dq, v)
-                up = fn.evaluate(ur5, scene).value
-                ur5.update(q - dq, v)
-                fd[i] = (up - fn.evaluate(ur5, scene).value) / (2 * h)
+            fd = _fd_gradient(ur5, fn, scene, q, h)
             np.testing.assert_allclose(ev.gradient, fd, atol=1e-5)  # GJK converges to ~1e-11 m
             # ∂g/∂t: the obstacle translating with its measured velocity for ±h seconds.
             ur5.update(q, v)
@@ -75,17 +81,10 @@ def test_self_collision_gradient_matches_finite_differences(ur5: Robot) -> None:
         fn = SelfCollisionClearance(a, b)
         scene = Scene({}, {})
         fn.bind(ur5, scene)
-        q, v, h = rng.uniform(-2, 2, 6), np.zeros(6), 1e-6
-        ur5.update(q, v)
+        q = rng.uniform(-2, 2, 6)
+        ur5.update(q, np.zeros(6))
         ev = fn.evaluate(ur5, scene)
-        fd = np.zeros(6)
-        for i in range(6):
-            dq = np.eye(6)[i] * h
-            ur5.update(q + dq, v)
-            up = fn.evaluate(ur5, scene).value
-            ur5.update(q - dq, v)
-            fd[i] = (up - fn.evaluate(ur5, scene).value) / (2 * h)
-        np.testing.assert_allclose(ev.gradient, fd, atol=1e-5)  # GJK converges to ~1e-11 m
+        np.testing.assert_allclose(ev.gradient, _fd_gradient(ur5, fn, scene, q), atol=1e-5)
 
 
 def _mujoco_distance(hull: np.ndarray, placement: pin.SE3, shape: Shape, centre: np.ndarray) -> float:

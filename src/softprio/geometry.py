@@ -187,15 +187,12 @@ class CollisionModel:
     # ------------------------------------------------------------------ queries
     def _ensure(self) -> pin.GeometryData:
         if self._gdata is None:
-            self._support = [
-                np.array([self.model.joints[j].idx_v for j in self.model.supports[g.parentJoint][1:]], dtype=np.int64)
-                for g in self.geometry.geometryObjects
-            ]
-            # (n_geometries, nv): 1 on the joints that move each geometry (0 for obstacles).
-            self._support_mask = np.zeros((len(self._support), self.model.nv))
-            for k, cols in enumerate(self._support):
-                if k < len(self.robot_geometries):
-                    self._support_mask[k, cols] = 1.0
+            # (n_geometries, nv): 1 on the joints that move each robot geometry (0 for obstacles).
+            objects = self.geometry.geometryObjects
+            self._support_mask = np.zeros((len(objects), self.model.nv))
+            for k, g in enumerate(objects[: len(self.robot_geometries)]):
+                for j in self.model.supports[g.parentJoint][1:]:
+                    self._support_mask[k, self.model.joints[j].idx_v] = 1.0
             # Pinocchio may order pairs itself; map each of ours to its index in the model.
             self._gdata = pin.GeometryData(self.geometry)
             self._stamp = -1  # new data: placements not computed yet
@@ -255,19 +252,6 @@ class CollisionModel:
         shape.computeLocalAABB()
         return -float(shape.aabb_radius), pa, pb, n
 
-    def distance_gradient(self, geometry: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """nᵀ J_p (nv,): the rate of d per joint velocity when a world point rigidly attached to
-        a robot geometry moves along the unit normal n. From the WORLD joint Jacobians in
-        ``data`` (v_p = v_O + ω × p): nᵀ J_p = [n; p × n]ᵀ J over the joints supporting the
-        geometry (the other columns are 0)."""
-        cols = self._support[geometry]
-        out = np.zeros(self.model.nv)
-        if cols.size:
-            (px, py, pz), (nx, ny, nz) = point, normal  # p × n unrolled: np.cross costs ≈ 10 µs
-            w = np.array([nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx])
-            out[cols] = w @ self.data.J[:, cols]
-        return out
-
     def evaluate_pairs(
         self, pairs: np.ndarray, obstacles: dict[str, np.ndarray], velocities: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -312,8 +296,3 @@ class CollisionModel:
             g = self._pair_geometries[pairs]
             self._mask_cache = {"key": key, "masks": (self._support_mask[g[:, 0]], self._support_mask[g[:, 1]])}
         return self._mask_cache["masks"]
-
-    def geometry_index(self, pair: int, which: int) -> int:
-        """The geometry index of a pair's first (0) or second (1) body."""
-        self._ensure()
-        return self._keys[pair][which]

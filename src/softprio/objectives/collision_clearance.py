@@ -58,11 +58,8 @@ class CollisionClearance(GlobalFunction):
         p_o, v_o = scene.obstacles[self.obstacle]
         if not np.abs(p_o).max() <= FAR:  # coal's GJK returns garbage (0, −inf) at such coordinates
             return Evaluation(-float(np.linalg.norm(p_o)), np.zeros(robot.nv), 0.0)
-        model = self._model
-        model.update({self.obstacle: p_o})
-        d, p_r, _, n = model.distance(self._pair)
-        grad = -model.distance_gradient(model.geometry_index(self._pair, 0), p_r, n)
-        return Evaluation(-d, grad, float(n @ v_o))
+        value, grad, rate = self._model.evaluate_pairs(np.array([self._pair]), {self.obstacle: p_o}, v_o[None])
+        return Evaluation(float(value[0]), grad[0], float(rate[0]))
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return -self.evaluate(robot, scene).value
@@ -90,12 +87,8 @@ class SelfCollisionClearance(GlobalFunction):
         return -self._model.distance(self._pair)[0]
 
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
-        model = self._model
-        model.update({})
-        d, p_a, p_b, n = model.distance(self._pair)
-        ga = model.distance_gradient(model.geometry_index(self._pair, 0), p_a, n)
-        gb = model.distance_gradient(model.geometry_index(self._pair, 1), p_b, n)
-        return Evaluation(-d, -(ga - gb), 0.0)
+        value, grad, _ = self._model.evaluate_pairs(np.array([self._pair]), {}, np.zeros((1, 3)))
+        return Evaluation(float(value[0]), grad[0], 0.0)
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return -self.evaluate(robot, scene).value
