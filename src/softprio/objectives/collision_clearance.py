@@ -46,6 +46,11 @@ class CollisionClearance(GlobalFunction):
         self._model.add_obstacle(self.obstacle, self.shape)
         self._pair = self._model.pair(self.geometry, self.obstacle, obstacle=True)
 
+    @property
+    def from_centre(self) -> bool:
+        """True when the obstacle is taken as its centre point (``measure_from: centre``)."""
+        return self.shape.type == "sphere" and self.shape.radius == 0.0
+
     def value(self, robot: Robot, scene: Scene) -> float:
         """g alone (one distance query, no gradient): for rows outside their activation margin."""
         p_o = scene.obstacles[self.obstacle][0]

@@ -112,9 +112,7 @@ def centre_safety_distances(ep: Episode) -> dict[str, float]:
     out: dict[str, float] = {}
     for c in ep.controller.constraints:
         fn = c.function
-        centre = isinstance(fn, SegmentClearance) or (
-            isinstance(fn, CollisionClearance) and fn.shape.type == "sphere" and fn.shape.radius == 0.0
-        )
+        centre = isinstance(fn, SegmentClearance) or (isinstance(fn, CollisionClearance) and fn.from_centre)
         if centre and c.kind == "inequality":
             out[fn.obstacle] = max(out.get(fn.obstacle, 0.0), -c.bound)
     return out

@@ -94,6 +94,12 @@ def urdf_for_mujoco(urdf_path: str | Path) -> str:
     return text
 
 
+def _safety_sphere(obstacle: str, radius: float) -> str:
+    """Name of the hidden sphere of a safety distance [m] on an obstacle (shared by the
+    collision rows measured from its centre at that distance)."""
+    return f"softprio/collision_safety/{obstacle}/{radius:.6f}"
+
+
 @dataclass(frozen=True)
 class Clearances:
     """Clearances MuJoCo measures at the current state.
@@ -257,9 +263,8 @@ class MujocoPlant:
         geoms = self._link_geoms(m, fn.geometry)
         if not geoms:
             return None
-        centre = fn.shape.type == "sphere" and fn.shape.radius == 0.0
-        if centre:
-            return geoms, [m.geom(f"softprio/collision_safety/{fn.obstacle}/{-c.bound:.6f}").id], 0.0
+        if fn.from_centre:
+            return geoms, [m.geom(_safety_sphere(fn.obstacle, -c.bound)).id], 0.0
         target = m.geom(f"obstacle/{fn.obstacle}").id if self._solid[fn.obstacle] else -1
         return (geoms, [target], -c.bound) if target >= 0 else None
 
@@ -357,8 +362,8 @@ class MujocoPlant:
         from softprio.objectives import CollisionClearance
 
         if isinstance(fn, CollisionClearance):  # measured from the link's own geoms (see clearances)
-            if fn.shape.type == "sphere" and fn.shape.radius == 0.0:
-                name = f"softprio/collision_safety/{fn.obstacle}/{-c.bound:.6f}"
+            if fn.from_centre:
+                name = _safety_sphere(fn.obstacle, -c.bound)
                 if not any(g.name == name for g in spec.geoms):
                     spec.body(f"obstacle/{fn.obstacle}").add_geom(
                         name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[-c.bound, 0, 0], group=5, mass=0.0,
