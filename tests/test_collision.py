@@ -70,7 +70,6 @@ def test_gradient_and_time_derivative_match_finite_differences(ur5: Robot, shape
             earlier = Scene({}, {shape: (p - h * vel, vel)})
             rate = (fn.evaluate(ur5, later).value - fn.evaluate(ur5, earlier).value) / (2 * h)
             np.testing.assert_allclose(ev.rate, rate, atol=1e-5)
-            assert fn.value(ur5, scene) == pytest.approx(ev.value, abs=1e-10)
 
 
 def test_self_collision_gradient_matches_finite_differences(ur5: Robot) -> None:
@@ -162,18 +161,75 @@ def test_batched_rows_equal_the_functions_one_by_one() -> None:
     ep = build_episode(load_scenario("ur5-cell"))
     scene = ep.world.scene(1.0)
     fast = compile_controller(ep.controller, scene)
-    ((model, rows, pairs, names, _, _),) = fast._batches
+    ((model, rows, pairs, used, slot, floors, separation),) = fast._batches
+    assert separation.any()  # the forearm's rows
+    rows = np.arange(len(fast.external))[rows]
     assert len(rows) == len(fast.external) > 30
     q = np.array(ep.scenario.start.q) + 0.1
     ep.robot.update(q, np.zeros(6))
-    centres = {n: scene.obstacles[n][0] for n in set(names) if n is not None}
-    vel = np.array([np.zeros(3) if n is None else scene.obstacles[n][1] for n in names])
-    value, grad, rate = model.evaluate_pairs(pairs, centres, vel)
+    centres = {n: scene.obstacles[n][0] for n in used}
+    vel = np.array([scene.obstacles[used[k]][1] if k < len(used) else np.zeros(3) for k in slot])
+    value, grad, rate = model.evaluate_pairs(pairs, centres, vel, None, separation)
+    near = model.evaluate_pairs(pairs, centres, vel, floors, separation)
+    assert model._inplace  # results read in place on this build; the Python reads give the same
+    model._inplace = False
+    try:
+        for got, want in zip(model.evaluate_pairs(pairs, centres, vel, floors, separation), near, strict=True):
+            np.testing.assert_array_equal(got, want)
+    finally:
+        model._inplace = True
     for i, row in enumerate(rows):
-        ev = fast.external[row][0].evaluate(ep.robot, scene)
+        fn, con = fast.external[row]
+        ev = fn.evaluate(ep.robot, scene)
         assert value[i] == pytest.approx(ev.value, abs=1e-12)
         np.testing.assert_allclose(grad[i], ev.gradient, atol=1e-12)
         assert rate[i] == pytest.approx(ev.rate, abs=1e-12)
+        # With floors, as the constraint row sees it: exact where the row is in the QP, an
+        # over-estimate below the floor with no gradient where it is out.
+        row_ev = con.evaluate(ep.robot, scene)
+        assert near[0][i] == row_ev.value
+        np.testing.assert_allclose(near[1][i], row_ev.gradient, atol=1e-12)
+        assert con.active(near[0][i]) == con.active(ev.value)
+        if con.active(ev.value):
+            assert near[0][i] == pytest.approx(ev.value, abs=1e-12)
+            np.testing.assert_allclose(near[1][i], ev.gradient, atol=1e-12)
+        else:
+            assert ev.value <= near[0][i] < floors[i] and not near[1][i].any() and near[2][i] == 0.0
+
+
+@pytest.mark.parametrize("shape", list(SHAPES))
+def test_broad_phase_bounds_every_distance_from_below(ur5: Robot, shape: str) -> None:
+    """lower_bounds ≤ coal's distance wherever the bound is positive (where it is used), on
+    random postures and obstacle placements; and it is tight enough to skip far pairs."""
+    rng = np.random.default_rng(7)
+    fns = [CollisionClearance(g, shape, SHAPES[shape], name=f"lb_{shape}_{g}") for g in ur5.collision.robot_geometries]
+    scene = Scene({}, {shape: (np.zeros(3), np.zeros(3))})
+    for fn in fns:
+        fn.bind(ur5, scene)
+    pairs = np.array([fn._pair for fn in fns])
+    model, used = ur5.collision, 0
+    for _ in range(60):
+        ur5.update(rng.uniform(-3, 3, 6), np.zeros(6))
+        centre = {shape: rng.uniform(-0.9, 0.9, 3)}
+        bound = model.lower_bounds(pairs, centre)
+        exact = np.array([model.distance(p)[0] for p in pairs])
+        positive = bound > 0
+        assert (bound[positive] <= exact[positive] + 1e-9).all()
+        used += int(positive.sum())
+    assert used > (0 if shape == "plane" else 60)
+
+
+def test_self_pair_bounds_are_below_the_distance(ur5: Robot) -> None:
+    fns = [SelfCollisionClearance(a, b) for a, b in ur5.collision.self_pairs()]
+    for fn in fns:
+        fn.bind(ur5, Scene({}, {}))
+    pairs, model = np.array([fn._pair for fn in fns]), ur5.collision
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        ur5.update(rng.uniform(-3, 3, 6), np.zeros(6))
+        bound = model.lower_bounds(pairs, {})
+        exact = np.array([model.distance(p)[0] for p in pairs])
+        assert (bound[bound > 0] <= exact[bound > 0] + 1e-9).all()
 
 
 def test_compiled_matches_reference_in_the_cell() -> None:
@@ -206,11 +262,12 @@ def test_left_out_rows_would_not_have_acted() -> None:
     np.testing.assert_allclose(base.arrays["q"], full.arrays["q"], atol=1e-9)
 
 
-def test_the_cell_keeps_every_mesh_out_where_fixed_weights_collide() -> None:
-    qp = run_episode(load_scenario("ur5-cell")).summary
-    fixed = run_episode(load_scenario("ur5-cell", ["tuner.method=fixed"])).summary
+@pytest.mark.parametrize(("scene", "tool"), [("ur5-cell", "tool0"), ("panda-cell", "panda_hand_tcp")])
+def test_the_cell_keeps_every_mesh_out_where_fixed_weights_collide(scene: str, tool: str) -> None:
+    qp = run_episode(load_scenario(scene)).summary
+    fixed = run_episode(load_scenario(scene, ["tuner.method=fixed"])).summary
     assert all(c["min_margin_m"] >= -1e-3 for c in qp["constraints"].values())
-    assert qp["objectives"]["distance_tool0_goal"]["final_error"] < 5e-3
+    assert qp["objectives"][f"distance_{tool}_goal"]["final_error"] < 5e-3
     assert min(c["min_margin_m"] for c in fixed["constraints"].values()) < -0.05
 
 
@@ -226,10 +283,12 @@ def test_a_failed_deep_penetration_query_is_replaced_and_counted(ur5: Robot, mon
     ur5.update(np.full(6, 0.3), np.zeros(6))
     real = geometry.pin.computeDistance
 
-    class Failed:
-        min_distance = -1.7976931348623157e308
+    def failing(geom, gdata, k):  # the query runs, then its result reads as EPA's failure
+        real(geom, gdata, k)
+        gdata.distanceResults[k].min_distance = -1.7976931348623157e308
+        return gdata.distanceResults[k]
 
-    monkeypatch.setattr(geometry.pin, "computeDistance", lambda *a: (real(*a), Failed())[1])
+    monkeypatch.setattr(geometry.pin, "computeDistance", failing)
     model = ur5.collision
     before = model.deep_penetrations
     ev = fn.evaluate(ur5, scene)
@@ -238,3 +297,28 @@ def test_a_failed_deep_penetration_query_is_replaced_and_counted(ur5: Robot, mon
     value, grad, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
     assert value[0] == pytest.approx(ev.value) and np.allclose(grad[0], ev.gradient)
     assert model.deep_penetrations == before + 2
+    monkeypatch.setattr(model, "_inplace", False)  # the same through the Python reads
+    value, grad, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
+    assert value[0] == pytest.approx(ev.value) and np.allclose(grad[0], ev.gradient)
+
+
+def test_separation_time_adds_the_approach_speed_only(ur5: Robot) -> None:
+    """g = −d + T max(0, nᵀṗ_o): an obstacle closing in needs T·(approach speed) more room, one
+    moving away none; gradient and rate are those of −d."""
+    plain = CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], name="plain")
+    timed = CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], name="timed", separation_time=0.8)
+    centre = np.array([0.35, 0.25, 0.45])
+    for fn in (plain, timed):
+        fn.bind(ur5, Scene({}, {"ball": (centre, np.zeros(3))}))
+    ur5.update(np.array([0.3, -1.2, 1.0, -0.5, 0.4, 0.1]), np.zeros(6))
+    plain.evaluate(ur5, Scene({}, {"ball": (centre, np.zeros(3))}))
+    n = ur5.collision.distance(plain._pair)[3]  # from the ball to the link
+    for speed in (0.3, -0.3):  # towards the link, then away from it
+        moving = Scene({}, {"ball": (centre, speed * n)})
+        a, b = plain.evaluate(ur5, moving), timed.evaluate(ur5, moving)
+        assert a.rate == pytest.approx(speed, abs=1e-9)
+        assert b.value - a.value == pytest.approx(0.8 * max(speed, 0.0), abs=1e-12)
+        np.testing.assert_array_equal(a.gradient, b.gradient)
+        assert a.rate == b.rate
+    with pytest.raises(ValueError, match="separation_time"):
+        CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], separation_time=-1.0)

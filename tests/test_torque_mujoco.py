@@ -163,7 +163,14 @@ def test_ur5_static_torque_meets_the_acceptance():
     types = [c["type"] for c in result.meta["constraints"]]
     point = np.array([t == "clearance" for t in types])
     np.testing.assert_allclose(a["mujoco_margin"][:, point], a["margin_true"][:, point], atol=1e-9)
-    np.testing.assert_allclose(a["mujoco_margin"][:, ~point], a["margin_true"][:, ~point], atol=1e-6)
+    # Beyond its activation margin a mesh row reports the broad phase's bound (smaller than the
+    # true margin, never larger); within it, the exact distance.
+    meta = [c for c, p in zip(result.meta["constraints"], point, strict=True) if not p]
+    activation = np.array([c["inflation"] + (c["activation"] or np.inf) for c in meta])
+    exact = a["margin_true"][:, ~point] <= activation
+    assert exact.any(axis=0).sum() >= 6  # base and shoulder stay beyond it
+    np.testing.assert_allclose(a["mujoco_margin"][:, ~point][exact], a["margin_true"][:, ~point][exact], atol=1e-6)
+    assert (a["margin_true"][:, ~point] <= a["mujoco_margin"][:, ~point] + 1e-6).all()
     assert s["mesh"]["min_margin_m"] >= -1e-3
 
 

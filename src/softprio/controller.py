@@ -248,7 +248,7 @@ class SoftPriorityController:
         lower, upper = np.full(n_c, -np.inf), np.zeros(n_c)
         con_values, margins = np.zeros(n_c), np.zeros(n_c)
         for j, con in enumerate(self.constraints):
-            ev = con.function.evaluate(robot, scene)
+            ev = con.evaluate(robot, scene)
             con_values[j] = ev.value
             margins[j] = con.margin(ev.value)
             if not con.active(ev.value):  # outside its activation margin: the row is left out

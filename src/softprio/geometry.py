@@ -21,8 +21,10 @@ from typing import TYPE_CHECKING, Literal
 import coal
 import numpy as np
 import pinocchio as pin
+from numba import carray, farray, njit
 
 from softprio.errors import UnknownFrameError
+from softprio.inplace import as_float_pointer, read_placements
 
 if TYPE_CHECKING:
     from softprio.robot import Robot
@@ -36,6 +38,8 @@ GJK_TOLERANCE, EPA_TOLERANCE = 1e-11, 1e-9
 
 ShapeType = Literal["sphere", "box", "capsule", "cylinder", "plane"]
 SHAPES: tuple[str, ...] = ("sphere", "box", "capsule", "cylinder", "plane")
+#: Broad-phase code of a robot geometry (bounded by a sphere); obstacles use their index in SHAPES.
+ROBOT_BOUND = -1
 
 
 @dataclass(frozen=True)
@@ -77,6 +81,13 @@ class Shape:
     def matrix(self) -> np.ndarray:
         """The rotation as a (3, 3) array."""
         return np.asarray(self.rotation, dtype=float)
+
+    def bound_parameters(self) -> tuple[float, float, float]:
+        """The broad phase's description of the shape (see :func:`_pair_lower_bounds`): radius
+        (spheres), half extents (boxes), radius and half length (capsules, cylinders) [m]."""
+        if self.type == "box":
+            return tuple(0.5 * float(e) for e in self.size)  # type: ignore[union-attr,return-value]
+        return (self.radius, 0.5 * self.length, 0.0)
 
     def coal_geometry(self) -> coal.CollisionGeometry:
         """The coal primitive of this shape."""
@@ -198,8 +209,8 @@ class CollisionModel:
             self._stamp = -1  # new data: placements not computed yet
             self._keys = list(self._pairs)
             self._pair_geometries = np.array(self._keys, dtype=np.int64).reshape(-1, 2)
-            self._mask_cache: dict = {}
             self._index = [self.geometry.findCollisionPair(pin.CollisionPair(a, b)) for a, b in self._keys]
+            self._index_array = np.array(self._index, dtype=np.int64)
             for req in self._gdata.distanceRequests:
                 req.enable_signed_distance = True
                 # With coal's default 1e-6 m, repeated queries of one state differ by up to 1e-9 m
@@ -215,6 +226,7 @@ class CollisionModel:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", DeprecationWarning)
                     req.enable_cached_gjk_guess = False
+            self._bounds_init(objects, self._gdata)
         return self._gdata
 
     def update(self, obstacles: dict[str, np.ndarray]) -> None:
@@ -225,7 +237,79 @@ class CollisionModel:
             pin.updateGeometryPlacements(self.model, self.data, self.geometry, gd)
             self._stamp = self.robot.stamp
         for name, centre in obstacles.items():
-            gd.oMg[self._obstacles[name]].translation = centre
+            self._bound_centres[self._obstacles[name]] = centre
+        _place(self._placement_addr, self._bound_local, self._bound_centres, self._obstacle_index,
+               self._obstacle_addr)  # fmt: skip
+
+    def _bounds_init(self, objects: list, gd: pin.GeometryData) -> None:
+        """The broad phase's per-geometry data: robot geometries are bounded by the sphere
+        around their hull's local AABB (coal's ``aabb_center``, ``aabb_radius``), obstacles are
+        described exactly by their shape (:meth:`Shape.bound_parameters`); and the addresses
+        of the placements and distance results read in place (:mod:`softprio.inplace`)."""
+        n = len(objects)
+        self._bound_kind = np.full(n, ROBOT_BOUND, dtype=np.int64)
+        self._bound_param = np.zeros((n, 3))
+        self._bound_rot = np.tile(np.eye(3), (n, 1, 1))
+        self._bound_local = np.zeros((n, 3))
+        self._bound_centres = np.zeros((n, 3))
+        for k, g in enumerate(objects[: len(self.robot_geometries)]):
+            g.geometry.computeLocalAABB()
+            self._bound_local[k] = g.geometry.aabb_center
+            self._bound_param[k, 0] = g.geometry.aabb_radius
+        for name, k in self._obstacles.items():
+            shape = self._shapes[name]
+            self._bound_kind[k] = SHAPES.index(shape.type)
+            self._bound_param[k] = shape.bound_parameters()
+            self._bound_rot[k] = shape.matrix
+        self._pair_first = np.ascontiguousarray(self._pair_geometries[:, 0])
+        self._pair_second = np.ascontiguousarray(self._pair_geometries[:, 1])
+        robot = range(len(self.robot_geometries))
+        self._placement_addr = np.array(
+            [(gd.oMg[k].rotation.ctypes.data, gd.oMg[k].translation.ctypes.data) for k in robot], dtype=np.int64
+        ).reshape(-1, 2)
+        self._obstacle_index = np.array(sorted(self._obstacles.values()), dtype=np.int64)
+        self._obstacle_addr = np.array([gd.oMg[int(k)].translation.ctypes.data for k in self._obstacle_index],
+                                       dtype=np.int64)  # fmt: skip
+        # coal's DistanceResult holds min_distance, normal, nearest_points[0], [1] as 10
+        # consecutive doubles; the normal's view gives the address (checked in _check_inplace).
+        self._result_addr = np.array(
+            [gd.distanceResults[k].normal.ctypes.data - 8 for k in self._index], dtype=np.int64
+        )
+        #: (n_pairs + 1, 10) results written from Python: by the fallback reads and for failed
+        #: deep-penetration queries (same layout as coal's).
+        self._scratch = np.zeros((len(self._index) + 1, RESULT_SIZE))
+        self._inplace = self._check_inplace(gd)
+
+    def _check_inplace(self, gd: pin.GeometryData) -> bool:
+        """Whether the in-place reads of placements and distance results agree with the Python
+        API on this build (two pairs' queries and every robot geometry's placement)."""
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry, gd)
+        self._stamp = -1
+        got = np.zeros((len(self.robot_geometries), 4, 4))
+        read_placements(self._placement_addr, got)
+        if not all(np.array_equal(h, gd.oMg[k].homogeneous) for k, h in enumerate(got)):
+            return False
+        for pair in range(min(2, len(self._index))):
+            r = pin.computeDistance(self.geometry, gd, self._index[pair])
+            expected = np.concatenate([[r.min_distance], r.normal, r.getNearestPoint1(), r.getNearestPoint2()])
+            found = np.zeros(RESULT_SIZE)
+            _copy_result(self._result_addr[pair], found)
+            if not np.array_equal(found, expected):
+                return False
+        return True
+
+    def lower_bounds(self, pairs: np.ndarray, obstacles: dict[str, np.ndarray]) -> np.ndarray:
+        """Lower bounds on the pairs' signed distances [m] (n,), from bounding spheres of the
+        robot's geometries and the obstacles' exact shapes; valid wherever they are > 0 (then
+        the bodies are apart and d ≥ bound). No coal query: ≈ 1 µs for a few dozen pairs."""
+        self.update(obstacles)
+        out = np.empty(len(pairs))
+        _pair_lower_bounds(pairs, *self._bound_data(), out)
+        return out
+
+    def _bound_data(self) -> tuple[np.ndarray, ...]:
+        return (self._pair_first, self._pair_second, self._bound_centres, self._bound_kind, self._bound_param,
+                self._bound_rot)  # fmt: skip
 
     def distance(self, pair: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """(d [m], p_first, p_second, n) of a pair after :meth:`update`; n is the unit
@@ -253,46 +337,178 @@ class CollisionModel:
         return -float(shape.aabb_radius), pa, pb, n
 
     def evaluate_pairs(
-        self, pairs: np.ndarray, obstacles: dict[str, np.ndarray], velocities: np.ndarray
+        self,
+        pairs: np.ndarray,
+        obstacles: dict[str, np.ndarray],
+        velocities: np.ndarray,
+        floors: np.ndarray | None = None,
+        separation: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Many pairs at once, as their functions' ``evaluate`` would give them one by one:
         g = −d (n,), ∂g/∂q (n, nv) and ∂g/∂t = nᵀ ṗ_o (n,), with ``velocities`` (n, 3) the
-        second body's velocity (the obstacle's; 0 for a robot geometry). Why: one Python call per
-        pair costs ≈ 11 µs, here ≈ 3 µs (one distance query and the results' reads per pair, the
-        gradients as one product with the world joint Jacobians)."""
+        second body's velocity (the obstacle's; 0 for a robot geometry).
+
+        ``floors`` (n,), in g's units: a pair whose g is below its floor needs no gradient (its
+        constraint row is out of the QP) and gets ∂g/∂q = 0, ∂g/∂t = 0; where the broad phase
+        (:meth:`lower_bounds`) already proves g < floor < 0 the coal query is skipped and g is
+        reported as −(the lower bound), an over-estimate of g that is still below the floor.
+        ``separation`` (n,) [s]: T per pair, for a kept distance that grows with the obstacle's
+        approach speed, g = −d + T max(0, nᵀ ṗ_o) (see :class:`~softprio.objectives.CollisionClearance`);
+        the broad phase then uses T‖ṗ_o‖, which bounds that term from above.
+
+        Why batched: a Python call per pair with its own reads costs ≈ 11 µs; here each queried
+        pair costs one coal query from Python (≈ 1 µs) and its result is read in place by
+        Numba with the gradient (:func:`_results_to_rows`)."""
         gd = self._ensure()
-        self.update(obstacles)
-        geometry, index = self.geometry, self._index
         n = len(pairs)
+        grad, rate = np.zeros((n, self.model.nv)), np.zeros(n)
+        separation = np.zeros(n) if separation is None else separation
+        self.update(obstacles)
         value = np.empty(n)
-        # Per pair: [n; p_a × n] and [n; p_b × n], filled in place (n×3 array ops cost more
-        # than they save at a few dozen pairs).
-        wa, wb = np.empty((n, 6)), np.empty((n, 6))
-        for i, p in enumerate(pairs):
-            r = pin.computeDistance(geometry, gd, index[p])
-            if r.min_distance > EPA_FAILED:
-                value[i] = -r.min_distance
-                wa[i, :3] = wb[i, :3] = -r.normal
-                wa[i, 3:] = r.getNearestPoint1()
-                wb[i, 3:] = r.getNearestPoint2()
-            else:
-                d, pa, pb, nrm = self._deep(p)
-                value[i], wa[i, :3], wb[i, :3], wa[i, 3:], wb[i, 3:] = -d, nrm, nrm, pa, pb
-        nrm, pa, pb = wa[:, :3], wa[:, 3:].copy(), wb[:, 3:].copy()
-        for w, p in ((wa, pa), (wb, pb)):
-            w[:, 3] = p[:, 1] * nrm[:, 2] - p[:, 2] * nrm[:, 1]
-            w[:, 4] = p[:, 2] * nrm[:, 0] - p[:, 0] * nrm[:, 2]
-            w[:, 5] = p[:, 0] * nrm[:, 1] - p[:, 1] * nrm[:, 0]
+        if floors is None:
+            floors = np.full(n, -np.inf)
+            near = np.arange(n)
+        else:
+            near = _broad_phase(pairs, *self._bound_data(), separation, velocities, floors, value)
+        geometry, queries = self.geometry, self._index_array[pairs[near]].tolist()
+        if self._inplace:
+            for k in queries:
+                pin.computeDistance(geometry, gd, k)
+            addr = self._result_addr[pairs]
+        else:  # the same numbers, copied through the Python API
+            addr = self._scratch.ctypes.data + RESULT_BYTES * np.arange(n, dtype=np.int64)
+            for i, k in zip(near.tolist(), queries, strict=True):
+                r = pin.computeDistance(geometry, gd, k)
+                self._scratch[i] = (r.min_distance, *r.normal, *r.getNearestPoint1(), *r.getNearestPoint2())
         J = self.data.J
-        masks = self._pair_masks(pairs)
-        grad = (wb @ J) * masks[1] - (wa @ J) * masks[0]
-        rate = (nrm * velocities).sum(axis=1)
+        args = (pairs, self._pair_first, self._pair_second, floors, separation, self._support_mask, J, velocities)
+        deep = _results_to_rows(near, addr, *args, value, grad, rate)
+        if deep.size:
+            spare = self._scratch.ctypes.data + RESULT_BYTES * len(self._index)
+            for i in deep.tolist():
+                d, pa, pb, nrm = self._deep(int(pairs[i]))
+                self._scratch[-1] = (d, *-nrm, *pa, *pb)  # in coal's layout: its normal is −n
+                addr[i] = spare
+                _results_to_rows(np.array([i]), addr, *args, value, grad, rate)
         return value, grad, rate
 
-    def _pair_masks(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Support masks (n, nv) of the pairs' first and second bodies (cached per pair list)."""
-        key = pairs.tobytes()
-        if self._mask_cache.get("key") != key:
-            g = self._pair_geometries[pairs]
-            self._mask_cache = {"key": key, "masks": (self._support_mask[g[:, 0]], self._support_mask[g[:, 1]])}
-        return self._mask_cache["masks"]
+
+#: Doubles of one distance result read in place: min_distance, normal (3), nearest points (2 × 3).
+RESULT_SIZE = 10
+RESULT_BYTES = 8 * RESULT_SIZE
+
+
+@njit(cache=True)
+def _copy_result(address, out):
+    r = carray(as_float_pointer(address), (RESULT_SIZE,))
+    for k in range(RESULT_SIZE):
+        out[k] = r[k]
+
+
+@njit(cache=True)
+def _place(placement_addr, local, centres, obstacle_index, obstacle_addr):
+    """Robot geometries' bounding-sphere centres (world) from their placements read in place,
+    and each obstacle's measured centre written into its placement's translation."""
+    for k in range(placement_addr.shape[0]):
+        R = farray(as_float_pointer(placement_addr[k, 0]), (3, 3))
+        t = carray(as_float_pointer(placement_addr[k, 1]), (3,))
+        for a in range(3):
+            centres[k, a] = t[a] + R[a, 0] * local[k, 0] + R[a, 1] * local[k, 1] + R[a, 2] * local[k, 2]
+    for j in range(obstacle_index.size):
+        t = carray(as_float_pointer(obstacle_addr[j]), (3,))
+        for a in range(3):
+            t[a] = centres[obstacle_index[j], a]
+
+
+@njit(cache=True)
+def _results_to_rows(rows, addr, pairs, first, second, floors, separation, support, J, velocities, value, grad, rate):
+    """value, grad and rate of each listed row from its distance result at ``addr[i]`` (coal's
+    layout: d, normal from the first body to the second, witness points): g = T max(0, n̂ᵀṗ_o) − d and, where
+    g ≥ floor, ∂g/∂q = (n̂ᵀ J_b(p_b) − n̂ᵀ J_a(p_a)) with n̂ = −normal, written through the world
+    joint Jacobians J as the spatial force [n̂; p × n̂] and each body's support mask, and
+    ∂g/∂t = n̂ᵀ ṗ_o. Returns the rows whose query failed (EPA on a deep penetration)."""
+    failed = np.zeros(rows.size, dtype=np.int64)
+    nf = 0
+    nv = J.shape[1]
+    wa, wb = np.empty(6), np.empty(6)
+    for i in rows:
+        r = carray(as_float_pointer(addr[i]), (RESULT_SIZE,))
+        if not r[0] > EPA_FAILED:
+            failed[nf] = i
+            nf += 1
+            continue
+        n0, n1, n2 = -r[1], -r[2], -r[3]
+        approach = n0 * velocities[i, 0] + n1 * velocities[i, 1] + n2 * velocities[i, 2]
+        value[i] = separation[i] * max(approach, 0.0) - r[0]
+        if value[i] < floors[i]:
+            continue
+        for w, o in ((wa, 4), (wb, 7)):
+            w[0], w[1], w[2] = n0, n1, n2
+            w[3] = r[o + 1] * n2 - r[o + 2] * n1
+            w[4] = r[o + 2] * n0 - r[o] * n2
+            w[5] = r[o] * n1 - r[o + 1] * n0
+        a, b = first[pairs[i]], second[pairs[i]]
+        for c in range(nv):
+            sa, sb = 0.0, 0.0
+            for k in range(6):
+                sa += wa[k] * J[k, c]
+                sb += wb[k] * J[k, c]
+            grad[i, c] = sb * support[b, c] - sa * support[a, c]
+        rate[i] = approach
+    return failed[:nf]
+
+
+@njit(cache=True)
+def _broad_phase(pairs, first, second, centres, kind, param, rot, separation, velocities, floors, value):
+    """The rows that need a coal query; the others get value = T‖ṗ_o‖ − (lower bound) < floor,
+    an over-estimate of g. The bound proves g < floor only where it proves the bodies apart."""
+    bound = np.empty(pairs.size)
+    _pair_lower_bounds(pairs, first, second, centres, kind, param, rot, bound)
+    near = np.empty(pairs.size, dtype=np.int64)
+    count = 0
+    for i in range(pairs.size):
+        v = velocities[i]
+        value[i] = separation[i] * np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - bound[i]
+        if value[i] >= floors[i] or bound[i] <= 0.0:
+            near[count] = i
+            count += 1
+    return near[:count]
+
+
+@njit(cache=True)
+def _pair_lower_bounds(pairs, first, second, centres, kind, param, rot, out):
+    """out[i] ≤ signed distance of pair i wherever out[i] > 0: the distance from the first
+    geometry's bounding sphere (centre ``centres[a]``, radius ``param[a, 0]``) to the second
+    body, a robot geometry's bounding sphere (kind −1) or an obstacle shape in its own frame
+    (kinds as SHAPES: sphere, box, capsule, cylinder, plane; ``rot`` its orientation)."""
+    for i in range(pairs.size):
+        a, b = first[pairs[i]], second[pairs[i]]
+        d0 = centres[a, 0] - centres[b, 0]
+        d1 = centres[a, 1] - centres[b, 1]
+        d2 = centres[a, 2] - centres[b, 2]
+        k = kind[b]
+        if k == -1:
+            out[i] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - param[a, 0] - param[b, 0]
+            continue
+        R = rot[b]  # x = Rᵀ (c_a − c_b), the centre in the obstacle's frame
+        x0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+        x1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+        x2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+        p = param[b]
+        if k == 0:  # sphere
+            s = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2) - p[0]
+        elif k == 1:  # box, half extents p
+            q0, q1, q2 = abs(x0) - p[0], abs(x1) - p[1], abs(x2) - p[2]
+            o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
+            s = np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
+        elif k == 2:  # capsule: radius p[0] around the segment z ∈ [−p[1], p[1]]
+            z = x2 - min(max(x2, -p[1]), p[1])
+            s = np.sqrt(x0 * x0 + x1 * x1 + z * z) - p[0]
+        elif k == 3:  # cylinder: radius p[0], z ∈ [−p[1], p[1]]
+            qa = np.sqrt(x0 * x0 + x1 * x1) - p[0]
+            qb = abs(x2) - p[1]
+            oa, ob = max(qa, 0.0), max(qb, 0.0)
+            s = np.sqrt(oa * oa + ob * ob) + min(max(qa, qb), 0.0)
+        else:  # half-space z ≤ 0
+            s = x2
+        out[i] = s - param[a, 0]

@@ -23,11 +23,8 @@ class Scene:
 
     def is_finite(self) -> bool:
         """True when every position and velocity is finite."""
-        return all(
-            np.isfinite(p).all() and np.isfinite(v).all()
-            for group in (self.targets, self.obstacles)
-            for p, v in group.values()
-        )
+        arrays = [a for group in (self.targets, self.obstacles) for pair in group.values() for a in pair]
+        return not arrays or bool(np.isfinite(np.concatenate(arrays)).all())
 
     def copy(self) -> Scene:
         """A deep copy (arrays copied)."""

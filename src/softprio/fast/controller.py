@@ -318,8 +318,10 @@ class CompiledController:
 
     def _collision_batches(self) -> list[tuple]:
         """Collision-clearance constraints grouped per collision model, to be evaluated in one
-        call (:meth:`CollisionModel.evaluate_pairs`): (model, ext rows, pair indices, obstacle of
-        each row or None, enforced bounds, activation margins)."""
+        call (:meth:`CollisionModel.evaluate_pairs`): (model, ext rows (a slice when
+        contiguous), pair indices, the obstacles measured, each row's obstacle among them (the
+        last slot, at rest, for self-collision rows), floors (:attr:`Constraint.floor`), separation
+        times [s])."""
         from softprio.objectives import CollisionClearance, SelfCollisionClearance
 
         groups: dict[int, list] = {}
@@ -329,33 +331,43 @@ class CompiledController:
         out = []
         for items in groups.values():
             rows = np.array([r for r, _, _ in items], dtype=np.int64)
+            if (np.diff(rows) == 1).all():
+                rows = slice(int(rows[0]), int(rows[-1]) + 1)
             pairs = np.array([fn._pair for _, fn, _ in items], dtype=np.int64)
             names = [getattr(fn, "obstacle", None) for _, fn, _ in items]
-            bounds = np.array([c.enforced_bound for _, _, c in items])
-            act = np.array([np.inf if c.activation is None else c.activation for _, _, c in items])
-            out.append((items[0][1]._model, rows, pairs, names, bounds, act))
+            used = sorted({n for n in names if n is not None})
+            slot = np.array([len(used) if n is None else used.index(n) for n in names], dtype=np.int64)
+            floors = np.array([c.floor for _, _, c in items])
+            separation = np.array([getattr(fn, "separation_time", 0.0) for _, fn, _ in items])
+            out.append((items[0][1]._model, rows, pairs, used, slot, floors, separation))
+        batched = {r for _, rows, *_ in out for r in np.arange(len(self.external))[rows].tolist()}
+        #: External rows outside every batch (user functions), evaluated one by one.
+        self._unbatched = [r for r in range(len(self.external)) if r not in batched]
         return out
 
-    def _evaluate_batches(self, scene: Scene) -> set[int]:
-        """Fill the ext rows of every collision batch; returns the rows done (a batch whose
-        obstacle lies beyond FAR is left to the per-function path, which handles it)."""
+    def _evaluate_batches(self, scene: Scene) -> list[int]:
+        """Fill the ext rows of every collision batch; returns the rows left to the
+        per-function path (a batch with an obstacle beyond FAR, which that path handles)."""
         from softprio.objectives.collision_clearance import FAR
 
-        done: set[int] = set()
-        for model, rows, pairs, names, bounds, act in self._batches:
-            centres = {n: scene.obstacles[n][0] for n in set(names) if n is not None}
-            if any(not np.abs(c).max() <= FAR for c in centres.values()):
+        left: list[int] = []
+        ext = self.ext
+        for model, rows, pairs, used, slot, floors, separation in self._batches:
+            measured = np.zeros((len(used) + 1, 6))
+            for k, name in enumerate(used):
+                p, v = scene.obstacles[name]
+                measured[k, :3], measured[k, 3:] = p, v
+            if not np.abs(measured[:, :3]).max() <= FAR:
+                left += np.arange(len(self.external))[rows].tolist()
                 continue
-            vel = np.array([np.zeros(3) if n is None else scene.obstacles[n][1] for n in names])
-            value, grad, rate = model.evaluate_pairs(pairs, centres, vel)
-            active = bounds - value <= act
-            ext = self.ext
+            centres = {name: measured[k, :3] for k, name in enumerate(used)}
+            # Rows below their floor come back with zero gradient and rate (evaluate_pairs).
+            value, grad, rate = model.evaluate_pairs(pairs, centres, measured[slot, 3:], floors, separation)
             ext[rows, 0] = value
-            ext[rows, 1] = np.where(active, rate, 0.0)
-            ext[rows, 2] = active
-            ext[rows, kernel.EXT_HEAD :] = grad * active[:, None]
-            done.update(rows.tolist())
-        return done
+            ext[rows, 1] = rate
+            ext[rows, 2] = value >= floors
+            ext[rows, kernel.EXT_HEAD :] = grad
+        return left
 
     def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> None:
         """Rows of ``ext`` for the Python-evaluated functions, in the scene the reference
@@ -367,25 +379,20 @@ class CompiledController:
         if self._update_robot:
             self.robot.update(q, v)
         scene = self._external_scene
-        done = self._evaluate_batches(scene) if self._batches else set()
-        for row, (fn, con) in enumerate(self.external):
-            if done and row in done:
-                continue
+        rows = self._unbatched + self._evaluate_batches(scene) if self._batches else range(len(self.external))
+        for row in rows:
+            fn, con = self.external[row]
             out = self.ext[row]
-            if con is not None and con.activation is not None:
-                # A row outside its activation margin is left out (as the reference's): g only.
-                value = fn.value(self.robot, scene) if hasattr(fn, "value") else fn.evaluate(self.robot, scene).value
-                if not con.active(value):
-                    out[0], out[1], out[2] = value, 0.0, 0.0
-                    out[kernel.EXT_HEAD :] = 0.0
-                    continue
-            ev = fn.evaluate(self.robot, scene)
+            ev = fn.evaluate(self.robot, scene) if con is None else con.evaluate(self.robot, scene)
             out[0], out[1] = ev.value, ev.rate
             if con is None:
                 out[2] = fn.error(self.robot, scene)
+            elif not con.active(ev.value):  # out of the QP, as the reference's row
+                out[1] = out[2] = 0.0
+                out[kernel.EXT_HEAD :] = 0.0
             else:
-                out[2] = 1.0 if con.active(ev.value) else 0.0
-            out[kernel.EXT_HEAD :] = ev.gradient
+                out[2] = 1.0
+                out[kernel.EXT_HEAD :] = ev.gradient
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """Compute the command, exactly as :meth:`SoftPriorityController.tick` would."""

@@ -19,9 +19,9 @@ Encodings (built by :mod:`softprio.fast.encode`):
 from __future__ import annotations
 
 import numpy as np
-from numba import carray, farray, njit, types
-from numba.extending import intrinsic
+from numba import njit
 
+from softprio.inplace import read_placements
 from softprio.safety import DESCENT, MAX_ACTIVE, PROJECTION_DAMPING, PROJECTION_TOLERANCE
 from softprio.tuners.qp import RELATIVE_FLOOR
 
@@ -729,34 +729,6 @@ def work_offsets(nt, nv, no, nc, nf, m):
     out = np.zeros(sizes.size + 1, dtype=np.int64)
     out[1:] = np.cumsum(sizes)
     return out
-
-
-@intrinsic
-def _as_float_pointer(typingctx, address):
-    """An int64 address as a float64 pointer."""
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
-
-    return types.CPointer(types.float64)(types.int64), codegen
-
-
-@njit(cache=True)
-def read_placements(addresses, frame_h):
-    """frame_h[k] = [R t; 0 1], read in place from Pinocchio's ``data.oMf`` entries given the
-    addresses of their rotation (column-major, as Eigen stores it) and translation.
-
-    Why: fetching ``data.oMf[i].homogeneous`` from Python costs 2-4 µs per frame per tick;
-    the entries do not move for the life of the Data (checked by CompiledController)."""
-    for k in range(addresses.shape[0]):
-        R = farray(_as_float_pointer(addresses[k, 0]), (3, 3))
-        t = carray(_as_float_pointer(addresses[k, 1]), (3,))
-        for a in range(3):
-            for b in range(3):
-                frame_h[k, a, b] = R[a, b]
-            frame_h[k, a, 3] = t[a]
-            frame_h[k, 3, a] = 0.0
-        frame_h[k, 3, 3] = 1.0
 
 
 #: ci starts with HEADER ints: level, q_rule, nt (all weights), nv, no, nc, nf, m, ns (sliding

@@ -50,6 +50,12 @@ class GlobalFunction(ABC):
     def error(self, robot: Robot, scene: Scene) -> float:
         """The reported error (≥ 0, 0 when the function is at its goal)."""
 
+    def evaluate_above(self, robot: Robot, scene: Scene, floor: float) -> Evaluation:
+        """As :meth:`evaluate`, for a constraint row that is out of the QP while g < ``floor``:
+        a function that can cheaply prove g < floor may then return an over-estimate of g (still
+        below the floor) with zero gradient and rate instead of the exact value. By default, exact."""
+        return self.evaluate(robot, scene)
+
 
 @dataclass
 class Objective(LiveParameters):
@@ -130,9 +136,21 @@ class Constraint(LiveParameters):
         ):
             raise ValueError(f"constraint {self.function.name!r}: activation must be finite and > 0 (inequalities)")
 
+    @property
+    def floor(self) -> float:
+        """The value of g below which the row is out of the QP: b_c − activation (−∞ without one)."""
+        return -np.inf if self.activation is None else self.enforced_bound - self.activation
+
     def active(self, value: float) -> bool:
-        """Whether the row enters the QP at g = ``value``."""
-        return self.activation is None or self.enforced_bound - value <= self.activation
+        """Whether the row enters the QP at g = ``value`` (g ≥ :attr:`floor`)."""
+        return value >= self.floor
+
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        """The function's evaluation as this row needs it (exact within the activation margin;
+        see :meth:`GlobalFunction.evaluate_above`)."""
+        if self.activation is None:
+            return self.function.evaluate(robot, scene)
+        return self.function.evaluate_above(robot, scene, self.floor)
 
     def margin(self, value: float) -> float:
         """b − g for an inequality (negative when violated); −|g − b| for an equality."""

@@ -26,6 +26,14 @@ class CollisionClearance(GlobalFunction):
     translates with its measured velocity; its orientation is fixed). Both are exact where the
     witness points are unique (the hulls are strictly convex there) and one-sided on a face or
     edge contact, as for any distance between polytopes. The reported error is d [m].
+
+    With ``separation_time`` T > 0 [s] the kept distance grows with the obstacle's measured
+    approach speed, g = −d + T max(0, nᵀ ṗ_o) (speed and separation monitoring, as in ISO/TS
+    15066: a person closing in at v needs v·T more room, so that the arm clears the way early
+    enough not to be pinned against another obstacle; an obstacle passing by or moving away
+    needs none). The term is treated as a bound that moves with the measurement: ∂g/∂q and
+    ∂g/∂t are those of −d (the normal's rotation and the obstacle's acceleration are left out),
+    so the constraint row keeps d ≥ d_s + T·(approach speed) up to their first-order effect.
     """
 
     kind = "collision_clearance"
@@ -33,10 +41,15 @@ class CollisionClearance(GlobalFunction):
     #: tick can evaluate it without the reference robot's per-frame buffers.
     reads_data_only = True
 
-    def __init__(self, geometry: str, obstacle: str, shape: Shape, name: str | None = None) -> None:
+    def __init__(
+        self, geometry: str, obstacle: str, shape: Shape, name: str | None = None, separation_time: float = 0.0
+    ) -> None:
+        if not (np.isfinite(separation_time) and separation_time >= 0):
+            raise ValueError(f"separation_time must be finite and ≥ 0 s, got {separation_time}")
         self.geometry = geometry
         self.obstacle = obstacle
         self.shape = shape
+        self.separation_time = float(separation_time)
         self.name = name or f"collision_{geometry}_{obstacle}"
 
     def bind(self, robot: Robot, scene: Scene) -> None:
@@ -51,19 +64,18 @@ class CollisionClearance(GlobalFunction):
         """True when the obstacle is taken as its centre point (``measure_from: centre``)."""
         return self.shape.type == "sphere" and self.shape.radius == 0.0
 
-    def value(self, robot: Robot, scene: Scene) -> float:
-        """g alone (one distance query, no gradient): for rows outside their activation margin."""
-        p_o = scene.obstacles[self.obstacle][0]
-        if not np.abs(p_o).max() <= FAR:
-            return -float(np.linalg.norm(p_o))
-        self._model.update({self.obstacle: p_o})
-        return -self._model.distance(self._pair)[0]
-
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        return self.evaluate_above(robot, scene, None)
+
+    def evaluate_above(self, robot: Robot, scene: Scene, floor: float | None) -> Evaluation:
+        """Beyond the floor, g is the broad phase's over-estimate (CollisionModel.evaluate_pairs)."""
         p_o, v_o = scene.obstacles[self.obstacle]
         if not np.abs(p_o).max() <= FAR:  # coal's GJK returns garbage (0, −inf) at such coordinates
             return Evaluation(-float(np.linalg.norm(p_o)), np.zeros(robot.nv), 0.0)
-        value, grad, rate = self._model.evaluate_pairs(np.array([self._pair]), {self.obstacle: p_o}, v_o[None])
+        floors = None if floor is None else np.array([floor])
+        value, grad, rate = self._model.evaluate_pairs(
+            np.array([self._pair]), {self.obstacle: p_o}, v_o[None], floors, np.array([self.separation_time])
+        )
         return Evaluation(float(value[0]), grad[0], float(rate[0]))
 
     def error(self, robot: Robot, scene: Scene) -> float:
@@ -86,13 +98,13 @@ class SelfCollisionClearance(GlobalFunction):
         self._model = robot.collision
         self._pair = self._model.pair(self.first, self.second, obstacle=False)
 
-    def value(self, robot: Robot, scene: Scene) -> float:
-        """g alone (one distance query, no gradient): for rows outside their activation margin."""
-        self._model.update({})
-        return -self._model.distance(self._pair)[0]
-
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
-        value, grad, _ = self._model.evaluate_pairs(np.array([self._pair]), {}, np.zeros((1, 3)))
+        return self.evaluate_above(robot, scene, None)
+
+    def evaluate_above(self, robot: Robot, scene: Scene, floor: float | None) -> Evaluation:
+        """Beyond the floor, g is the broad phase's over-estimate (CollisionModel.evaluate_pairs)."""
+        floors = None if floor is None else np.array([floor])
+        value, grad, _ = self._model.evaluate_pairs(np.array([self._pair]), {}, np.zeros((1, 3)), floors)
         return Evaluation(float(value[0]), grad[0], 0.0)
 
     def error(self, robot: Robot, scene: Scene) -> float:

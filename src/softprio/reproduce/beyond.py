@@ -24,6 +24,7 @@ SCENES = [
     ("talos-moving-obstacle", "Talos upper body, two moving obstacles and a moving goal", 4.0),
     ("ur5-cell", "UR5 cell: between two shelves, a sweeping cylinder, the table, self-collision", 4.0),
     ("ur5-cell-torque", "UR5 cell at torque level on MuJoCo", 2.0),
+    ("panda-cell", "Panda cell: the hand horizontal between two shelves, a sweeping cylinder, self-collision", 4.0),
 ]
 METHODS = ["qp", "fixed"]
 
@@ -70,7 +71,8 @@ def run_beyond(out: Path, quick: bool = False, progress: bool = True) -> list[st
         "## Beyond the paper: torque control on MuJoCo, Panda, a Talos humanoid and a UR5 cell",
         "",
         "Whole-robot clearance (every collision mesh of the arm, as well as the tool point) in every scene; "
-        "`ur5-cell` adds box shelves, a sweeping cylinder, the table plane and self-collision pairs. "
+        "`ur5-cell` and `panda-cell` add box shelves, a sweeping cylinder (kept 5 cm plus 1 s of its approach "
+        "speed away), the table plane and self-collision pairs. "
         "`ur5-static-torque` commands τ = M(q) q̈* + h(q, q̇) by Pinocchio's RNEA on MuJoCo rigid-body physics "
         "(2 kHz, controller at 500 Hz, gravity, 0.5 N·m·s/rad joint damping, a 5 cm mocap obstacle the arm can "
         "hit); MuJoCo's columns are its own clearance measurement (worst margin / ticks with a robot-obstacle "

@@ -48,6 +48,9 @@ def _meta(ep: Episode) -> dict:
                 "bound": c.bound,
                 "inflation": c.inflation,
                 "gain": c.gain,
+                # Rows beyond it (margin > inflation + activation) are out of the QP and report a
+                # lower bound of their margin (collision rows: the broad phase's), not the margin.
+                "activation": c.activation,
                 "type": c.function.kind,
                 "frame": getattr(c.function, "frame", None),
                 "obstacle": getattr(c.function, "obstacle", None),

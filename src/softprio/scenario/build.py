@@ -182,7 +182,7 @@ def build_collision_constraints(
             names = collision.select(spec.links)
         except UnknownFrameError as exc:
             raise ScenarioError(f"{field}.links: {exc}") from exc
-        functions = [CollisionClearance(n, spec.obstacle, shape) for n in names]
+        functions = [CollisionClearance(n, spec.obstacle, shape, separation_time=spec.separation_time) for n in names]
     else:
         pairs = collision.self_pairs() if spec.pairs == "srdf" else [tuple(p) for p in spec.pairs]
         known = set(collision.robot_geometries)

@@ -363,6 +363,12 @@ class ConstraintCollisionClearance(CollisionFields):
     measure_from: Literal["surface", "centre"] = Field(
         "surface", description="the obstacle's surface (its shape), or its centre (a point, as clearance does)"
     )
+    separation_time: float = Field(
+        0.0,
+        ge=0,
+        description="[s] T: the kept distance grows by T·‖v_o‖ with the obstacle's measured speed [m/s] "
+        "(speed and separation monitoring); 0 = a fixed safety distance",
+    )
 
 
 class ConstraintSelfCollision(CollisionFields):

@@ -3,7 +3,8 @@ description: >-
   ur5-cell (UR5 on a table reaching between the shelves of a rack, a forearm-sized cylinder sweeping
   across; every movable collision mesh and the self-collision pairs constrained) with the goal anywhere
   between the shelves (0.45-0.65 m in x, 0.35-0.5 m deep in y, 0.2-0.3 m high) and the cylinder starting
-  anywhere 0.3-0.45 m out in x and 0.35-0.55 m in y, at 0.3-0.5 m height, sweeping at 5-12 cm/s.
+  anywhere 0.3-0.45 m out in x and 0.35-0.55 m in y, at 0.3-0.5 m height, sweeping at 5-12 cm/s
+  towards the rack, in many episodes ending between the shelves where the arm works.
 base: ur5-cell
 episodes: 50
 seed: 0
@@ -16,4 +17,6 @@ methods:
   qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
   qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
+  # The same without the cylinder's speed-dependent separation (a fixed 5 cm from its surface).
+  qp-improved-fixed-distance: {set: [safety.escape=true, safety.slide=true, constraints.3.separation_time=0.0]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}
