@@ -76,6 +76,21 @@ class CompiledController:
 
     implementation = "compiled"
 
+    @property
+    def tasks(self) -> list:
+        """The reference controller's tasks: assign their live parameters here (or there)."""
+        return self.reference.tasks
+
+    @property
+    def objectives(self) -> list:
+        """The reference controller's objectives (live weights)."""
+        return self.reference.objectives
+
+    @property
+    def constraints(self) -> list:
+        """The reference controller's constraints (live bounds, gains, safety distances)."""
+        return self.reference.constraints
+
     def __init__(self, controller: SoftPriorityController, scene: Scene) -> None:
         self.reference = controller
         ctrl = controller

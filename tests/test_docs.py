@@ -1,0 +1,32 @@
+"""The user guide and API reference (docs/, Sphinx + MyST) build without a warning, and the
+guide's worked examples run and check their own results."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from sphinx.cmd.build import build_main
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+GUIDES = sorted((DOCS / "guide").glob("*.md"))
+
+
+def test_docs_build_without_warnings(tmp_path: Path) -> None:
+    status = build_main(["-W", "--keep-going", "-q", "-b", "html", str(DOCS), str(tmp_path / "html")])
+    assert status == 0
+    api = (tmp_path / "html" / "api.html").read_text()
+    for documented in ("safety_distance", "evaluate_pairs", "FramePositionTask", "run_episode", "fast_controller"):
+        assert documented in api  # autodoc found the objects (a wrong path would be a warning, too)
+
+
+def test_there_are_three_worked_examples() -> None:
+    assert [p.stem for p in GUIDES] == ["moving-target", "own-robot", "summary"]
+
+
+@pytest.mark.parametrize("page", GUIDES, ids=lambda p: p.stem)
+def test_guide_example_runs(page: Path) -> None:
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
+    assert len(blocks) == 1
+    exec(compile(blocks[0], str(page), "exec"), {"__name__": "guide"})
