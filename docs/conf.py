@@ -3,7 +3,7 @@
 
 project = "softprio"
 author = "softprio developers"
-copyright = "2026, softprio developers"  # noqa: A001 - Sphinx's name
+copyright = "2026, softprio developers"
 
 extensions = ["sphinx.ext.autodoc", "sphinx.ext.napoleon", "myst_parser"]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
