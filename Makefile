@@ -16,10 +16,12 @@ $(BIN)/python:
 # The tests (and benchmarks, reproduction, campaigns) need every extra; the demo only physics.
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/softprio compile
 	touch $(STAMP)
 
 $(DEMO_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[physics]'
+	$(BIN)/softprio compile
 	touch $(DEMO_STAMP)
 
 install: $(STAMP)

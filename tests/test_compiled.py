@@ -198,3 +198,32 @@ def test_compiled_matches_reference_on_identical_states(case: str) -> None:
         assert a.result.status == b.result.status
         np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
         np.testing.assert_allclose(b.command, a.command, atol=1e-9)
+
+
+def test_a_built_controller_is_ready_and_untouched_by_its_warm_up() -> None:
+    """compile_controller runs one throwaway tick (so the first real one does not load or
+    compile Numba code); the controller it returns starts as a fresh one would: weights at 1,
+    no counts, no remembered scene, the reference's weights unchanged."""
+    ep = build_episode(load_scenario("paper-static-improved"))
+    scene = ep.world.scene(0.0)
+    before = ep.controller.alpha.copy()
+    fast = compile_controller(ep.controller, scene)
+    assert (fast.alpha == 1.0).all() and fast.status_counts == {} and fast.scene_fallbacks == 0
+    assert not fast._have_scene and fast._external_scene is None and fast.refreshes == 0
+    np.testing.assert_array_equal(ep.controller.alpha, before)
+    assert not fast._fresh[1].any() and not fast._valid[1].any()  # no scene kept from the warm-up
+
+
+def test_the_first_controller_of_an_installation_says_it_compiles(tmp_path, monkeypatch, capsys) -> None:
+    from softprio.cli import main
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # a fresh cache, as in a new installation
+    ep = build_episode(load_scenario("paper-static"))
+    compile_controller(ep.controller, ep.world.scene(0.0))
+    err = capsys.readouterr().err
+    assert "compiling the control tick, once per installation" in err and "compiled in" in err
+    assert (tmp_path / next(p.name for p in tmp_path.glob("softprio-*.compiled"))).exists()
+    compile_controller(build_episode(load_scenario("paper-static")).controller, ep.world.scene(0.0))
+    assert capsys.readouterr().err == ""  # said once
+    assert main(["compile"]) == 0
+    assert "softprio: compiled the control tick (" in capsys.readouterr().out

@@ -83,6 +83,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compile(args: argparse.Namespace) -> int:
+    import warnings
+
+    from softprio.fast.warmup import compile_all
+
+    with warnings.catch_warnings():  # the warm-up scenes' relaxed ticks are not the user's
+        warnings.simplefilter("ignore")
+        compile_all()
+    return 0
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from softprio.view import write_replay
 
@@ -175,6 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="folder for <suite>.json and <suite>.md (default runs/bench; the committed tables: benchmarks/results)",
     )  # fmt: skip
     bench.set_defaults(func=_cmd_bench)
+
+    sub.add_parser(
+        "compile", help="compile and cache the control tick now (else the first controller of an install waits)"
+    ).set_defaults(func=_cmd_compile)
 
     view = sub.add_parser("view", help="write a self-contained HTML 3-D replay of a run folder")
     view.add_argument("run_dir", help="a folder written by softprio run")

@@ -14,7 +14,9 @@ kernel), the QP tuner with the ``daqp`` solver, and fixed weights.
 
 from __future__ import annotations
 
+import sys
 import time
+import warnings
 
 import daqp
 import numpy as np
@@ -28,8 +30,8 @@ from softprio.controller import (
     note_status,
     warn_if_start_violates,
 )
-from softprio.errors import MeasurementError, NotCompilableError
-from softprio.fast import daqp_native, kernel
+from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
+from softprio.fast import daqp_native, kernel, warmup
 from softprio.limits import joint_limit_rows
 from softprio.objectives import AxisAlignment, Clearance, GazeAlignment, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
@@ -242,6 +244,40 @@ class CompiledController:
         self._generation = params.generation()
         #: Re-encodings made because a live parameter changed.
         self.refreshes = getattr(self, "refreshes", 0)
+        if not getattr(self, "_primed", False):  # once per controller, not on each refresh
+            self._primed = True
+            self._prime(scene)
+
+    def _prime(self, scene: Scene) -> None:
+        """One throwaway tick at the neutral configuration, so that the first real tick does not
+        pay for loading Numba's cached machine code (0.1-0.5 s in a new process), compiling the
+        DAQP entry points or coal's first queries: a controller is ready when it is built. Every
+        state the tick touches is restored (weights, scene buffers, counters, the reference's α)."""
+        fresh, valid = self._fresh, self._valid
+        saved = ([b.copy() for b in fresh], [b.copy() for b in valid], self.alpha.copy(), self.reference.alpha.copy())
+        state = (self._have_scene, self.scene_fallbacks, dict(self.status_counts), self._external_scene)
+        marker = warmup.marker_path()
+        first = marker is not None and not marker.exists()
+        if first:  # Numba compiles now (tens of seconds); say so rather than hang silently
+            print("softprio: compiling the control tick, once per installation ('softprio compile' does it ahead)...",
+                  file=sys.stderr, flush=True)  # fmt: skip
+        start = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                self.tick(pin.neutral(self._model), np.zeros(self.robot.nv), scene)
+            except SoftprioError:  # e.g. a first scene that is not finite: the real tick will say so
+                pass
+        self._fresh, self._valid = fresh, valid
+        for buffers, copies in ((fresh, saved[0]), (valid, saved[1])):
+            for b, c in zip(buffers, copies, strict=True):
+                b[:] = c
+        self.alpha, self.reference.alpha = saved[2], saved[3]
+        self._have_scene, self.scene_fallbacks, self.status_counts, self._external_scene = state
+        if first:
+            print(f"softprio: compiled in {time.perf_counter() - start:.1f} s (cached for later runs)",
+                  file=sys.stderr, flush=True)  # fmt: skip
+            marker.touch()
 
     def refresh(self, scene: Scene) -> None:
         """Re-read every parameter from the reference objects (tasks' gains and references,
@@ -527,9 +563,9 @@ def compile_controller(controller: SoftPriorityController, scene: Scene) -> Comp
 def fast_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController | SoftPriorityController:
     """The compiled tick where every part of ``controller`` has one, else ``controller`` itself
     with a :class:`~softprio.errors.SoftprioWarning` saying why (the one call to make a Python
-    controller fast). The compiled controller encodes the tasks' gains, posture references and
-    rotations, the objectives' weights and the constraints' bounds when built: after changing any
-    of them on the reference objects, call its :meth:`CompiledController.refresh`."""
+    controller fast). The compiled controller is ready when returned (its first tick has been
+    run once on a throwaway state) and follows the live parameters of the reference objects
+    (:mod:`softprio.params`): assign a gain, weight or safety distance and the next tick uses it."""
     import warnings
 
     from softprio.errors import SoftprioWarning

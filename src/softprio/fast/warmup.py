@@ -1,0 +1,70 @@
+"""Compile the control tick ahead of time (``softprio compile``): Numba builds each kernel the
+first time it runs and caches the machine code on disk, so the first controller of a new
+installation would otherwise wait for it (tens of seconds) in its first tick."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+#: Built-in scenes that together run every compiled path: (scenario, what it exercises, extra needed).
+SCENES = [
+    ("paper-static-improved", "acceleration level, sliding columns", None),
+    ("paper-dynamic-obstacle-improved", "velocity level", None),
+    ("ur5-cell", "collision rows (coal, broad phase)", None),
+    ("ur5-static-torque", "torque level on MuJoCo", "mujoco"),
+]
+
+
+def cache_location() -> str:
+    """Where Numba keeps the compiled kernels: NUMBA_CACHE_DIR when set, else the
+    ``__pycache__`` folders next to softprio's sources (or Numba's per-user fallback when those
+    are not writable)."""
+    from numba.core.config import CACHE_DIR
+
+    return os.environ.get("NUMBA_CACHE_DIR") or CACHE_DIR or "__pycache__ next to softprio's sources"
+
+
+def marker_path() -> Path | None:
+    """A file that says this installation's Numba cache holds softprio's kernels (written after
+    the first controller was built, or by ``softprio compile``); None where it cannot be written."""
+    from softprio import __version__
+
+    folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(__file__).parent / "__pycache__")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder / f"softprio-{__version__}.compiled" if os.access(folder, os.W_OK) else None
+
+
+def compile_all(report: Callable[[str], None] = print) -> float:
+    """Build the compiled controller of every scene in :data:`SCENES` (building runs one tick,
+    see :meth:`CompiledController._prime`) and tick it a few times; returns the wall time [s].
+    A scene whose optional extra is missing is skipped, and said so."""
+    import importlib.util
+
+    from softprio.fast import compile_controller
+    from softprio.scenario import build_episode, load_scenario
+
+    start = time.perf_counter()
+    done = []
+    for name, what, extra in SCENES:
+        if extra is not None and importlib.util.find_spec(extra) is None:
+            report(f"softprio: skipped {name} ({what}): needs the {extra!r} package (pip install 'softprio[physics]')")
+            continue
+        ep = build_episode(load_scenario(name, ["control.duration=0.05"]))
+        scene = ep.world.scene(0.0)
+        fast = compile_controller(ep.controller, scene)
+        for k in range(5):
+            out = fast.tick(ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * ep.controller.dt))
+            ep.plant.step(out.command)
+        done.append(what)
+    elapsed = time.perf_counter() - start
+    marker = marker_path()
+    if marker is not None:
+        marker.touch()
+    report(f"softprio: compiled the control tick ({'; '.join(done)}) in {elapsed:.1f} s; cache: {cache_location()}")
+    return elapsed
