@@ -169,7 +169,7 @@ def test_batched_rows_equal_the_functions_one_by_one() -> None:
     ep.robot.update(q, np.zeros(6))
     centres = {n: scene.obstacles[n][0] for n in used}
     vel = np.array([scene.obstacles[used[k]][1] if k < len(used) else np.zeros(3) for k in slot])
-    value, grad, rate = model.evaluate_pairs(pairs, centres, vel, None, separation)
+    value, grad, rate, tight = model.evaluate_pairs(pairs, centres, vel, None, separation)
     near = model.evaluate_pairs(pairs, centres, vel, floors, separation)
     assert model._inplace  # results read in place on this build; the Python reads give the same
     model._inplace = False
@@ -183,18 +183,20 @@ def test_batched_rows_equal_the_functions_one_by_one() -> None:
         ev = fn.evaluate(ep.robot, scene)
         assert value[i] == pytest.approx(ev.value, abs=1e-12)
         np.testing.assert_allclose(grad[i], ev.gradient, atol=1e-12)
-        assert rate[i] == pytest.approx(ev.rate, abs=1e-12)
+        assert rate[i] == pytest.approx(ev.rate, abs=1e-12) and tight[i] == pytest.approx(ev.tightening, abs=1e-12)
         # With floors, as the constraint row sees it: exact where the row is in the QP, an
         # over-estimate below the floor with no gradient where it is out.
         row_ev = con.evaluate(ep.robot, scene)
-        assert near[0][i] == row_ev.value
+        assert near[0][i] == row_ev.value and near[3][i] == row_ev.tightening
         np.testing.assert_allclose(near[1][i], row_ev.gradient, atol=1e-12)
-        assert con.active(near[0][i]) == con.active(ev.value)
-        if con.active(ev.value):
+        inside = con.active(ev.value, ev.tightening)
+        assert con.active(near[0][i], near[3][i]) == inside
+        if inside:
             assert near[0][i] == pytest.approx(ev.value, abs=1e-12)
             np.testing.assert_allclose(near[1][i], ev.gradient, atol=1e-12)
         else:
-            assert ev.value <= near[0][i] < floors[i] and not near[1][i].any() and near[2][i] == 0.0
+            assert ev.value <= near[0][i] and near[0][i] + near[3][i] < floors[i]
+            assert not near[1][i].any() and near[2][i] == 0.0
 
 
 @pytest.mark.parametrize("shape", list(SHAPES))
@@ -294,17 +296,17 @@ def test_a_failed_deep_penetration_query_is_replaced_and_counted(ur5: Robot, mon
     ev = fn.evaluate(ur5, scene)
     assert model.deep_penetrations == before + 1
     assert 0 < ev.value < 1 and np.isfinite(ev.gradient).all() and np.abs(ev.gradient).max() > 0
-    value, grad, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
+    value, grad, _, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
     assert value[0] == pytest.approx(ev.value) and np.allclose(grad[0], ev.gradient)
     assert model.deep_penetrations == before + 2
     monkeypatch.setattr(model, "_inplace", False)  # the same through the Python reads
-    value, grad, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
+    value, grad, _, _ = model.evaluate_pairs(np.array([fn._pair]), {"rod": scene.obstacles["rod"][0]}, np.zeros((1, 3)))
     assert value[0] == pytest.approx(ev.value) and np.allclose(grad[0], ev.gradient)
 
 
 def test_separation_time_adds_the_approach_speed_only(ur5: Robot) -> None:
-    """g = −d + T max(0, nᵀṗ_o): an obstacle closing in needs T·(approach speed) more room, one
-    moving away none; gradient and rate are those of −d."""
+    """tightening = T max(0, nᵀṗ_o): an obstacle closing in needs T·(approach speed) more room,
+    one moving away none; value, gradient and rate are those of −d."""
     plain = CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], name="plain")
     timed = CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], name="timed", separation_time=0.8)
     centre = np.array([0.35, 0.25, 0.45])
@@ -317,8 +319,8 @@ def test_separation_time_adds_the_approach_speed_only(ur5: Robot) -> None:
         moving = Scene({}, {"ball": (centre, speed * n)})
         a, b = plain.evaluate(ur5, moving), timed.evaluate(ur5, moving)
         assert a.rate == pytest.approx(speed, abs=1e-9)
-        assert b.value - a.value == pytest.approx(0.8 * max(speed, 0.0), abs=1e-12)
+        assert a.tightening == 0.0 and b.tightening == pytest.approx(0.8 * max(speed, 0.0), abs=1e-12)
+        assert a.value == b.value and a.rate == b.rate  # margins still against the safety distance
         np.testing.assert_array_equal(a.gradient, b.gradient)
-        assert a.rate == b.rate
     with pytest.raises(ValueError, match="separation_time"):
         CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], separation_time=-1.0)

@@ -246,16 +246,17 @@ class SoftPriorityController:
         scale = dt if self.motion_level == "acceleration" else 1.0
         gradients = np.zeros((n_c, nv))
         lower, upper = np.full(n_c, -np.inf), np.zeros(n_c)
-        con_values, margins = np.zeros(n_c), np.zeros(n_c)
+        con_values, margins, tightening = np.zeros(n_c), np.zeros(n_c), np.zeros(n_c)
         for j, con in enumerate(self.constraints):
             ev = con.evaluate(robot, scene)
             con_values[j] = ev.value
             margins[j] = con.margin(ev.value)
-            if not con.active(ev.value):  # outside its activation margin: the row is left out
+            tightening[j] = ev.tightening
+            if not con.active(ev.value, ev.tightening):  # outside its activation margin: left out
                 upper[j] = np.inf
                 continue
             gradients[j] = ev.gradient
-            rhs = -con.gain * (ev.value - con.enforced_bound) - ev.rate
+            rhs = -con.gain * (ev.value - (con.bound - (con.inflation + ev.tightening))) - ev.rate
             if self.motion_level == "acceleration":
                 rhs -= ev.gradient @ v
             upper[j] = rhs
@@ -264,7 +265,8 @@ class SoftPriorityController:
 
         nt, slide = len(self.tasks), self.sliding
         if slide:
-            enforced = np.array([c.enforced_bound - g for c, g in zip(self.constraints, con_values, strict=True)])
+            rows = zip(self.constraints, con_values, tightening, strict=True)
+            enforced = np.array([c.bound - (c.inflation + t) - g for c, g, t in rows])
             inequality = np.array([c.kind == "inequality" for c in self.constraints], dtype=bool)
             tasks = [i for i in slide if i != DESCENT]
             descent = None

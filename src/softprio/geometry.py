@@ -343,18 +343,17 @@ class CollisionModel:
         velocities: np.ndarray,
         floors: np.ndarray | None = None,
         separation: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Many pairs at once, as their functions' ``evaluate`` would give them one by one:
-        g = −d (n,), ∂g/∂q (n, nv) and ∂g/∂t = nᵀ ṗ_o (n,), with ``velocities`` (n, 3) the
-        second body's velocity (the obstacle's; 0 for a robot geometry).
+        g = −d (n,), ∂g/∂q (n, nv), ∂g/∂t = nᵀ ṗ_o (n,) and the tightening (n,) [m], with
+        ``velocities`` (n, 3) the second body's velocity (the obstacle's; 0 for a robot geometry).
 
-        ``floors`` (n,), in g's units: a pair whose g is below its floor needs no gradient (its
-        constraint row is out of the QP) and gets ∂g/∂q = 0, ∂g/∂t = 0; where the broad phase
-        (:meth:`lower_bounds`) already proves g < floor < 0 the coal query is skipped and g is
-        reported as −(the lower bound), an over-estimate of g that is still below the floor.
         ``separation`` (n,) [s]: T per pair, for a kept distance that grows with the obstacle's
-        approach speed, g = −d + T max(0, nᵀ ṗ_o) (see :class:`~softprio.objectives.CollisionClearance`);
-        the broad phase then uses T‖ṗ_o‖, which bounds that term from above.
+        approach speed: tightening = T max(0, nᵀ ṗ_o) (see :class:`~softprio.objectives.CollisionClearance`).
+        ``floors`` (n,), in g's units: a pair with g + tightening below its floor needs no
+        gradient (its constraint row is out of the QP) and gets ∂g/∂q = 0, ∂g/∂t = 0; where the
+        broad phase (:meth:`lower_bounds`, with T‖ṗ_o‖ for the tightening) already proves it, the
+        coal query is skipped and g is reported as −(the lower bound), an over-estimate of g.
 
         Why batched: a Python call per pair with its own reads costs ≈ 11 µs; here each queried
         pair costs one coal query from Python (≈ 1 µs) and its result is read in place by
@@ -364,12 +363,12 @@ class CollisionModel:
         grad, rate = np.zeros((n, self.model.nv)), np.zeros(n)
         separation = np.zeros(n) if separation is None else separation
         self.update(obstacles)
-        value = np.empty(n)
+        value, tightening = np.empty(n), np.zeros(n)
         if floors is None:
             floors = np.full(n, -np.inf)
             near = np.arange(n)
         else:
-            near = _broad_phase(pairs, *self._bound_data(), separation, velocities, floors, value)
+            near = _broad_phase(pairs, *self._bound_data(), separation, velocities, floors, value, tightening)
         geometry, queries = self.geometry, self._index_array[pairs[near]].tolist()
         if self._inplace:
             for k in queries:
@@ -382,15 +381,15 @@ class CollisionModel:
                 self._scratch[i] = (r.min_distance, *r.normal, *r.getNearestPoint1(), *r.getNearestPoint2())
         J = self.data.J
         args = (pairs, self._pair_first, self._pair_second, floors, separation, self._support_mask, J, velocities)
-        deep = _results_to_rows(near, addr, *args, value, grad, rate)
+        deep = _results_to_rows(near, addr, *args, value, grad, rate, tightening)
         if deep.size:
             spare = self._scratch.ctypes.data + RESULT_BYTES * len(self._index)
             for i in deep.tolist():
                 d, pa, pb, nrm = self._deep(int(pairs[i]))
                 self._scratch[-1] = (d, *-nrm, *pa, *pb)  # in coal's layout: its normal is −n
                 addr[i] = spare
-                _results_to_rows(np.array([i]), addr, *args, value, grad, rate)
-        return value, grad, rate
+                _results_to_rows(np.array([i]), addr, *args, value, grad, rate, tightening)
+        return value, grad, rate, tightening
 
 
 #: Doubles of one distance result read in place: min_distance, normal (3), nearest points (2 × 3).
@@ -421,12 +420,15 @@ def _place(placement_addr, local, centres, obstacle_index, obstacle_addr):
 
 
 @njit(cache=True)
-def _results_to_rows(rows, addr, pairs, first, second, floors, separation, support, J, velocities, value, grad, rate):
-    """value, grad and rate of each listed row from its distance result at ``addr[i]`` (coal's
-    layout: d, normal from the first body to the second, witness points): g = T max(0, n̂ᵀṗ_o) − d and, where
-    g ≥ floor, ∂g/∂q = (n̂ᵀ J_b(p_b) − n̂ᵀ J_a(p_a)) with n̂ = −normal, written through the world
-    joint Jacobians J as the spatial force [n̂; p × n̂] and each body's support mask, and
-    ∂g/∂t = n̂ᵀ ṗ_o. Returns the rows whose query failed (EPA on a deep penetration)."""
+def _results_to_rows(
+    rows, addr, pairs, first, second, floors, separation, support, J, velocities, value, grad, rate, tight
+):
+    """value, grad, rate and tight of each listed row from its distance result at ``addr[i]``
+    (coal's layout: d, normal from the first body to the second, witness points): g = −d, the
+    tightening T max(0, n̂ᵀṗ_o) and, where g + tightening ≥ floor, ∂g/∂q = (n̂ᵀ J_b(p_b) −
+    n̂ᵀ J_a(p_a)) with n̂ = −normal, written through the world joint Jacobians J as the spatial
+    force [n̂; p × n̂] and each body's support mask, and ∂g/∂t = n̂ᵀ ṗ_o. Returns the rows whose
+    query failed (EPA on a deep penetration)."""
     failed = np.zeros(rows.size, dtype=np.int64)
     nf = 0
     nv = J.shape[1]
@@ -439,8 +441,9 @@ def _results_to_rows(rows, addr, pairs, first, second, floors, separation, suppo
             continue
         n0, n1, n2 = -r[1], -r[2], -r[3]
         approach = n0 * velocities[i, 0] + n1 * velocities[i, 1] + n2 * velocities[i, 2]
-        value[i] = separation[i] * max(approach, 0.0) - r[0]
-        if value[i] < floors[i]:
+        value[i] = -r[0]
+        tight[i] = separation[i] * max(approach, 0.0)
+        if value[i] + tight[i] < floors[i]:
             continue
         for w, o in ((wa, 4), (wb, 7)):
             w[0], w[1], w[2] = n0, n1, n2
@@ -459,17 +462,19 @@ def _results_to_rows(rows, addr, pairs, first, second, floors, separation, suppo
 
 
 @njit(cache=True)
-def _broad_phase(pairs, first, second, centres, kind, param, rot, separation, velocities, floors, value):
-    """The rows that need a coal query; the others get value = T‖ṗ_o‖ − (lower bound) < floor,
-    an over-estimate of g. The bound proves g < floor only where it proves the bodies apart."""
+def _broad_phase(pairs, first, second, centres, kind, param, rot, separation, velocities, floors, value, tight):
+    """The rows that need a coal query; the others get value = −(lower bound), an over-estimate
+    of g, and tight = T‖ṗ_o‖, one of the tightening, with value + tight < floor. The bound
+    proves that only where it proves the bodies apart (bound > 0)."""
     bound = np.empty(pairs.size)
     _pair_lower_bounds(pairs, first, second, centres, kind, param, rot, bound)
     near = np.empty(pairs.size, dtype=np.int64)
     count = 0
     for i in range(pairs.size):
         v = velocities[i]
-        value[i] = separation[i] * np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) - bound[i]
-        if value[i] >= floors[i] or bound[i] <= 0.0:
+        value[i] = -bound[i]
+        tight[i] = separation[i] * np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        if value[i] + tight[i] >= floors[i] or bound[i] <= 0.0:
             near[count] = i
             count += 1
     return near[:count]

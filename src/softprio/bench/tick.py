@@ -119,8 +119,26 @@ def _torque_table(quick: bool) -> Table:
         table.add(impl, st["median_us"], st["p95_us"], st["p99_us"], st["n"], ratio if impl == "compiled" else 1.0)
     alone = stats_us(alternate({"compiled": lambda i: fast.tick(*states[i])}, len(states))["compiled"])
     table.add("compiled, alone", alone["median_us"], alone["p95_us"], alone["p99_us"], alone["n"], "")
+    # The same controller at acceleration level (no CRBA, bias forces or effort rows), on the
+    # same states, alternating with the torque tick: what torque control adds.
+    acc_ep = build_episode(load_scenario("ur5-static-torque", ["control.level=acceleration", "plant.type=kinematic"]))
+    acc = compile_controller(acc_ep.controller, states[0][2])
+    pair = alternate({"torque": lambda i: fast.tick(*states[i]), "acc": lambda i: acc.tick(*states[i])}, len(states))
+    torque_st, acc_st = stats_us(pair["torque"]), stats_us(pair["acc"])
+    ratio = torque_st["median_us"] / acc_st["median_us"]
+    table.add("compiled, acceleration level (same scene and states)", acc_st["median_us"], acc_st["p95_us"],
+              acc_st["p99_us"], acc_st["n"], "")  # fmt: skip
     table.notes.append(f"QP solved through {fast.qp_path}.")
+    table.notes.append(
+        f"Torque / acceleration level, compiled, alternating on the same states: {torque_st['median_us']:.1f} / "
+        f"{acc_st['median_us']:.1f} µs = ×{ratio:.2f} (target ≤ ×{TORQUE_TARGET_RATIO}: "
+        f"{'met' if ratio <= TORQUE_TARGET_RATIO else 'NOT met'})."
+    )
     return table
+
+
+#: Target of the speed issue: the torque tick against the acceleration-level tick of the same scene.
+TORQUE_TARGET_RATIO = 1.3
 
 
 #: The earlier improved settings (``qp-improved-before`` in the campaigns).

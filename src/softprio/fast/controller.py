@@ -152,10 +152,12 @@ class CompiledController:
             self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, *goal, *nd, 0.0)
         self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 8))
         ext_constraints: dict[int, object] = {}
+        ext_rows: dict[int, int] = {}
         for j, c in enumerate(ctrl.constraints):
             ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot, external)
             if ints[0] == kernel.FUN_EXTERNAL:
                 ext_constraints[ints[2]] = c
+                ext_rows[ints[2]] = j
             elif c.activation is not None:
                 raise NotCompilableError(
                     f"constraint {c.function.name!r}: an activation margin is compiled for Python-evaluated "
@@ -166,6 +168,12 @@ class CompiledController:
         #: constraint each belongs to (None for objectives); their rows of ``ext`` feed the kernel.
         self.external = [(fn, ext_constraints.get(i)) for i, fn in enumerate(external)]
         self.ext = np.zeros((len(external), kernel.EXT_HEAD + nv))
+        #: Per ext row, this tick's tightening (Evaluation.tightening) and its constraint's index;
+        #: the kernel sees it as extra inflation (a slot of the packed constants, set per tick).
+        self._ext_tight = np.zeros(len(external))
+        self._tight_rows = np.array(sorted(ext_rows), dtype=np.int64)
+        self._tight_constraints = np.array([ext_rows[r] for r in sorted(ext_rows)], dtype=np.int64)
+        self._tightens = any(getattr(fn, "separation_time", 0.0) > 0 for fn in external)
         #: True when some external function reads the robot's per-frame buffers, which the
         #: compiled kinematics pass does not fill (a second, full pass per tick then).
         self._update_robot = any(not getattr(fn, "reads_data_only", False) for fn in external)
@@ -312,6 +320,11 @@ class CompiledController:
             self.con_f.ravel(), self.support.ravel(), lim.q_min, lim.q_max, lim.v_max, lim.a_max,
             self.reference._circulation,
         ])  # fmt: skip
+        first = 6 + self.task_f.size + self.post_ref.size + self.post_mask.size + self.obj_f.size
+        #: Where each constraint's inflation sits in the packed constants, and its own value.
+        self._inflation_slots = first + 8 * np.arange(nc, dtype=np.int64) + 7
+        self._inflation = self.con_f[:, 7].copy()
+        assert np.array_equal(self._cf[self._inflation_slots], self._inflation)
         assert self._ci.size == kernel.HEADER + kernel.const_int_offsets(nt - ns, no, nc, nf, ns)[-1]
         assert self._cf.size == kernel.const_float_offsets(nt - ns, nv, no, nc, nf)[-1]
         off = kernel.work_offsets(nt, nv, no, nc, nf, m)
@@ -413,11 +426,12 @@ class CompiledController:
                 continue
             centres = {name: measured[k, :3] for k, name in enumerate(used)}
             # Rows below their floor come back with zero gradient and rate (evaluate_pairs).
-            value, grad, rate = model.evaluate_pairs(pairs, centres, measured[slot, 3:], floors, separation)
+            value, grad, rate, tight = model.evaluate_pairs(pairs, centres, measured[slot, 3:], floors, separation)
             ext[rows, 0] = value
             ext[rows, 1] = rate
-            ext[rows, 2] = value >= floors
+            ext[rows, 2] = value + tight >= floors
             ext[rows, kernel.EXT_HEAD :] = grad
+            self._ext_tight[rows] = tight
         return left
 
     def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> None:
@@ -436,14 +450,18 @@ class CompiledController:
             out = self.ext[row]
             ev = fn.evaluate(self.robot, scene) if con is None else con.evaluate(self.robot, scene)
             out[0], out[1] = ev.value, ev.rate
+            self._ext_tight[row] = ev.tightening
             if con is None:
                 out[2] = fn.error(self.robot, scene)
-            elif not con.active(ev.value):  # out of the QP, as the reference's row
+            elif not con.active(ev.value, ev.tightening):  # out of the QP, as the reference's row
                 out[1] = out[2] = 0.0
                 out[kernel.EXT_HEAD :] = 0.0
             else:
                 out[2] = 1.0
                 out[kernel.EXT_HEAD :] = ev.gradient
+        if self._tightens:
+            rows, cons = self._tight_rows, self._tight_constraints
+            self._cf[self._inflation_slots[cons]] = self._inflation[cons] + self._ext_tight[rows]
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """Compute the command, exactly as :meth:`SoftPriorityController.tick` would."""

@@ -22,11 +22,15 @@ CLEARANCE_KINDS = ("clearance", "segment_clearance", "collision_clearance", "sel
 
 
 class Evaluation(NamedTuple):
-    """g, ∂g/∂q (nv,) and ∂g/∂t of a global function at one tick."""
+    """g, ∂g/∂q (nv,) and ∂g/∂t of a global function at one tick, and ``tightening`` ≥ 0 (units
+    of g): how much more a constraint on it must keep this tick (a collision clearance's
+    speed-dependent separation); the constraint then enforces g ≤ b − inflation − tightening
+    while its margin is still reported against b."""
 
     value: float
     gradient: np.ndarray
     rate: float
+    tightening: float = 0.0
 
 
 class GlobalFunction(ABC):
@@ -51,9 +55,9 @@ class GlobalFunction(ABC):
         """The reported error (≥ 0, 0 when the function is at its goal)."""
 
     def evaluate_above(self, robot: Robot, scene: Scene, floor: float) -> Evaluation:
-        """As :meth:`evaluate`, for a constraint row that is out of the QP while g < ``floor``:
-        a function that can cheaply prove g < floor may then return an over-estimate of g (still
-        below the floor) with zero gradient and rate instead of the exact value. By default, exact."""
+        """As :meth:`evaluate`, for a constraint row that is out of the QP while g + tightening
+        < ``floor``: a function that can cheaply prove it may then return an over-estimate of g
+        (still below) with zero gradient and rate instead of the exact value. By default, exact."""
         return self.evaluate(robot, scene)
 
 
@@ -141,9 +145,9 @@ class Constraint(LiveParameters):
         """The value of g below which the row is out of the QP: b_c − activation (−∞ without one)."""
         return -np.inf if self.activation is None else self.enforced_bound - self.activation
 
-    def active(self, value: float) -> bool:
-        """Whether the row enters the QP at g = ``value`` (g ≥ :attr:`floor`)."""
-        return value >= self.floor
+    def active(self, value: float, tightening: float = 0.0) -> bool:
+        """Whether the row enters the QP at g = ``value`` (g + tightening ≥ :attr:`floor`)."""
+        return value + tightening >= self.floor
 
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
         """The function's evaluation as this row needs it (exact within the activation margin;

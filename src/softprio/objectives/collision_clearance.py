@@ -28,12 +28,12 @@ class CollisionClearance(GlobalFunction):
     edge contact, as for any distance between polytopes. The reported error is d [m].
 
     With ``separation_time`` T > 0 [s] the kept distance grows with the obstacle's measured
-    approach speed, g = −d + T max(0, nᵀ ṗ_o) (speed and separation monitoring, as in ISO/TS
-    15066: a person closing in at v needs v·T more room, so that the arm clears the way early
-    enough not to be pinned against another obstacle; an obstacle passing by or moving away
-    needs none). The term is treated as a bound that moves with the measurement: ∂g/∂q and
-    ∂g/∂t are those of −d (the normal's rotation and the obstacle's acceleration are left out),
-    so the constraint row keeps d ≥ d_s + T·(approach speed) up to their first-order effect.
+    approach speed: the evaluation's ``tightening`` is T max(0, nᵀ ṗ_o), and a constraint keeps
+    d ≥ d_s + T·(approach speed) (speed and separation monitoring, as in ISO/TS 15066: a person
+    closing in at v needs v·T more room, so that the arm clears the way early enough not to be
+    pinned against another obstacle; one passing by or moving away needs none). Margins are
+    still reported against d_s. The term is a bound that moves with the measurement: ∂g/∂q and
+    ∂g/∂t are those of −d (the normal's rotation and the obstacle's acceleration are left out).
     """
 
     kind = "collision_clearance"
@@ -73,10 +73,10 @@ class CollisionClearance(GlobalFunction):
         if not np.abs(p_o).max() <= FAR:  # coal's GJK returns garbage (0, −inf) at such coordinates
             return Evaluation(-float(np.linalg.norm(p_o)), np.zeros(robot.nv), 0.0)
         floors = None if floor is None else np.array([floor])
-        value, grad, rate = self._model.evaluate_pairs(
+        value, grad, rate, tight = self._model.evaluate_pairs(
             np.array([self._pair]), {self.obstacle: p_o}, v_o[None], floors, np.array([self.separation_time])
         )
-        return Evaluation(float(value[0]), grad[0], float(rate[0]))
+        return Evaluation(float(value[0]), grad[0], float(rate[0]), float(tight[0]))
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return -self.evaluate(robot, scene).value
@@ -104,7 +104,7 @@ class SelfCollisionClearance(GlobalFunction):
     def evaluate_above(self, robot: Robot, scene: Scene, floor: float | None) -> Evaluation:
         """Beyond the floor, g is the broad phase's over-estimate (CollisionModel.evaluate_pairs)."""
         floors = None if floor is None else np.array([floor])
-        value, grad, _ = self._model.evaluate_pairs(np.array([self._pair]), {}, np.zeros((1, 3)), floors)
+        value, grad, _, _ = self._model.evaluate_pairs(np.array([self._pair]), {}, np.zeros((1, 3)), floors)
         return Evaluation(float(value[0]), grad[0], 0.0)
 
     def error(self, robot: Robot, scene: Scene) -> float:
