@@ -313,6 +313,11 @@ class SoftPriorityController:
             ),
             joint_rows=np.vstack([scale * gradients, G_lim]) if escape else None,
             escape_metric=self.escape_metric if escape else None,
+            loosening=(
+                np.concatenate([np.array([c.gain for c in self.constraints]) * tightening, np.zeros(len(lim_names))])
+                if tightening.any()
+                else None
+            ),
         )
         return problem, obj_values, obj_errors, con_values, margins
 

@@ -557,11 +557,19 @@ class CompiledController:
         lower, upper = self.bl[nt:].copy(), self.bu[nt:].copy()
         lower[lower <= -kernel.BIG] = -np.inf
         upper[upper >= kernel.BIG] = np.inf
+        loosening = None
+        if self._tightens:
+            tight = np.zeros(len(self.reference.constraints))
+            tight[self._tight_constraints] = self._ext_tight[self._tight_rows]
+            if tight.any():
+                loosening = np.zeros(upper.size)
+                loosening[: tight.size] = self.con_f[:, 0] * tight
         return WeightProblem(
             self.cost.copy(), self.A.copy(), lower, upper, self.row_names, self.alpha.copy(),
             self.U.copy(), self.slack_weights,
             joint_rows=self.G.copy() if self.escape else None,
             escape_metric=self._escape_metric if self.escape else None,
+            loosening=loosening,
         )  # fmt: skip
 
     def _escape_metric(self) -> np.ndarray:

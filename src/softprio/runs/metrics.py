@@ -140,6 +140,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "max_escape_norm": float(arrays["escape_norm"].max()) if len(t) and "escape_norm" in arrays else 0.0,
             "infeasible_ticks": int(np.sum((status == STATUS_CODES["relaxed"]) | (status == STATUS_CODES["fallback"]))),
             "infeasible_rows": meta.get("infeasible_rows", {}),
+            "loosened_ticks": int(meta.get("loosened_ticks", 0)),
         },
         "safety": meta.get("safety", {"escape": False, "slide": False, "sliding_columns": 0}),
         "stall": _stall_metrics(arrays, meta),

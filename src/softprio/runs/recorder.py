@@ -26,7 +26,8 @@ class Recorder:
     (:data:`STATUS_CODES`), ``slack``, ``solve_time`` [s], ``tick_time`` [s],
     ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]),
     ``escape_norm`` (‖δ‖ of the escape correction, 0 when none [rad/s², rad/s]).
-    ``infeasible_rows`` counts, per row name, the ticks on which that row needed slack.
+    ``infeasible_rows`` counts, per row name, the ticks on which that row needed slack;
+    ``loosened_ticks`` the ticks that gave up a speed-dependent separation (TuningResult.loosened_rows).
 
     ``extra`` adds columns by name and per-tick shape, filled from :meth:`record`'s
     ``extra``: on MuJoCo ``mujoco_margin`` [m] (per constraint), ``mesh_clearance`` [m]
@@ -69,6 +70,8 @@ class Recorder:
             "targets": z((ticks, n_targets, 3)),
         }
         self.infeasible_rows: dict[str, int] = {}
+        #: Ticks whose tightened problem had no solution and gave up its speed-dependent room.
+        self.loosened_ticks = 0
         self.extra = dict(extra or {})
         for name, shape in self.extra.items():
             if name in self.data:
@@ -105,6 +108,8 @@ class Recorder:
             d["escape_norm"][k] = float(np.linalg.norm(out.correction))
         for row in out.result.violated_rows:
             self.infeasible_rows[row] = self.infeasible_rows.get(row, 0) + 1
+        if out.result.loosened_rows:
+            self.loosened_ticks += 1
         d["obstacles"][k], d["targets"][k] = obstacles, targets
         if self.extra:
             if extra is None or set(extra) != set(self.extra):

@@ -263,6 +263,7 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     meta["plant"] = scenario.plant.model_dump() if physics else {"type": "kinematic"}
     meta["torque_limits"] = ep.robot.limits.tau_max.tolist()
     meta["infeasible_rows"] = dict(sorted(rec.infeasible_rows.items()))
+    meta["loosened_ticks"] = rec.loosened_ticks
     meta["goal"] = goal_reachability(ep, world.scene(ticks * dt))
     return RunResult(arrays, meta, summarize(arrays, meta))
 

@@ -31,6 +31,9 @@ class WeightProblem:
             joint-space correction δ of the command enters the rows as G δ.
         escape_metric: for escape authority (see :mod:`softprio.safety`): returns the SPD
             metric W (nv, nv) of δ; None = no escape, infeasible ticks are relaxed.
+        loosening: (m,) ≥ 0, how far each row's upper bound may be raised when even the
+            escape problem is infeasible: a constraint's speed-dependent tightening, k·t (the
+            extra room it asks for is given up before its safety distance is). None = nothing.
     """
 
     cost: np.ndarray
@@ -44,6 +47,7 @@ class WeightProblem:
     forecast: Callable[[np.ndarray, float], float] | None = None
     joint_rows: np.ndarray | None = None
     escape_metric: Callable[[], np.ndarray] | None = None
+    loosening: np.ndarray | None = None
 
     @property
     def n_weights(self) -> int:
@@ -62,7 +66,9 @@ class TuningResult:
     retunes) or ``escape`` (the α-QP was infeasible; every row holds for the command
     U α + ``correction``). ``solve_time`` [s] is the solver's own wall time.
     ``correction`` is the joint-space δ (nv,) of an ``escape`` or relaxed-escape tick (None
-    otherwise); ``violated_rows`` names the rows that needed slack on a relaxed tick.
+    otherwise); ``violated_rows`` names the rows that needed slack on a relaxed tick and
+    ``loosened_rows`` those whose speed-dependent tightening was given up (escape or relaxed
+    ticks where the tightened problem had no solution).
     """
 
     alpha: np.ndarray
@@ -72,6 +78,7 @@ class TuningResult:
     iterations: int = 0
     correction: np.ndarray | None = None
     violated_rows: tuple[str, ...] = ()
+    loosened_rows: tuple[str, ...] = ()
 
 
 class WeightTuner(ABC):

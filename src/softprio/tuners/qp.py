@@ -31,11 +31,15 @@ infeasible tick is first solved as
 
 (μ, ρ_α in :mod:`softprio.safety`), the command becoming U α + δ (status ``escape``). Only
 when that is infeasible too does slack enter, on the same problem (status ``relaxed``, δ kept,
-the rows that needed slack named in ``violated_rows``).
+the rows that needed slack named in ``violated_rows``). Rows with a speed-dependent tightening
+(``WeightProblem.loosening``) give it up before that: the escape problem is solved once more with
+their upper bounds raised by it, so that slack, if still needed, measures violations of the safety
+distances themselves (the rows named in ``loosened_rows``).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -133,6 +137,17 @@ class QPTuner(LiveParameters, WeightTuner):
             iters, elapsed = iters + it2, elapsed + el2
             if z is not None:
                 return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy())
+        loosened: tuple[str, ...] = ()
+        if problem.loosening is not None and problem.loosening.any():
+            # Give up the speed-dependent extra room first, then (slack) the safety distances.
+            loosened = tuple(name for name, x in zip(problem.row_names, problem.loosening, strict=True) if x > 0)
+            problem = replace(problem, upper=problem.upper + problem.loosening, loosening=None)
+            if nd:
+                z, it2, el2 = self._backend(H, f, A, problem.lower, problem.upper, lb, ub)
+                iters, elapsed = iters + it2, elapsed + el2
+                if z is not None:
+                    return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy(),
+                                        loosened_rows=loosened)  # fmt: skip
         z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem, lb, ub)
         total = elapsed + elapsed2
         if z is None:
@@ -141,7 +156,7 @@ class QPTuner(LiveParameters, WeightTuner):
         correction = z[n:].copy() if nd else None
         return TuningResult(
             np.clip(z[:n], 0.0, 1.0), "relaxed", float(slack.max(initial=0.0)), total, iters + iters2, correction,
-            violated,
+            violated, loosened,
         )  # fmt: skip
 
     def _solve_relaxed(
