@@ -343,6 +343,7 @@ class CollisionModel:
         velocities: np.ndarray,
         floors: np.ndarray | None = None,
         separation: np.ndarray | None = None,
+        out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Many pairs at once, as their functions' ``evaluate`` would give them one by one:
         g = −d (n,), ∂g/∂q (n, nv), ∂g/∂t = nᵀ ṗ_o (n,) and the tightening (n,) [m], with
@@ -355,15 +356,23 @@ class CollisionModel:
         broad phase (:meth:`lower_bounds`, with T‖ṗ_o‖ for the tightening) already proves it, the
         coal query is skipped and g is reported as −(the lower bound), an over-estimate of g.
 
+        ``out``: the four result arrays to fill (e.g. views into the compiled tick's buffer),
+        instead of new ones.
+
         Why batched: a Python call per pair with its own reads costs ≈ 11 µs; here each queried
         pair costs one coal query from Python (≈ 1 µs) and its result is read in place by
         Numba with the gradient (:func:`_results_to_rows`)."""
         gd = self._ensure()
         n = len(pairs)
-        grad, rate = np.zeros((n, self.model.nv)), np.zeros(n)
+        if out is None:
+            value, grad, rate, tightening = np.empty(n), np.zeros((n, self.model.nv)), np.zeros(n), np.zeros(n)
+        else:
+            value, grad, rate, tightening = out
+            grad[:] = 0.0
+            rate[:] = 0.0
+            tightening[:] = 0.0
         separation = np.zeros(n) if separation is None else separation
         self.update(obstacles)
-        value, tightening = np.empty(n), np.zeros(n)
         if floors is None:
             floors = np.full(n, -np.inf)
             near = np.arange(n)

@@ -187,6 +187,8 @@ def _safety_table(quick: bool) -> Table:
 
 #: Target of the issue on collision geometry: the compiled ur5-cell tick, median [µs].
 CELL_TARGET_US = 150.0
+#: Passes over the recorded states per scene in the geometry table.
+GEOMETRY_PASSES = 3
 
 
 def _geometry_table(quick: bool) -> Table:
@@ -204,7 +206,11 @@ def _geometry_table(quick: bool) -> Table:
     ):
         states, ep = recorded_states(name, [f"control.duration={'1.0' if quick else dur}"])
         fast = compile_controller(ep.controller, states[0][2])
-        tick = stats_us(alternate({"tick": lambda i, c=fast, s=states: c.tick(*s[i])}, len(states))["tick"])
+        # Three passes over the states: a shared machine's bursts weigh less in the median.
+        passes = 1 if quick else GEOMETRY_PASSES
+        samples = [alternate({"tick": lambda i, c=fast, s=states: c.tick(*s[i])}, len(states))["tick"]
+                   for _ in range(passes)]  # fmt: skip
+        tick = stats_us(np.concatenate(samples))
 
         def queries(i: int, c=fast, s=states) -> None:
             c._kinematics(np.ascontiguousarray(s[i][0]), np.ascontiguousarray(s[i][1]))
@@ -218,8 +224,8 @@ def _geometry_table(quick: bool) -> Table:
             met = tick["median_us"] <= CELL_TARGET_US
             table.notes.append(
                 f"ur5-cell: median {tick['median_us']:.0f} µs against a target of {CELL_TARGET_US:.0f} µs: "
-                f"{'met' if met else 'NOT met'}; the distance queries and their gradients (one coal query "
-                "per pair, from Python) are most of it."
+                f"{'met' if met else 'NOT met'}; 'distance queries' (the broad phase, one coal query from Python "
+                "per pair it keeps, results and gradients read in place by Numba) are about half of it."
             )
     table.notes.append(
         "Collision rows are evaluated in Python (coal through Pinocchio, batched per robot) and fed to the "

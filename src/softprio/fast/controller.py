@@ -426,12 +426,16 @@ class CompiledController:
                 continue
             centres = {name: measured[k, :3] for k, name in enumerate(used)}
             # Rows below their floor come back with zero gradient and rate (evaluate_pairs).
-            value, grad, rate, tight = model.evaluate_pairs(pairs, centres, measured[slot, 3:], floors, separation)
-            ext[rows, 0] = value
-            ext[rows, 1] = rate
+            if isinstance(rows, slice):  # written in place through views of ext
+                value, _, _, tight = model.evaluate_pairs(
+                    pairs, centres, measured[slot, 3:], floors, separation,
+                    out=(ext[rows, 0], ext[rows, kernel.EXT_HEAD :], ext[rows, 1], self._ext_tight[rows]),
+                )  # fmt: skip
+            else:
+                value, grad, rate, tight = model.evaluate_pairs(pairs, centres, measured[slot, 3:], floors, separation)
+                ext[rows, 0], ext[rows, 1], ext[rows, kernel.EXT_HEAD :] = value, rate, grad
+                self._ext_tight[rows] = tight
             ext[rows, 2] = value + tight >= floors
-            ext[rows, kernel.EXT_HEAD :] = grad
-            self._ext_tight[rows] = tight
         return left
 
     def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> None:
