@@ -296,6 +296,7 @@ constraints:
   - torso_*
   obstacle: ball_left
   measure_from: centre
+  separation_time: 0.0
 - kind: inequality
   gain: 4.0
   bound: -0.1
@@ -309,6 +310,7 @@ constraints:
   - torso_*
   obstacle: ball_right
   measure_from: centre
+  separation_time: 0.0
 limits:
   position: true
   velocity: true

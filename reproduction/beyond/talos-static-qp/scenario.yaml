@@ -281,6 +281,7 @@ constraints:
   - torso_*
   obstacle: ball_left
   measure_from: centre
+  separation_time: 0.0
 - kind: inequality
   gain: 4.0
   bound: -0.1
@@ -294,6 +295,7 @@ constraints:
   - torso_*
   obstacle: ball_right
   measure_from: centre
+  separation_time: 0.0
 limits:
   position: true
   velocity: true

@@ -192,6 +192,7 @@ constraints:
   - ee_*
   obstacle: table
   measure_from: surface
+  separation_time: 0.0
 - kind: inequality
   gain: 4.0
   bound: -0.03
@@ -207,6 +208,7 @@ constraints:
   - ee_*
   obstacle: shelf_low
   measure_from: surface
+  separation_time: 0.0
 - kind: inequality
   gain: 4.0
   bound: -0.03
@@ -222,6 +224,7 @@ constraints:
   - ee_*
   obstacle: shelf_high
   measure_from: surface
+  separation_time: 0.0
 - kind: inequality
   gain: 4.0
   bound: -0.05
@@ -237,6 +240,7 @@ constraints:
   - ee_*
   obstacle: forearm
   measure_from: surface
+  separation_time: 1.0
 - kind: inequality
   gain: 4.0
   bound: -0.01

@@ -148,6 +148,7 @@ constraints:
   links: all
   obstacle: ball
   measure_from: centre
+  separation_time: 0.0
 limits:
   position: true
   velocity: true
