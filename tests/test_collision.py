@@ -324,3 +324,28 @@ def test_separation_time_adds_the_approach_speed_only(ur5: Robot) -> None:
         np.testing.assert_array_equal(a.gradient, b.gradient)
     with pytest.raises(ValueError, match="separation_time"):
         CollisionClearance("forearm_link_0", "ball", SHAPES["sphere"], separation_time=-1.0)
+
+
+def test_run_post_processing_matches_per_pair_queries_on_full_kinematics(ur5: Robot) -> None:
+    """mesh_distances (placements-only passes, one batched query per tick) gives what one
+    distance query per hull after the tick's full kinematics gives; update_placements leaves
+    no gradient that could pass for a real one."""
+    from softprio.geometry import Shape
+    from softprio.runs.runner import mesh_distances
+
+    sc = load_scenario("paper-static-whole-arm", ["control.duration=0.3"])
+    result = run_episode(sc)
+    ep = build_episode(sc)
+    got = mesh_distances(ep, result.arrays)
+    model = ep.robot.collision
+    model.add_obstacle("check", Shape("sphere"))
+    movable = [o.name for o in model.geometry.geometryObjects[: len(model.robot_geometries)] if o.parentJoint > 0]
+    pairs = [model.pair(g, "check", obstacle=True) for g in movable]
+    for k in (0, 10, 29):
+        ep.robot.update(result.arrays["q"][k], np.zeros(6))
+        model.update({"check": result.arrays["obstacles"][k, 0]})
+        assert got[k, 0] == pytest.approx(min(model.distance(p)[0] for p in pairs), abs=1e-12)
+    position = ep.robot.position.copy()
+    ep.robot.update_placements(result.arrays["q"][29])
+    np.testing.assert_allclose(ep.robot.position, position, atol=1e-15)
+    assert np.isnan(ep.robot.jacobian).all() and np.isnan(ep.robot.drift).all()

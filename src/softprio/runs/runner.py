@@ -75,6 +75,13 @@ def _true_margins(ep: Episode, true_scene) -> np.ndarray:
     return np.array([c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints])
 
 
+def _margins_at(ep: Episode, q: np.ndarray, true_scene) -> np.ndarray:
+    """The constraints' margins at configuration q from a placements-only pass (values need no
+    Jacobians; ≈ 3× cheaper than the tick's full kinematics)."""
+    ep.robot.update_placements(q)
+    return _true_margins(ep, true_scene)
+
+
 def goal_reachability(ep: Episode, scene) -> dict:
     """Whether every position goal can be reached without violating a clearance constraint:
     a goal is unreachable when, in ``scene`` (the true world at the episode's end), the target
@@ -138,13 +145,16 @@ def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | N
         model.add_obstacle(key, Shape("sphere"))
     movable = [o.name for o in model.geometry.geometryObjects[: len(model.robot_geometries)] if o.parentJoint > 0]
     pairs = [[model.pair(g, key, obstacle=True) for g in movable] for key in keys]
+    # One batched, exact query of every (hull, obstacle) pair per tick, at the recorded true
+    # obstacle positions (arrays["obstacles"], in the world's order).
+    flat = np.array([p for row in pairs for p in row], dtype=np.int64)
+    per = len(movable)
+    still = np.zeros((flat.size, 3))
     out = np.full((len(arrays["t"]), len(names)), np.nan)
-    for k, (t, q) in enumerate(zip(arrays["t"], arrays["q"], strict=True)):
-        ep.robot.update(q, np.zeros_like(q))
-        scene = ep.world.scene(float(t))
-        model.update({key: scene.obstacles[n][0] for key, n in zip(keys, names, strict=True)})
-        for i, row in enumerate(pairs):
-            out[k, i] = min(model.distance(p)[0] for p in row)
+    for k, (q, centres) in enumerate(zip(arrays["q"], arrays["obstacles"], strict=True)):
+        ep.robot.update_placements(q)
+        value = model.evaluate_pairs(flat, dict(zip(keys, centres, strict=True)), still)[0]
+        out[k] = -value.reshape(len(names), per).max(axis=1)
     return out
 
 
@@ -160,12 +170,8 @@ def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndar
     level = ep.controller.motion_level
     out = np.zeros((len(arrays["t"]), len(ep.controller.constraints)))
     for k, (t, q, v, cmd) in enumerate(zip(arrays["t"], arrays["q"], arrays["v"], arrays["command"], strict=True)):
-        if level == "acceleration":
-            q_mid, v_mid = q + v * h + 0.5 * cmd * h * h, v + cmd * h
-        else:
-            q_mid, v_mid = q + cmd * h, cmd
-        ep.robot.update(q_mid, v_mid)
-        out[k] = _true_margins(ep, ep.world.scene(t + h))
+        q_mid = q + v * h + 0.5 * cmd * h * h if level == "acceleration" else q + cmd * h
+        out[k] = _margins_at(ep, q_mid, ep.world.scene(t + h))
     return out
 
 
@@ -211,6 +217,7 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     if physics:
         extra |= {"mujoco_margin": (n_con,), "mesh_clearance": (n_obs,), "contacts": (), "applied_torque": (nv,)}
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
+    ideal_sensor = sensor.ideal
     rec = Recorder(
         ticks, nv, ep.controller.n_weights, len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra
     )
@@ -221,10 +228,11 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
             t = k * dt
             q, v = plant.q.copy(), plant.v.copy()
             q_seen, v_seen = plant.measure()
-            out = ctrl.tick(q_seen, v_seen, sensor.measure(t))
-            truth = world.scene(t)
+            seen = sensor.measure(t)
+            out = ctrl.tick(q_seen, v_seen, seen)
+            truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns world.scene(t)
             errors = None
-            if sensor.ideal and exact_state:
+            if ideal_sensor and exact_state:
                 margins = out.constraint_margins
             else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
                 ep.robot.update(q, v)
