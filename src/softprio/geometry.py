@@ -321,6 +321,28 @@ class CollisionModel:
         n = -res.normal  # coal's normal points from the first body to the second
         return float(res.min_distance), res.getNearestPoint1(), res.getNearestPoint2(), n
 
+    def min_distances(self, groups: list[np.ndarray], obstacles: dict[str, np.ndarray]) -> np.ndarray:
+        """Per group of pairs, the smallest signed distance [m] among them, exact: a group's
+        pairs are queried in the order of their lower bounds (:meth:`lower_bounds`) and the
+        search stops at the first positive bound that is no smaller than the best distance
+        found, since every later pair is at least that far (≈ 1-2 queries instead of all)."""
+        gd = self._ensure()
+        bounds = self.lower_bounds(np.concatenate(groups), obstacles)
+        out = np.empty(len(groups))
+        start = 0
+        for g, pairs in enumerate(groups):
+            b = bounds[start : start + len(pairs)]
+            start += len(pairs)
+            best = np.inf
+            for i in np.argsort(b, kind="stable").tolist():
+                if b[i] > 0.0 and b[i] >= best:
+                    break
+                p = int(pairs[i])
+                d = pin.computeDistance(self.geometry, gd, self._index[p]).min_distance
+                best = min(best, d if d > EPA_FAILED else self._deep(p)[0])
+            out[g] = best
+        return out
+
     def _deep(self, pair: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """A failed deep-penetration query: d = −(the first body's bounding radius), normal
         along the line between the bodies' frames, witness points at those frames; the

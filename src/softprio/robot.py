@@ -292,21 +292,26 @@ class Robot:
             self.velocity[k] = pin.getFrameVelocity(m, d, fid, _LWA).vector
             self.drift[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).vector
 
-    def update_placements(self, q: np.ndarray) -> None:
-        """Placements only: joint and tracked-frame placements at ``q`` (one forward-kinematics
-        pass, no Jacobians), for evaluating function values at many states (a run's
-        post-processing). The per-frame Jacobians, velocities and drifts are set to NaN, so a
-        gradient taken after this pass cannot pass for a real one; call :meth:`update` for those."""
+    def update_placements(self, q: np.ndarray, frames: bool = True) -> None:
+        """Placements only: joint (and, with ``frames``, tracked-frame) placements at ``q`` (one
+        forward-kinematics pass, no Jacobians), for evaluating function values at many states (a
+        run's post-processing). The per-frame Jacobians, velocities and drifts are set to NaN
+        (and positions and rotations too without ``frames``), so nothing taken after this pass can
+        pass for a real one; call :meth:`update` for those."""
         m, d = self.model, self.data
         self.q[:] = q
         self.v[:] = 0.0
         self.stamp += 1
         pin.forwardKinematics(m, d, q)
-        pin.updateFramePlacements(m, d)
-        for k, fid in enumerate(self._frame_ids):
-            placement = d.oMf[fid]
-            self.position[k] = placement.translation
-            self.rotation[k] = placement.rotation
+        if frames:
+            pin.updateFramePlacements(m, d)
+            for k, fid in enumerate(self._frame_ids):
+                placement = d.oMf[fid]
+                self.position[k] = placement.translation
+                self.rotation[k] = placement.rotation
+        else:
+            self.position[:] = np.nan
+            self.rotation[:] = np.nan
         self.jacobian[:] = np.nan
         self.velocity[:] = np.nan
         self.drift[:] = np.nan

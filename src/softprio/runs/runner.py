@@ -145,16 +145,13 @@ def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | N
         model.add_obstacle(key, Shape("sphere"))
     movable = [o.name for o in model.geometry.geometryObjects[: len(model.robot_geometries)] if o.parentJoint > 0]
     pairs = [[model.pair(g, key, obstacle=True) for g in movable] for key in keys]
-    # One batched, exact query of every (hull, obstacle) pair per tick, at the recorded true
-    # obstacle positions (arrays["obstacles"], in the world's order).
-    flat = np.array([p for row in pairs for p in row], dtype=np.int64)
-    per = len(movable)
-    still = np.zeros((flat.size, 3))
+    # Per tick, a placements-only pass and the exact closest hull per obstacle (bounded search,
+    # CollisionModel.min_distances), at the recorded true obstacle positions (world order).
+    groups = [np.array(row, dtype=np.int64) for row in pairs]
     out = np.full((len(arrays["t"]), len(names)), np.nan)
     for k, (q, centres) in enumerate(zip(arrays["q"], arrays["obstacles"], strict=True)):
-        ep.robot.update_placements(q)
-        value = model.evaluate_pairs(flat, dict(zip(keys, centres, strict=True)), still)[0]
-        out[k] = -value.reshape(len(names), per).max(axis=1)
+        ep.robot.update_placements(q, frames=False)
+        out[k] = model.min_distances(groups, dict(zip(keys, centres, strict=True)))
     return out
 
 
