@@ -156,3 +156,20 @@ def test_constraint_without_bound_names_the_field() -> None:
         load_scenario("paper-static", ["constraints.0={type: target_distance, frame: tool0, target: goal}"])
     with pytest.raises(ScenarioError, match="bound must equal -safety_distance"):
         load_scenario("paper-static", ["constraints.0.bound=-0.2"])
+
+
+def test_an_axis_objective_that_fights_its_task_is_refused(ur5: Robot) -> None:
+    """g = aᵀn is minimised at a = −n (eq. 17): an objective given the task's own direction
+    would pull the axis the other way; the controller says which to flip."""
+    from softprio import SoftPriorityController, tasks
+    from softprio import objectives as g
+    from softprio.tuners import QPTuner
+
+    task = tasks.AxisAlignmentTask("orientation", "tool0", "x", [0, 1, 0], kp=25, kd=10)
+    same = g.Objective(g.AxisAlignment("tool0", "x", [0, 1, 0]))
+    with pytest.raises(ValueError, match=r"'orientation'.*opposite direction"):
+        SoftPriorityController(ur5, [task], [same], [], QPTuner(), dt=0.01)
+    opposite = g.Objective(g.AxisAlignment("tool0", "x", [0, -1, 0]))
+    SoftPriorityController(ur5, [task], [opposite], [], QPTuner(), dt=0.01)  # the paper's convention
+    with pytest.raises(ScenarioError, match="opposite direction"):
+        build_episode(load_scenario("paper-static", ["objectives.1.direction=[0.0, 1.0, 0.0]"]))

@@ -112,6 +112,28 @@ class Controller(Protocol):
         ...
 
 
+def _check_axis_conventions(tasks: list[Task], objectives: list[Objective]) -> None:
+    """An axis-alignment objective g = aᵀn is minimised at a = −n (the paper's eq. 17), while
+    an axis-alignment task drives its axis towards +n: given the same direction for the same
+    frame and axis, the two pull against each other. Raise, saying which to flip."""
+    from softprio.objectives import AxisAlignment
+    from softprio.tasks import AxisAlignmentTask
+
+    for o in objectives:
+        fn = o.function
+        if not isinstance(fn, AxisAlignment):
+            continue
+        for t in tasks:
+            if isinstance(t, AxisAlignmentTask) and (t.frame, t.axis) == (fn.frame, fn.axis):
+                if float(np.dot(t.direction, fn.direction)) > 0.0:
+                    raise ValueError(
+                        f"objective {fn.name!r} (direction {fn.direction.round(3).tolist()}) is best at the axis "
+                        f"pointing the opposite way, while task {t.name!r} drives it to "
+                        f"{t.direction.round(3).tolist()}: give the objective the opposite direction (g = aᵀn is "
+                        "minimised at a = −n, the paper's eq. 17)"
+                    )
+
+
 class SoftPriorityController:
     """Weighted mixture of sub-task controllers with weights from a tuner at every tick."""
 
@@ -142,6 +164,7 @@ class SoftPriorityController:
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
         self.robot = robot
+        _check_axis_conventions(tasks, objectives)
         self.tasks = tasks
         self.objectives = objectives
         self.constraints = constraints

@@ -271,17 +271,14 @@ def build_episode(scenario: s.Scenario) -> Episode:
     else:
         tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)
     control = scenario.control
-    controller = SoftPriorityController(
-        robot,
-        tasks,
-        objectives,
-        constraints,
-        tuner,
-        control.dt,
-        control.level,
-        LimitSettings(**scenario.limits.model_dump()),
-        build_safety(scenario.safety, nv, [t.name for t in tasks]),
-    )
+    safety = build_safety(scenario.safety, nv, [t.name for t in tasks])
+    try:
+        controller = SoftPriorityController(
+            robot, tasks, objectives, constraints, tuner, control.dt, control.level,
+            LimitSettings(**scenario.limits.model_dump()), safety,
+        )  # fmt: skip
+    except ValueError as exc:  # e.g. an axis objective that fights its task: name it as a scenario error
+        raise ScenarioError(f"scenario {scenario.name!r}: {exc}") from exc
     world = build_world(scenario.world, scenario.seed)
     sensor = SceneSensor(
         world,
