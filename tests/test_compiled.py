@@ -171,9 +171,12 @@ def test_compiled_log3_and_jlog3_match_pinocchio(rng: np.random.Generator) -> No
             np.testing.assert_allclose(jl, pin.Jlog3(R), atol=1e-8)
 
 
+POSE = "tasks.0={type: pose, name: pose, frame: tool0, target: goal, rpy: [-1.4, 0.2, -2.5], kp: 25, kd: 10}"
 IDENTICAL = {
     "orientation-acceleration": ("paper-static", [ORIENT]),
     "orientation-velocity": ("paper-static", [ORIENT, "control.level=velocity"]),
+    "pose-acceleration": ("paper-static", [POSE]),
+    "pose-velocity": ("paper-static", [POSE, "control.level=velocity"]),
     "talos-moving": ("talos-moving-obstacle", ["control.duration=3.0"]),
 }
 
@@ -196,7 +199,9 @@ def test_compiled_matches_reference_on_identical_states(case: str) -> None:
         b = fast.tick(q, v, fast_ep.world.scene(t))
         np.testing.assert_allclose(fast.U, ref.columns, rtol=1e-9, atol=1e-9)
         assert a.result.status == b.result.status
-        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
+        # On relaxed ticks α is determined only up to ~1e-7 where it does not move the command
+        # (see test_compiled_matches_reference); the command itself still agrees to 1e-9.
+        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-6 if a.result.status == "relaxed" else 1e-9)
         np.testing.assert_allclose(b.command, a.command, atol=1e-9)
 
 
@@ -227,3 +232,54 @@ def test_the_first_controller_of_an_installation_says_it_compiles(tmp_path, monk
     assert capsys.readouterr().err == ""  # said once
     assert main(["compile"]) == 0
     assert "softprio: compiled the control tick (" in capsys.readouterr().out
+
+
+def test_a_pose_task_reaches_its_se3_target_and_follows_a_new_rotation() -> None:
+    """FramePoseTask: position and orientation in one 6-row column reach the target pose; a
+    new target rotation assigned between ticks is followed by both paths alike."""
+    import pinocchio as pin
+
+    from softprio import Robot, SoftPriorityController, sim, tasks
+    from softprio import objectives as g
+    from softprio.tuners import QPTuner
+
+    def build():
+        robot = Robot.from_name("ur5")
+        q0 = np.array([-2.8, -2.0, -1.15, 0.3, 0.4, 0.0])
+        pin.framesForwardKinematics(robot.model, robot.data, q0)
+        start = robot.data.oMf[robot.frame_id("tool0")].copy()
+        turn = pin.rpy.rpyToMatrix(0.0, 0.0, 0.4)
+        task = tasks.FramePoseTask("pose", "tool0", "goal", turn @ start.rotation, kp=25, kd=10)
+        goal = start.translation + np.array([0.05, -0.08, 0.04])
+        world = sim.World({"goal": sim.StaticMotion(goal)}, {})
+        ctrl = SoftPriorityController(
+            robot,
+            [task, tasks.JointDampingTask("damping", kd=10)],
+            [g.Objective(g.TargetDistance("tool0", "goal"))],
+            [],
+            QPTuner(),
+            dt=0.01,
+        )
+        return robot, task, ctrl, world, q0, goal, start.rotation
+
+    robot, task, ref, world, q0, goal, r0 = build()
+    _, fast_task, fast_ref, _, _, _, _ = build()
+    fast = compile_controller(fast_ref, world.scene(0.0))
+    ref.bind(world.scene(0.0))
+    plant = sim.KinematicPlant(q0, np.zeros(6), 0.01, "acceleration")
+    for k in range(600):
+        if k == 300:  # a new orientation target, live on both
+            task.set_target_rotation(*pin.rpy.matrixToRpy(pin.rpy.rpyToMatrix(0.3, 0.0, -0.2) @ r0))
+            fast_task.set_target_rotation(*pin.rpy.matrixToRpy(pin.rpy.rpyToMatrix(0.3, 0.0, -0.2) @ r0))
+        scene = world.scene(k * 0.01)
+        a, b = ref.tick(plant.q, plant.v, scene), fast.tick(plant.q, plant.v, scene)
+        np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
+        if k == 299:
+            placement = robot.data.oMf[robot.frame_id("tool0")]
+            assert np.linalg.norm(placement.translation - goal) < 2e-3
+            assert np.linalg.norm(pin.log3(placement.rotation @ task.target_rotation.T)) < 1e-2
+        plant.step(a.command)
+    robot.update(plant.q, plant.v)
+    placement = robot.data.oMf[robot.frame_id("tool0")]
+    assert np.linalg.norm(pin.log3(placement.rotation @ task.target_rotation.T)) < 1e-2
+    assert np.linalg.norm(placement.translation - goal) < 2e-3 and fast.refreshes == 1

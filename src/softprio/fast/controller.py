@@ -38,6 +38,7 @@ from softprio.objectives.base import GlobalFunction
 from softprio.scene import Scene
 from softprio.tasks import (
     AxisAlignmentTask,
+    FramePoseTask,
     FramePositionTask,
     GazeTask,
     JointDampingTask,
@@ -45,6 +46,7 @@ from softprio.tasks import (
     PostureTask,
     RepulsionTask,
 )
+from softprio.tasks.orientation import checked_rotation
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
@@ -138,6 +140,9 @@ class CompiledController:
             elif isinstance(task, OrientationTask):
                 self.task_i[i] = kernel.TASK_ORIENTATION, slot[task.frame], 0, 0
                 self.task_f[i, 7:16] = task.target_rotation.ravel()
+            elif isinstance(task, FramePoseTask):
+                self.task_i[i] = kernel.TASK_POSE, slot[task.frame], self.targets.index(task.target), 0
+                self.task_f[i, 7:16] = checked_rotation(task.target_rotation, task.name).ravel()
             elif isinstance(task, GazeTask):
                 self.task_i[i] = kernel.TASK_GAZE, slot[task.frame], self.targets.index(task.target), task.axis
             else:

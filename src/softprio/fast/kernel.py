@@ -26,6 +26,8 @@ from softprio.safety import DESCENT, MAX_ACTIVE, PROJECTION_DAMPING, PROJECTION_
 from softprio.tuners.qp import RELATIVE_FLOOR
 
 TASK_POSITION, TASK_AXIS, TASK_POSTURE, TASK_REPULSION, TASK_DAMPING, TASK_GAZE, TASK_ORIENTATION = 0, 1, 2, 3, 4, 5, 6
+#: SE(3): the position rows over the orientation rows (FramePoseTask), one 6-row least squares.
+TASK_POSE = 7
 #: Columns of task_f.
 TASK_F = 18
 FUN_DISTANCE, FUN_ALIGNMENT, FUN_CLEARANCE, FUN_SEGMENT, FUN_GAZE = 0, 1, 2, 3, 4
@@ -39,10 +41,10 @@ BIG = 1e30
 
 @njit(cache=True, fastmath=False)
 def _dls_column(jac, m, rhs, damping, damping_max, threshold, out):
-    """out = −Jᵀ (J Jᵀ + λ² I)⁻¹ rhs for an m×nv J (m ≤ 3), by Cholesky; λ as
+    """out = −Jᵀ (J Jᵀ + λ² I)⁻¹ rhs for an m×nv J (m ≤ 6), by Cholesky; λ as
     :func:`softprio.linalg.damped_least_squares` (variable near singularities when damping_max > 0)."""
     nv = jac.shape[1]
-    g = np.zeros((3, 3))
+    g = np.zeros((6, 6))
     for a in range(m):
         for b in range(a + 1):
             s = 0.0
@@ -71,7 +73,7 @@ def _dls_column(jac, m, rhs, damping, damping_max, threshold, out):
                 g[a, a] = np.sqrt(s)
             else:
                 g[a, b] = s / g[b, b]
-    y = np.zeros(3)
+    y = np.zeros(6)
     for a in range(m):
         s = rhs[a]
         for c in range(a):
@@ -262,8 +264,8 @@ def _gaze_rows(level, kd, kp, ax, p, jac, vel, drift, tgt, v, jm, rhs):
 def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task_f, post_ref, post_mask, U):
     """The task columns U[:, :n_tasks] (the sliding columns after them are not touched)."""
     nv, nt = U.shape[0], task_i.shape[0]
-    jm = np.zeros((3, nv))
-    rhs = np.zeros(3)
+    jm = np.zeros((6, nv))
+    rhs = np.zeros(6)
     col = np.zeros(nv)
     tmp = np.zeros(3)
     tmp2 = np.zeros(3)
@@ -283,7 +285,7 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
                 U[c, i] = -kd * v[c] if level == 0 else 0.0
             continue
         m = 3
-        if kind == TASK_POSITION:
+        if kind == TASK_POSITION or kind == TASK_POSE:
             for a in range(3):
                 for c in range(nv):
                     jm[a, c] = jac[k, a, c]
@@ -296,6 +298,9 @@ def _task_columns(level, q, v, pos, rot, jac, vel, drift, tgt, obs, task_i, task
                     rhs[a] = drift[k, a] + kd * (jv + de_dt) + kp * e
                 else:
                     rhs[a] = kp * e + de_dt
+            if kind == TASK_POSE:  # the orientation rows below the position rows
+                m = 6
+                _orientation_rows(level, kd, kp, rot[k], task_f[i, 7:16], jac[k], drift[k], v, jm[3:], rhs[3:])
         elif kind == TASK_AXIS:
             ax = rot[k, :, axis]
             for c in range(nv):

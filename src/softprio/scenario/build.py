@@ -40,6 +40,7 @@ from softprio.sim import (
 )
 from softprio.tasks import (
     AxisAlignmentTask,
+    FramePoseTask,
     FramePositionTask,
     GazeTask,
     JointDampingTask,
@@ -122,6 +123,9 @@ def build_task(spec: s.TaskSpec) -> Task:
     if isinstance(spec, s.OrientationSpec):
         rot = pin.rpy.rpyToMatrix(*spec.rpy)
         return OrientationTask(spec.name, spec.frame, rot, damping=spec.damping, **common)
+    if isinstance(spec, s.PoseSpec):
+        rot = pin.rpy.rpyToMatrix(*spec.rpy)
+        return FramePoseTask(spec.name, spec.frame, spec.target, rot, damping=spec.damping, **common)
     if isinstance(spec, s.GazeSpec):
         return GazeTask(spec.name, spec.frame, spec.axis, spec.target, damping=spec.damping, **common)
     if isinstance(spec, s.PostureSpec):

@@ -195,6 +195,15 @@ class OrientationSpec(TaskBase):
     rpy: Vec3 = Field(description="target roll-pitch-yaw in world [rad]")
 
 
+class PoseSpec(TaskBase):
+    """SE(3): the frame's origin to a target and its orientation to ``rpy``, in one column."""
+
+    type: Literal["pose"]
+    frame: str
+    target: str = Field(description="the target the frame's origin goes to")
+    rpy: Vec3 = Field(description="target roll-pitch-yaw in world [rad]")
+
+
 class GazeSpec(TaskBase):
     type: Literal["gaze"]
     frame: str = Field(description="the camera frame")
@@ -226,6 +235,7 @@ TaskSpec = Annotated[
         FramePositionSpec,
         AxisAlignmentTaskSpec,
         OrientationSpec,
+        PoseSpec,
         GazeSpec,
         PostureSpec,
         RepulsionSpec,

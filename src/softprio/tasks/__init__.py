@@ -6,11 +6,13 @@ from softprio.tasks.damping import JointDampingTask
 from softprio.tasks.frame_position import FramePositionTask
 from softprio.tasks.gaze import GazeTask
 from softprio.tasks.orientation import OrientationTask
+from softprio.tasks.pose import FramePoseTask
 from softprio.tasks.posture import PostureTask
 from softprio.tasks.repulsion import RepulsionTask
 
 __all__ = [
     "AxisAlignmentTask",
+    "FramePoseTask",
     "FramePositionTask",
     "GazeTask",
     "JointDampingTask",

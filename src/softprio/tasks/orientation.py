@@ -10,6 +10,14 @@ from softprio.scene import Scene
 from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
 
 
+def checked_rotation(rotation: np.ndarray, task: str) -> np.ndarray:
+    """``rotation`` as a 3×3 float array, or a ValueError naming the task."""
+    rot = np.asarray(rotation, dtype=float)
+    if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+        raise ValueError(f"task {task!r}: rotation must be a 3×3 rotation matrix")
+    return rot
+
+
 class OrientationTask(Task):
     """e = log₃(R R*ᵀ) [rad]: the world-frame rotation vector from R* to R.
 
@@ -28,18 +36,19 @@ class OrientationTask(Task):
         damping: float = DEFAULT_DAMPING,
     ) -> None:
         super().__init__(name, kp, kd, damping)
-        rot = np.asarray(rotation, dtype=float)
-        if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6):
-            raise ValueError(f"task {name!r}: rotation must be a 3×3 rotation matrix")
         self.frame = frame
-        self.target_rotation = rot
+        self.target_rotation = checked_rotation(rotation, name)
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._k = robot.track(self.frame)
 
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
-        k = self._k
-        r_err = robot.rotation[k] @ self.target_rotation.T
-        j_e = pin.Jlog3(r_err) @ r_err.T
-        jac = j_e @ robot.jacobian[k, 3:]
-        return TaskTerms(pin.log3(r_err), jac, j_e @ robot.drift[k, 3:], np.zeros(3))
+        return orientation_terms(robot, self._k, self.target_rotation)
+
+
+def orientation_terms(robot: Robot, k: int, target_rotation: np.ndarray) -> TaskTerms:
+    """The terms of :class:`OrientationTask` for tracked frame ``k`` and target rotation R*."""
+    r_err = robot.rotation[k] @ target_rotation.T
+    j_e = pin.Jlog3(r_err) @ r_err.T
+    jac = j_e @ robot.jacobian[k, 3:]
+    return TaskTerms(pin.log3(r_err), jac, j_e @ robot.drift[k, 3:], np.zeros(3))

@@ -1,0 +1,60 @@
+"""SE(3) frame task: position and orientation of a frame together, in one least-squares column."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from softprio.errors import UnknownFrameError
+from softprio.robot import Robot
+from softprio.scene import Scene
+from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
+from softprio.tasks.orientation import checked_rotation, orientation_terms
+
+
+class FramePoseTask(Task):
+    """e = (p − p*, log₃(R R*ᵀ)) ∈ ℝ⁶ [m, rad]: the frame origin to a scene target p* and the
+    frame's rotation to ``target_rotation`` R* (world frame), solved as one 6-row damped least
+    squares, so the two parts share the column instead of competing as two weighted tasks.
+
+    The rows are those of :class:`FramePositionTask` over those of :class:`OrientationTask`
+    (same Jacobians, drifts and ∂e/∂t). The target pose is live: the position moves with the
+    scene target, and assigning ``target_rotation`` (a 3×3 rotation) takes effect at the next
+    tick on both paths (:mod:`softprio.params`); :meth:`set_target_rotation` does the same
+    from roll-pitch-yaw.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        frame: str,
+        target: str,
+        rotation: np.ndarray,
+        kp: float,
+        kd: float,
+        damping: float = DEFAULT_DAMPING,
+    ) -> None:
+        super().__init__(name, kp, kd, damping)
+        self.frame = frame
+        self.target = target
+        self.target_rotation = checked_rotation(rotation, name)
+
+    def set_target_rotation(self, roll: float, pitch: float, yaw: float) -> None:
+        """R* from roll-pitch-yaw [rad] (world frame, as the scenario's ``rpy``)."""
+        self.target_rotation = pin.rpy.rpyToMatrix(roll, pitch, yaw)
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        self._k = robot.track(self.frame)
+        if self.target not in scene.targets:
+            raise UnknownFrameError(f"task {self.name!r}: the world has no target {self.target!r}")
+
+    def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
+        k = self._k
+        p_star, v_star = scene.targets[self.target]
+        o = orientation_terms(robot, k, checked_rotation(self.target_rotation, self.name))
+        return TaskTerms(
+            np.concatenate([robot.position[k] - p_star, o.error]),
+            np.vstack([robot.jacobian[k, :3], o.jacobian]),
+            np.concatenate([robot.drift[k, :3], o.drift]),
+            np.concatenate([-v_star, o.error_rate]),
+        )
