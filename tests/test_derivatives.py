@@ -12,6 +12,7 @@ from softprio.objectives import (
     Clearance,
     GazeAlignment,
     GlobalFunction,
+    PoseDistance,
     SegmentClearance,
     TargetDistance,
 )
@@ -19,6 +20,7 @@ from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks import (
     AxisAlignmentTask,
+    FramePoseTask,
     FramePositionTask,
     GazeTask,
     OrientationTask,
@@ -53,11 +55,12 @@ def make_tasks(robot: Robot) -> list[Task]:
         PostureTask("posture", np.array([0.1, -1.0, 1.0, 0.0, 0.5, 0.0]), 1.0, 1.0, mask=[1, 1, 0, 1, 0, 1]),
         RepulsionTask("repel", "wrist_1_joint", "ball", distance=10.0, kp=1.0, kd=1.0),
         GazeTask("gaze", "tool0", "z", "goal", 1.0, 1.0),
+        FramePoseTask("pose", "tool0", "goal", target_rot, 1.0, 1.0),
     ]
 
 
 def task_ids() -> list[str]:
-    return ["pos", "pos_joint", "axis", "axis_z", "orient", "posture", "repel", "gaze"]
+    return ["pos", "pos_joint", "axis", "axis_z", "orient", "posture", "repel", "gaze", "pose"]
 
 
 def _terms(task: Task, robot: Robot, q: np.ndarray, v: np.ndarray, s: float) -> TaskTerms:
@@ -66,7 +69,7 @@ def _terms(task: Task, robot: Robot, q: np.ndarray, v: np.ndarray, s: float) -> 
     return TaskTerms(*(np.array(x) for x in task.terms(robot, scene_at(s))))
 
 
-@pytest.mark.parametrize("index", range(8), ids=task_ids())
+@pytest.mark.parametrize("index", range(9), ids=task_ids())
 def test_task_jacobian(ur5: Robot, rng: np.random.Generator, index: int) -> None:
     task = make_tasks(ur5)[index]
     task.bind(ur5, scene_at(0.0))
@@ -119,6 +122,8 @@ FUNCTIONS: list[tuple[str, GlobalFunction]] = [
     ("segment_forearm", SegmentClearance("elbow_joint", "wrist_1_joint", "ball", radius=0.05)),
     ("segment_wrist", SegmentClearance("wrist_2_joint", "tool0", "ball")),
     ("gaze", GazeAlignment("tool0", "z", "goal")),
+    ("pose_norm", PoseDistance("tool0", "goal", pin.rpy.rpyToMatrix(0.3, -0.4, 1.1), 0.2)),
+    ("pose_half_squared", PoseDistance("tool0", "goal", pin.rpy.rpyToMatrix(0.3, -0.4, 1.1), 0.2, "half_squared")),
 ]
 
 

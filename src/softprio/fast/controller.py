@@ -462,6 +462,7 @@ class CompiledController:
             self._ext_tight[row] = ev.tightening
             if con is None:
                 out[2] = fn.error(self.robot, scene)
+                out[kernel.EXT_HEAD :] = ev.gradient
             elif not con.active(ev.value, ev.tightening):  # out of the QP, as the reference's row
                 out[1] = out[2] = 0.0
                 out[kernel.EXT_HEAD :] = 0.0

@@ -5,6 +5,7 @@ from softprio.objectives.base import Constraint, Evaluation, GlobalFunction, Obj
 from softprio.objectives.clearance import Clearance
 from softprio.objectives.collision_clearance import CollisionClearance, SelfCollisionClearance
 from softprio.objectives.gaze_alignment import GazeAlignment
+from softprio.objectives.pose_distance import PoseDistance
 from softprio.objectives.segment_clearance import SegmentClearance
 from softprio.objectives.target_distance import TargetDistance
 
@@ -17,6 +18,7 @@ __all__ = [
     "GazeAlignment",
     "GlobalFunction",
     "Objective",
+    "PoseDistance",
     "SegmentClearance",
     "SelfCollisionClearance",
     "TargetDistance",

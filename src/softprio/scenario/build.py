@@ -19,6 +19,7 @@ from softprio.objectives import (
     Constraint,
     GazeAlignment,
     Objective,
+    PoseDistance,
     SegmentClearance,
     SelfCollisionClearance,
     TargetDistance,
@@ -134,9 +135,17 @@ def build_task(spec: s.TaskSpec) -> Task:
 
 
 def build_function(
-    spec: s.TargetDistanceSpec | s.AxisAlignmentSpec | s.ClearanceSpec | s.SegmentClearanceSpec | s.GazeAlignmentSpec,
-) -> TargetDistance | AxisAlignment | Clearance | SegmentClearance | GazeAlignment:
+    spec: s.TargetDistanceSpec
+    | s.AxisAlignmentSpec
+    | s.ClearanceSpec
+    | s.SegmentClearanceSpec
+    | s.GazeAlignmentSpec
+    | s.PoseDistanceSpec,
+) -> TargetDistance | AxisAlignment | Clearance | SegmentClearance | GazeAlignment | PoseDistance:
     """A global function g from its spec."""
+    if isinstance(spec, s.PoseDistanceSpec):
+        rot = pin.rpy.rpyToMatrix(*spec.rpy)
+        return PoseDistance(spec.frame, spec.target, rot, spec.angle_scale, spec.form)
     if isinstance(spec, s.GazeAlignmentSpec):
         return GazeAlignment(spec.frame, spec.axis, spec.target)
     if isinstance(spec, s.SegmentClearanceSpec):

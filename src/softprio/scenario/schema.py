@@ -289,12 +289,30 @@ class ObjectiveAxisAlignment(AxisAlignmentSpec):
     weight: float = Field(1.0, ge=0, description="ε")
 
 
+class PoseDistanceSpec(Strict):
+    """g = ‖p − p*‖ + ρθ (or its half-squared form): position and orientation to an SE(3) target."""
+
+    type: Literal["pose_distance"]
+    frame: str
+    target: str = Field(description="the target point p*")
+    rpy: Vec3 = Field(description="target roll-pitch-yaw in world [rad]")
+    angle_scale: float = Field(
+        0.1, gt=0, description="ρ [m/rad]: the length one radian of orientation error counts for"
+    )
+    form: Literal["norm", "half_squared"] = "norm"
+
+
+class ObjectivePoseDistance(PoseDistanceSpec):
+    weight: float = Field(1.0, ge=0, description="ε")
+
+
 class ObjectiveGazeAlignment(GazeAlignmentSpec):
     weight: float = Field(1.0, ge=0, description="ε")
 
 
 ObjectiveSpec = Annotated[
-    Union[ObjectiveTargetDistance, ObjectiveAxisAlignment, ObjectiveGazeAlignment], Field(discriminator="type")
+    Union[ObjectiveTargetDistance, ObjectiveAxisAlignment, ObjectiveGazeAlignment, ObjectivePoseDistance],
+    Field(discriminator="type"),
 ]
 
 

@@ -1,0 +1,79 @@
+"""Distance of a frame's pose to an SE(3) target: position and orientation together."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from softprio.errors import UnknownFrameError
+from softprio.objectives.base import Evaluation, GlobalFunction
+from softprio.params import LiveParameters
+from softprio.robot import Robot
+from softprio.scene import Scene
+from softprio.tasks.orientation import checked_rotation
+
+
+class PoseDistance(GlobalFunction, LiveParameters):
+    """g = ‖p − p*‖ + ρ θ [m] (``form="norm"``) or ½‖p − p*‖² + ½ ρ² θ² [m²]
+    (``form="half_squared"``), with p* a scene target, θ = ‖log₃(R R*ᵀ)‖ [rad] the angle from
+    the target rotation R* (``target_rotation``, world frame; live) to the frame's, and ρ =
+    ``angle_scale`` [m/rad] the length one radian counts for (0.1: a radian weighs as 10 cm).
+
+    ∂g/∂q adds to the position part (as :class:`TargetDistance`) ρ (e/θ)ᵀ Jlog₃ R_eᵀ J_ω (norm)
+    or ρ² eᵀ Jlog₃ R_eᵀ J_ω (half-squared), e = log₃(R R*ᵀ); ∂g/∂t is the moving target's. The
+    reported error is ‖p − p*‖ + ρ θ [m] in both forms. Lowest value 0, at the target pose.
+    """
+
+    kind = "pose_distance"
+    lowest = 0.0
+
+    def __init__(
+        self,
+        frame: str,
+        target: str,
+        rotation: np.ndarray,
+        angle_scale: float = 0.1,
+        form: Literal["norm", "half_squared"] = "norm",
+        name: str | None = None,
+    ) -> None:
+        if form not in ("norm", "half_squared"):
+            raise ValueError(f"pose_distance form must be 'norm' or 'half_squared', got {form!r}")
+        if not (np.isfinite(angle_scale) and angle_scale > 0):
+            raise ValueError(f"pose_distance angle_scale must be finite and > 0 m/rad, got {angle_scale}")
+        self.name = name or f"pose_{frame}_{target}"
+        self.frame, self.target, self.form = frame, target, form
+        self.angle_scale = float(angle_scale)
+        self.target_rotation = checked_rotation(rotation, self.name)
+
+    def bind(self, robot: Robot, scene: Scene) -> None:
+        self._k = robot.track(self.frame)
+        if self.target not in scene.targets:
+            raise UnknownFrameError(f"{self.name}: the world has no target {self.target!r}")
+
+    def _parts(self, robot: Robot, scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        p_star, v_star = scene.targets[self.target]
+        diff = robot.position[self._k] - p_star
+        r_err = robot.rotation[self._k] @ checked_rotation(self.target_rotation, self.name).T
+        return diff, v_star, r_err, float(np.linalg.norm(pin.log3(r_err)))
+
+    def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
+        diff, v_star, r_err, theta = self._parts(robot, scene)
+        e = pin.log3(r_err)
+        j_e = pin.Jlog3(r_err) @ r_err.T @ robot.jacobian[self._k, 3:]
+        rho = self.angle_scale
+        if self.form == "norm":
+            d = float(np.linalg.norm(diff))
+            dg_dp = diff / d if d > 1e-12 else np.zeros(3)
+            dg_de = rho * e / theta if theta > 1e-12 else np.zeros(3)
+            value = d + rho * theta
+        else:
+            dg_dp, dg_de = diff, rho * rho * e
+            value = 0.5 * float(diff @ diff) + 0.5 * (rho * theta) ** 2
+        gradient = dg_dp @ robot.jacobian[self._k, :3] + dg_de @ j_e
+        return Evaluation(value, gradient, -float(dg_dp @ v_star))
+
+    def error(self, robot: Robot, scene: Scene) -> float:
+        diff, _, _, theta = self._parts(robot, scene)
+        return float(np.linalg.norm(diff)) + self.angle_scale * theta
