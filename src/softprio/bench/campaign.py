@@ -36,7 +36,47 @@ def run(quick: bool) -> list[Table]:
     table.notes.append(
         "Wall time includes starting the LocalCluster (≈ 1-2 s) and each worker's first import and compilation."
     )
-    return [table, _episode_table(seconds)]
+    return [table, _episode_table(seconds), _scaling_table(quick)]
+
+
+def _scaling_table(quick: bool) -> Table:
+    """Many short episodes on a LocalCluster of 2 workers: the wall time end to end, the
+    cluster's start-up timed apart, and Dask's overhead per task against the same episodes run
+    in this process (each task builds its scene and controller, runs, and writes its file)."""
+    from dask.distributed import Client, LocalCluster
+
+    n, n_local = (40, 10) if quick else (1000, 40)
+    spec = CampaignSpec.model_validate({
+        "name": "scaling", "base": "paper-static-improved", "episodes": n, "duration": 0.05,
+        "vary": {"world.obstacles.ball.motion.position": {"type": "uniform", "low": [0.55, -0.22, 0.40],
+                                                          "high": [0.60, -0.18, 0.45]}},
+        "methods": {"qp": {"set": []}},
+    })  # fmt: skip
+    t0 = time.perf_counter()
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
+    client = Client(cluster)
+    client.close()
+    cluster.close()
+    startup = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        run_campaign(spec, Path(tmp) / "local", episodes=n_local, workers=0, progress=False)
+        local = (time.perf_counter() - t0) / n_local
+        t0 = time.perf_counter()
+        run_campaign(spec, Path(tmp) / "dask", episodes=n, workers=2, progress=False)
+        wall = time.perf_counter() - t0
+    overhead = (wall - startup) * 2 / n - local
+    table = Table(
+        f"Scaling: {n} episodes (5 ticks each, so that the per-task costs show) on 2 workers",
+        ["episodes", "wall s", "cluster start-up s", "episodes / s", "in-process s per episode",
+         "Dask overhead per task ms"],
+    )  # fmt: skip
+    table.add(n, wall, startup, n / wall, local, overhead * 1000)
+    table.notes.append(
+        "Dask overhead per task = (wall − start-up) × 2 workers / episodes − the in-process time per episode "
+        f"({n_local} episodes, workers=0); it includes each worker's first import and Numba cache load."
+    )
+    return table
 
 
 #: Target of the speed issue: an episode's cost per tick against the compiled tick alone.
