@@ -161,7 +161,7 @@ def test_batched_rows_equal_the_functions_one_by_one() -> None:
     ep = build_episode(load_scenario("ur5-cell"))
     scene = ep.world.scene(1.0)
     fast = compile_controller(ep.controller, scene)
-    ((model, rows, pairs, used, slot, floors, separation),) = fast._batches
+    ((model, rows, pairs, used, slot, floors, separation, _, _),) = fast._batches
     assert separation.any()  # the forearm's rows
     rows = np.arange(len(fast.external))[rows]
     assert len(rows) == len(fast.external) > 30

@@ -241,6 +241,16 @@ class CollisionModel:
         _place(self._placement_addr, self._bound_local, self._bound_centres, self._obstacle_index,
                self._obstacle_addr)  # fmt: skip
 
+    def obstacle_indices(self, names: list[str]) -> np.ndarray:
+        """The geometry indices of registered obstacles, for :meth:`set_obstacle_centres`."""
+        return np.array([self._obstacles[n] for n in names], dtype=np.int64)
+
+    def set_obstacle_centres(self, indices: np.ndarray, centres: np.ndarray) -> None:
+        """Measured centres [m] (k, 3) of the obstacles at ``indices`` (one array write; the
+        placements follow at the next query), as ``update({name: centre})`` does by name."""
+        self._ensure()
+        self._bound_centres[indices] = centres
+
     def _bounds_init(self, objects: list, gd: pin.GeometryData) -> None:
         """The broad phase's per-geometry data: robot geometries are bounded by the sphere
         around their hull's local AABB (coal's ``aabb_center``, ``aabb_radius``), obstacles are

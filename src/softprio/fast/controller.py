@@ -390,7 +390,7 @@ class CompiledController:
         call (:meth:`CollisionModel.evaluate_pairs`): (model, ext rows (a slice when
         contiguous), pair indices, the obstacles measured, each row's obstacle among them (the
         last slot, at rest, for self-collision rows), floors (:attr:`Constraint.floor`), separation
-        times [s])."""
+        times [s], the obstacles' rows in the scene buffer and their geometry indices)."""
         from softprio.objectives import CollisionClearance, SelfCollisionClearance
 
         groups: dict[int, list] = {}
@@ -408,28 +408,36 @@ class CompiledController:
             slot = np.array([len(used) if n is None else used.index(n) for n in names], dtype=np.int64)
             floors = np.array([c.floor for _, _, c in items])
             separation = np.array([getattr(fn, "separation_time", 0.0) for _, fn, _ in items])
-            out.append((items[0][1]._model, rows, pairs, used, slot, floors, separation))
+            model = items[0][1]._model
+            # Where each measured obstacle sits in the tick's loaded scene buffer, and in the model.
+            slots = np.array([self.obstacles.index(n) for n in used], dtype=np.int64)
+            out.append((model, rows, pairs, used, slot, floors, separation, slots, model.obstacle_indices(used)))
         batched = {r for _, rows, *_ in out for r in np.arange(len(self.external))[rows].tolist()}
         #: External rows outside every batch (user functions), evaluated one by one.
         self._unbatched = [r for r in range(len(self.external)) if r not in batched]
         return out
 
-    def _evaluate_batches(self, scene: Scene) -> list[int]:
+    def _evaluate_batches(self, scene: Scene, loaded: bool) -> list[int]:
         """Fill the ext rows of every collision batch; returns the rows left to the
-        per-function path (a batch with an obstacle beyond FAR, which that path handles)."""
+        per-function path (a batch with an obstacle beyond FAR, which that path handles).
+        ``loaded``: ``scene`` is the one in the tick's scene buffer (read from there)."""
         from softprio.objectives.collision_clearance import FAR
 
         left: list[int] = []
         ext = self.ext
-        for model, rows, pairs, used, slot, floors, separation in self._batches:
+        for model, rows, pairs, used, slot, floors, separation, slots, indices in self._batches:
             measured = np.zeros((len(used) + 1, 6))
-            for k, name in enumerate(used):
-                p, v = scene.obstacles[name]
-                measured[k, :3], measured[k, 3:] = p, v
+            if loaded:
+                measured[:-1] = self._fresh[1][slots]
+            else:
+                for k, name in enumerate(used):
+                    p, v = scene.obstacles[name]
+                    measured[k, :3], measured[k, 3:] = p, v
             if not np.abs(measured[:, :3]).max() <= FAR:
                 left += np.arange(len(self.external))[rows].tolist()
                 continue
-            centres = {name: measured[k, :3] for k, name in enumerate(used)}
+            model.set_obstacle_centres(indices, measured[:-1, :3])
+            centres: dict[str, np.ndarray] = {}  # set just above
             # Rows below their floor come back with zero gradient and rate (evaluate_pairs).
             if isinstance(rows, slice):  # written in place through views of ext
                 value, _, _, tight = model.evaluate_pairs(
@@ -443,17 +451,20 @@ class CompiledController:
             ext[rows, 2] = value + tight >= floors
         return left
 
-    def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> None:
+    def _evaluate_external(self, q: np.ndarray, v: np.ndarray, scene: Scene, loaded: bool = False) -> None:
         """Rows of ``ext`` for the Python-evaluated functions, in the scene the reference
-        would use (the last finite one when this one is not)."""
+        would use (the last finite one when this one is not); ``loaded``: ``scene`` was just
+        loaded into the tick's scene buffer."""
         if scene.is_finite():
             self._external_scene = scene
         elif self._external_scene is None:
             return  # the kernel reports the bad first scene
+        else:
+            loaded = False  # the last finite scene is not the loaded one
         if self._update_robot:
             self.robot.update(q, v)
         scene = self._external_scene
-        rows = self._unbatched + self._evaluate_batches(scene) if self._batches else range(len(self.external))
+        rows = self._unbatched + self._evaluate_batches(scene, loaded) if self._batches else range(len(self.external))
         for row in rows:
             fn, con = self.external[row]
             out = self.ext[row]
@@ -484,7 +495,7 @@ class CompiledController:
         self._load_scene(scene)
         self._kinematics(q, v)
         if self.external:
-            self._evaluate_external(q, v, scene)
+            self._evaluate_external(q, v, scene, loaded=True)
         code = self._run_kernel(q, v, self._fresh)
         fallback = code == kernel.BAD_SCENE
         if code == kernel.BAD_STATE:
