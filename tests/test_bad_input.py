@@ -173,3 +173,20 @@ def test_an_axis_objective_that_fights_its_task_is_refused(ur5: Robot) -> None:
     SoftPriorityController(ur5, [task], [opposite], [], QPTuner(), dt=0.01)  # the paper's convention
     with pytest.raises(ScenarioError, match="opposite direction"):
         build_episode(load_scenario("paper-static", ["objectives.1.direction=[0.0, 1.0, 0.0]"]))
+
+
+def test_a_target_rotation_is_checked_on_every_assignment() -> None:
+    """Orientation and pose targets are live; a non-rotation is refused when assigned, naming
+    the attribute, not found in a tick."""
+    from softprio import objectives as g
+    from softprio import tasks
+
+    pose = tasks.FramePoseTask("pose", "tool0", "goal", np.eye(3), kp=25, kd=10)
+    orient = tasks.OrientationTask("orient", "tool0", np.eye(3), kp=25, kd=10)
+    objective = g.PoseDistance("tool0", "goal", np.eye(3))
+    for owner in (pose, orient, objective):
+        with pytest.raises(ValueError, match="target_rotation must be a 3×3 rotation matrix"):
+            owner.target_rotation = np.diag([1.0, 1.0, -1.0])  # a reflection
+        owner.target_rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    with pytest.raises(ValueError, match="rotation matrix"):
+        tasks.FramePoseTask("pose", "tool0", "goal", np.ones((3, 3)), kp=25, kd=10)

@@ -39,6 +39,13 @@ def _check(owner: str, name: str, x: float, non_negative: bool, positive: bool) 
     raise ValueError(f"{owner}.{name} must be finite{rule}, got {x!r}")
 
 
+def _rotation(owner: str, name: str, value: Any) -> np.ndarray:
+    rot = np.asarray(value, dtype=float)
+    if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+        raise ValueError(f"{owner}.{name} must be a 3×3 rotation matrix")
+    return rot
+
+
 class LiveParameters:
     """Mixin: public attribute assignments bump :func:`generation`; arrays are frozen.
 
@@ -49,11 +56,15 @@ class LiveParameters:
     _non_negative: tuple[str, ...] = ()
     _positive: tuple[str, ...] = ()
     _finite: tuple[str, ...] = ()
+    #: Attributes that must be 3×3 rotation matrices (checked on every assignment).
+    _rotations: tuple[str, ...] = ()
 
     def __setattr__(self, name: str, value: Any) -> None:
         if not name.startswith("_"):
             global _generation
             _generation += 1
+            if name in self._rotations:
+                value = _rotation(type(self).__name__, name, value)
             if isinstance(value, np.ndarray):
                 value = frozen_copy(value)
             elif name in self._non_negative or name in self._positive or name in self._finite:

@@ -46,7 +46,6 @@ from softprio.tasks import (
     PostureTask,
     RepulsionTask,
 )
-from softprio.tasks.orientation import checked_rotation
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
@@ -142,7 +141,7 @@ class CompiledController:
                 self.task_f[i, 7:16] = task.target_rotation.ravel()
             elif isinstance(task, FramePoseTask):
                 self.task_i[i] = kernel.TASK_POSE, slot[task.frame], self.targets.index(task.target), 0
-                self.task_f[i, 7:16] = checked_rotation(task.target_rotation, task.name).ravel()
+                self.task_f[i, 7:16] = task.target_rotation.ravel()
             elif isinstance(task, GazeTask):
                 self.task_i[i] = kernel.TASK_GAZE, slot[task.frame], self.targets.index(task.target), task.axis
             else:

@@ -12,7 +12,6 @@ from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.params import LiveParameters
 from softprio.robot import Robot
 from softprio.scene import Scene
-from softprio.tasks.orientation import checked_rotation
 
 
 class PoseDistance(GlobalFunction, LiveParameters):
@@ -26,6 +25,7 @@ class PoseDistance(GlobalFunction, LiveParameters):
     reported error is ‖p − p*‖ + ρ θ [m] in both forms. Lowest value 0, at the target pose.
     """
 
+    _rotations = ("target_rotation",)
     kind = "pose_distance"
     lowest = 0.0
 
@@ -45,7 +45,7 @@ class PoseDistance(GlobalFunction, LiveParameters):
         self.name = name or f"pose_{frame}_{target}"
         self.frame, self.target, self.form = frame, target, form
         self.angle_scale = float(angle_scale)
-        self.target_rotation = checked_rotation(rotation, self.name)
+        self.target_rotation = rotation  # checked as a rotation on every assignment (_rotations)
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._k = robot.track(self.frame)
@@ -55,7 +55,7 @@ class PoseDistance(GlobalFunction, LiveParameters):
     def _parts(self, robot: Robot, scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         p_star, v_star = scene.targets[self.target]
         diff = robot.position[self._k] - p_star
-        r_err = robot.rotation[self._k] @ checked_rotation(self.target_rotation, self.name).T
+        r_err = robot.rotation[self._k] @ self.target_rotation.T
         return diff, v_star, r_err, float(np.linalg.norm(pin.log3(r_err)))
 
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from softprio.errors import UnknownFrameError
 from softprio.linalg import SINGULAR_THRESHOLD, damped_least_squares
 from softprio.params import LiveParameters
 from softprio.robot import Robot
@@ -73,6 +74,13 @@ class Task(LiveParameters, ABC):
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         """Resolve frame and object names once, before the first tick."""
+
+    def _bind_frame_and_target(self, robot: Robot, scene: Scene, frame: str, target: str) -> None:
+        """Track ``frame`` (its slot in ``self._k``) and check that the scene has ``target``,
+        for tasks that move a frame relative to a named target."""
+        self._k = robot.track(frame)
+        if target not in scene.targets:
+            raise UnknownFrameError(f"task {self.name!r}: the world has no target {target!r}")
 
     @abstractmethod
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:

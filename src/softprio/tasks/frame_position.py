@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from softprio.errors import UnknownFrameError
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
@@ -28,9 +27,7 @@ class FramePositionTask(Task):
         self.target = target
 
     def bind(self, robot: Robot, scene: Scene) -> None:
-        self._k = robot.track(self.frame)
-        if self.target not in scene.targets:
-            raise UnknownFrameError(f"task {self.name!r}: the world has no target {self.target!r}")
+        self._bind_frame_and_target(robot, scene, self.frame, self.target)
 
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
         k = self._k

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from softprio.errors import UnknownFrameError
 from softprio.linalg import cross, skew
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -40,9 +39,7 @@ class GazeTask(Task):
         self.target = target
 
     def bind(self, robot: Robot, scene: Scene) -> None:
-        self._k = robot.track(self.frame)
-        if self.target not in scene.targets:
-            raise UnknownFrameError(f"task {self.name!r}: the world has no target {self.target!r}")
+        self._bind_frame_and_target(robot, scene, self.frame, self.target)
 
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
         k = self._k

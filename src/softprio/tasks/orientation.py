@@ -10,14 +10,6 @@ from softprio.scene import Scene
 from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
 
 
-def checked_rotation(rotation: np.ndarray, task: str) -> np.ndarray:
-    """``rotation`` as a 3×3 float array, or a ValueError naming the task."""
-    rot = np.asarray(rotation, dtype=float)
-    if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
-        raise ValueError(f"task {task!r}: rotation must be a 3×3 rotation matrix")
-    return rot
-
-
 class OrientationTask(Task):
     """e = log₃(R R*ᵀ) [rad]: the world-frame rotation vector from R* to R.
 
@@ -25,6 +17,8 @@ class OrientationTask(Task):
     J_e (J̇_ω q̇); the term J̇_e ω is left out: it vanishes at R = R* (it is then
     proportional to ω × ω) and is second order in (error × velocity) elsewhere.
     """
+
+    _rotations = ("target_rotation",)
 
     def __init__(
         self,
@@ -37,7 +31,7 @@ class OrientationTask(Task):
     ) -> None:
         super().__init__(name, kp, kd, damping)
         self.frame = frame
-        self.target_rotation = checked_rotation(rotation, name)
+        self.target_rotation = rotation  # checked as a rotation on every assignment (_rotations)
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._k = robot.track(self.frame)

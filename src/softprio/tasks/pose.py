@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from softprio.errors import UnknownFrameError
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
-from softprio.tasks.orientation import checked_rotation, orientation_terms
+from softprio.tasks.orientation import orientation_terms
 
 
 class FramePoseTask(Task):
@@ -24,6 +23,8 @@ class FramePoseTask(Task):
     from roll-pitch-yaw.
     """
 
+    _rotations = ("target_rotation",)
+
     def __init__(
         self,
         name: str,
@@ -37,21 +38,19 @@ class FramePoseTask(Task):
         super().__init__(name, kp, kd, damping)
         self.frame = frame
         self.target = target
-        self.target_rotation = checked_rotation(rotation, name)
+        self.target_rotation = rotation  # checked as a rotation on every assignment (_rotations)
 
     def set_target_rotation(self, roll: float, pitch: float, yaw: float) -> None:
         """R* from roll-pitch-yaw [rad] (world frame, as the scenario's ``rpy``)."""
         self.target_rotation = pin.rpy.rpyToMatrix(roll, pitch, yaw)
 
     def bind(self, robot: Robot, scene: Scene) -> None:
-        self._k = robot.track(self.frame)
-        if self.target not in scene.targets:
-            raise UnknownFrameError(f"task {self.name!r}: the world has no target {self.target!r}")
+        self._bind_frame_and_target(robot, scene, self.frame, self.target)
 
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
         k = self._k
         p_star, v_star = scene.targets[self.target]
-        o = orientation_terms(robot, k, checked_rotation(self.target_rotation, self.name))
+        o = orientation_terms(robot, k, self.target_rotation)
         return TaskTerms(
             np.concatenate([robot.position[k] - p_star, o.error]),
             np.vstack([robot.jacobian[k, :3], o.jacobian]),
