@@ -182,6 +182,9 @@ IDENTICAL = {
         ["objectives.1={type: pose_distance, frame: tool0, target: goal, rpy: [-1.4, 0.2, -2.5], weight: 0.5}"],
     ),
     "talos-moving": ("talos-moving-obstacle", ["control.duration=3.0"]),
+    # Continuous joints (nq != nv): the kernel's posture error wrapped by whole turns against
+    # the reference's pin.difference, across the base joint's ±π seam.
+    "kinova-continuous": ("kinova-reach", ["control.duration=4.0"]),
 }
 
 

@@ -58,9 +58,10 @@ def test_panda_by_name_runs_a_tick() -> None:
     assert out.command.shape == (9,) and np.isfinite(out.command).all()
 
 
-def test_continuous_joints_are_refused_clearly() -> None:
-    with pytest.raises(UnknownRobotError, match="continuous"):
-        Robot.from_name("kinova")
+def test_multi_dof_joints_are_refused_clearly() -> None:
+    """A floating base is a 6-DoF joint: refused, naming it and how to fix it in place."""
+    with pytest.raises(UnknownRobotError, match=r"root_joint.*locked_joints"):
+        Robot.from_name("talos")
 
 
 def test_talos_upper_body_with_locked_joints() -> None:

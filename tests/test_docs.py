@@ -27,6 +27,9 @@ def test_there_are_three_worked_examples() -> None:
 
 @pytest.mark.parametrize("page", GUIDES, ids=lambda p: p.stem)
 def test_guide_example_runs(page: Path) -> None:
+    """The page's Python blocks, run in order in one namespace (a later block may use an earlier one's names)."""
     blocks = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
-    assert len(blocks) == 1
-    exec(compile(blocks[0], str(page), "exec"), {"__name__": "guide"})
+    assert blocks
+    namespace = {"__name__": "guide"}
+    for block in blocks:
+        exec(compile(block, str(page), "exec"), namespace)

@@ -134,6 +134,33 @@ def _check_axis_conventions(tasks: list[Task], objectives: list[Objective]) -> N
                     )
 
 
+def check_joint_state(robot: Robot, q: np.ndarray, v: np.ndarray) -> None:
+    """Raise :class:`MeasurementError` naming what is wrong with a measured joint state: its
+    sizes (q: nq, q̇: nv) or its non-finite joints."""
+    if np.shape(q) != (robot.nq,) or np.shape(v) != (robot.nv,):
+        raise MeasurementError(
+            f"joint state of shapes q {np.shape(q)}, v {np.shape(v)}; robot {robot.name!r} needs q ({robot.nq},) "
+            f"and v ({robot.nv},)"
+        )
+    finite = np.isfinite(robot.joint_positions(q)) & np.isfinite(v)
+    if not finite.all():
+        bad = [robot.joint_names[j] for j in np.flatnonzero(~finite)]
+        raise MeasurementError(f"joint state is not finite for joints {bad}")
+    if robot.continuous.size:
+        c = robot._circle_q
+        off = np.abs(np.hypot(q[c], q[c + 1]) - 1.0) > UNIT_CIRCLE_TOLERANCE
+        if off.any():
+            bad = [robot.joint_names[j] for j in robot.continuous[off]]
+            raise MeasurementError(
+                f"continuous joints {bad}: (cos θ, sin θ) is off the unit circle by more than "
+                f"{UNIT_CIRCLE_TOLERANCE:g}; build q with robot.configuration(angles) or pin.normalize"
+            )
+
+
+#: How far a continuous joint's (cos θ, sin θ) may be from unit length in a measured state.
+UNIT_CIRCLE_TOLERANCE = 1e-6
+
+
 class SoftPriorityController:
     """Weighted mixture of sub-task controllers with weights from a tuner at every tick."""
 
@@ -251,7 +278,7 @@ class SoftPriorityController:
         """The tick's :class:`WeightProblem` from the columns, with the objective values and
         errors and the constraint values and margins."""
         robot, dt, U = self.robot, self.dt, self.columns
-        q, v, nv = robot.q, robot.v, robot.nv
+        q, v, nv = robot.joint_positions(robot.q), robot.v, robot.nv
         n_o = len(self.objectives)
         obj_values, obj_errors = np.zeros(n_o), np.zeros(n_o)
         grad, goal_grad, goal_error, goal_rate = np.zeros(nv), np.zeros(nv), 0.0, 0.0
@@ -361,11 +388,10 @@ class SoftPriorityController:
         return robot.mass_matrix @ U, -tau - robot.bias, tau - robot.bias, names
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
-        """Compute the command for joint state (q [rad], q̇ [rad/s]) and the measured scene."""
+        """Compute the command for joint state (q, q̇) and the measured scene: q the configuration
+        (nq; [rad] or [m], a continuous joint as (cos θ, sin θ)), q̇ [rad/s or m/s] (nv)."""
         start = time.perf_counter()
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
-            bad = [self.robot.joint_names[j] for j in np.flatnonzero(~(np.isfinite(q) & np.isfinite(v)))]
-            raise MeasurementError(f"joint state is not finite for joints {bad}")
+        check_joint_state(self.robot, q, v)
         if not self._bound:
             self.bind(scene)
         scene, fallback = self._checked_scene(scene)

@@ -47,15 +47,17 @@ class Forecast:
         self.evaluations += 1
         ctrl, lim = self.controller, self.robot.limits
         cmd = self.U @ alpha
+        robot = self.robot
         if ctrl.motion_level == "acceleration":
-            q1 = self.q + self.v * horizon + 0.5 * cmd * horizon**2
+            q1 = robot.integrate(self.q, self.v * horizon + 0.5 * cmd * horizon**2)
             v1 = self.v + cmd * horizon
             acc = cmd
         else:
-            q1, v1 = self.q + cmd * horizon, cmd
+            q1, v1 = robot.integrate(self.q, cmd * horizon), cmd
             acc = (cmd - self.v) / ctrl.dt
+        p1 = robot.joint_positions(q1)
         if (
-            np.any(q1 < lim.q_min) or np.any(q1 > lim.q_max) or np.any(np.abs(v1) > lim.v_max)
+            np.any(p1 < lim.q_min) or np.any(p1 > lim.q_max) or np.any(np.abs(v1) > lim.v_max)
             or np.any(np.abs(acc) > lim.a_max)
         ):  # fmt: skip
             return self.penalty

@@ -52,9 +52,13 @@ def evaluate(scenario: Scenario, schedule: WeightSchedule) -> float:
     """Run the scenario with the schedule and return its fitness."""
     from softprio.scenario.build import build_robot
 
-    lim = build_robot(scenario.robot).limits
+    robot = build_robot(scenario.robot)
+    lim = robot.limits
     result = run_episode(scenario, tuner=ScheduledWeights(schedule, scenario.control.dt))
-    return episode_fitness(result.arrays, result.meta, lim.q_min, lim.q_max)
+    arrays = result.arrays
+    if robot.continuous.size:  # limits are on joint positions (nv), q is the configuration (nq)
+        arrays = {**arrays, "q": np.array([robot.joint_positions(q) for q in arrays["q"]])}
+    return episode_fitness(arrays, result.meta, lim.q_min, lim.q_max)
 
 
 def _evaluate_json(scenario_json: str, schedule_json: str) -> float:

@@ -36,7 +36,8 @@ class JointLimits:
     """Box limits of the joints, one entry per velocity coordinate.
 
     Attributes:
-        q_min, q_max: position limits [rad] (or [m] for prismatic joints).
+        q_min, q_max: position limits [rad] (or [m] for prismatic joints), on the joint positions
+            (:meth:`Robot.joint_positions`); ∓inf for a continuous joint.
         v_max: symmetric velocity limit [rad/s].
         a_max: symmetric acceleration limit [rad/s²].
         tau_max: symmetric effort limit [N·m] (or [N] for prismatic joints).
@@ -112,10 +113,13 @@ class Robot:
         collision_model: pin.GeometryModel | None = None,
         urdf_path: str | None = None,
     ) -> None:
-        if model.nq != model.nv:
+        joints = [model.joints[j] for j in range(1, model.njoints)]
+        multi = [model.names[j + 1] for j, jm in enumerate(joints) if jm.nv != 1 or jm.nq not in (1, 2)]
+        if multi:
             raise UnknownRobotError(
-                f"robot {name!r} has nq={model.nq} != nv={model.nv} (a floating base or continuous, "
-                "unbounded joints): softprio supports fixed-base robots with bounded revolute/prismatic joints"
+                f"robot {name!r}: joints {multi} have more than one degree of freedom (a floating base, a "
+                "spherical or planar joint): softprio supports one-DoF joints (revolute, prismatic and "
+                "continuous); fix a floating base with locked_joints=['root_joint']"
             )
         self.model = model
         self.data = model.createData()
@@ -131,9 +135,18 @@ class Robot:
         a_max = np.broadcast_to(given.reshape(-1) if given.size > 1 else given.reshape(()), (model.nv,)).copy()
         if np.any(~np.isfinite(a_max)) or np.any(a_max <= 0):
             raise ValueError(f"acceleration limits must be finite and > 0, got {a_max}")
+        #: Velocity indices of the continuous joints (unbounded revolute: configuration (cos θ,
+        #: sin θ), nq = 2, nv = 1); they have no position limit (±inf in :attr:`limits`).
+        self.continuous = np.array([jm.idx_v for jm in joints if jm.nq == 2], dtype=np.int64)
+        self._circle_q = np.array([jm.idx_q for jm in joints if jm.nq == 2], dtype=np.int64)
+        self._plain_v = np.array([jm.idx_v for jm in joints if jm.nq == 1], dtype=np.int64)
+        self._plain_q = np.array([jm.idx_q for jm in joints if jm.nq == 1], dtype=np.int64)
+        q_min, q_max = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+        q_min[self._plain_v] = model.lowerPositionLimit[self._plain_q]
+        q_max[self._plain_v] = model.upperPositionLimit[self._plain_q]
         self.limits = JointLimits(
-            q_min=model.lowerPositionLimit.copy(),
-            q_max=model.upperPositionLimit.copy(),
+            q_min=q_min,
+            q_max=q_max,
             v_max=model.velocityLimit.copy(),
             a_max=a_max,
             tau_max=model.effortLimit.copy(),
@@ -225,6 +238,46 @@ class Robot:
     def nv(self) -> int:
         """Number of joint velocity coordinates (= number of actuated joints)."""
         return self.model.nv
+
+    @property
+    def nq(self) -> int:
+        """Size of a configuration q: nv plus one per continuous joint, whose angle θ is stored as
+        (cos θ, sin θ) (Pinocchio's convention)."""
+        return self.model.nq
+
+    def configuration(self, positions: np.ndarray | list[float]) -> np.ndarray:
+        """The configuration q (nq) of joint positions (nv) [rad or m], as scenario files,
+        posture references and :attr:`limits` give them; a continuous joint's θ becomes (cos θ, sin θ)."""
+        x = np.asarray(positions, dtype=float)
+        if x.shape != (self.model.nv,):
+            raise ValueError(f"robot {self.name!r}: {x.size} joint positions given, it has {self.model.nv} joints")
+        if not self.continuous.size:
+            return x.copy()
+        return pin.integrate(self.model, pin.neutral(self.model), x)
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """Joint positions (nv) [rad or m] of a configuration q (nq): the inverse of
+        :meth:`configuration`, with a continuous joint's angle in (−π, π]."""
+        if not self.continuous.size:
+            return q
+        out = np.empty(self.model.nv)
+        out[self._plain_v] = q[self._plain_q]
+        out[self.continuous] = np.arctan2(q[self._circle_q + 1], q[self._circle_q])
+        return out
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """q ⊕ dq: the configuration reached from q (nq) by the joint displacement dq (nv) [rad or m]
+        (pin.integrate; plain addition when there is no continuous joint)."""
+        if not self.continuous.size:
+            return q + dq
+        return pin.integrate(self.model, q, dq)
+
+    def offset(self, q: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """q ⊖ q*: the joint displacement (nv) [rad or m] from the joint positions ``positions``
+        (nv) to the configuration q (nq), the short way round on continuous joints (pin.difference)."""
+        if not self.continuous.size:
+            return q - positions
+        return pin.difference(self.model, self.configuration(positions), q)
 
     @property
     def joint_names(self) -> list[str]:

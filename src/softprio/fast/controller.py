@@ -27,6 +27,7 @@ from softprio.controller import (
     ACC_SLACK_WEIGHT,
     SoftPriorityController,
     TickOutput,
+    check_joint_state,
     note_status,
     warn_if_start_violates,
 )
@@ -240,7 +241,7 @@ class CompiledController:
         self.pos, self.rot = np.zeros((nf, 3)), np.zeros((nf, 3, 3))
         self.jac, self.vel, self.drift = np.zeros((nf, 6, nv)), np.zeros((nf, 6)), np.zeros((nf, 6))
         self._pack(nt, nv, no, nc, nf, m)
-        self._kinematics(np.zeros(nv), np.zeros(nv))
+        self._kinematics(pin.neutral(model), np.zeros(nv))
         self._jw, self._djw = data.J, data.dJ
         lim = robot.limits
         self._lim = (lim.q_min, lim.q_max, lim.v_max, lim.a_max)
@@ -331,6 +332,10 @@ class CompiledController:
         assert np.array_equal(self._cf[self._inflation_slots], self._inflation)
         assert self._ci.size == kernel.HEADER + kernel.const_int_offsets(nt - ns, no, nc, nf, ns)[-1]
         assert self._cf.size == kernel.const_float_offsets(nt - ns, nv, no, nc, nf)[-1]
+        of = kernel.const_float_offsets(nt - ns, nv, no, nc, nf)
+        self._cf_post_ref = self._cf[of[2] : of[3]].reshape(self.post_ref.shape)
+        self._continuous = self.robot.continuous
+        self._shapes = ((self.robot.nq,), (nv,))
         off = kernel.work_offsets(nt, nv, no, nc, nf, m)
         self._work = np.zeros(off[-1])
         names = ["U", "cost", "A", "bl", "bu", "H", "f", "obj_out", "con_out", "frame_h", "pos", "rot", "jac",
@@ -349,6 +354,8 @@ class CompiledController:
         ).reshape(-1, 2)
         lo, hi = self._model.lowerPositionLimit, self._model.upperPositionLimit
         q = np.where(np.isfinite(lo) & np.isfinite(hi), lo + 0.37 * (hi - lo), 0.37)  # a generic posture
+        if self._model.nq != self._model.nv:
+            q = pin.normalize(self._model, q)
         pin.framesForwardKinematics(self._model, self._data, q)
         got = np.zeros((len(self._frame_ids), 4, 4))
         kernel.read_placements(out, got)
@@ -488,6 +495,8 @@ class CompiledController:
         start = time.perf_counter()
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
+        if q.shape != self._shapes[0] or v.shape != self._shapes[1]:
+            check_joint_state(self.robot, q, v)  # raises, naming the sizes
         self._q = q
         if params.generation() != self._generation:
             self.refresh(scene)
@@ -495,7 +504,10 @@ class CompiledController:
         self._kinematics(q, v)
         if self.external:
             self._evaluate_external(q, v, scene, loaded=True)
-        code = self._run_kernel(q, v, self._fresh)
+        qk = q
+        if self._continuous.size:  # the kernel works on joint positions (nv)
+            qk = self._joint_positions(q)
+        code = self._run_kernel(qk, v, self._fresh)
         fallback = code == kernel.BAD_SCENE
         if code == kernel.BAD_STATE:
             return self.reference.tick(q, v, scene)  # raises the reference's named error
@@ -503,7 +515,7 @@ class CompiledController:
             if not self._have_scene:
                 raise MeasurementError("the first measured scene is not finite (NaN or inf)")
             self.scene_fallbacks += 1
-            self._run_kernel(q, v, self._valid)
+            self._run_kernel(qk, v, self._valid)
         else:
             self._fresh, self._valid = self._valid, self._fresh
         self._have_scene = True
@@ -531,6 +543,16 @@ class CompiledController:
             command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
             time.perf_counter() - start, acceleration, result.correction,
         )  # fmt: skip
+
+    def _joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """Joint positions (nv) of q for the kernel, and the posture references of the
+        continuous joints moved by whole turns to within π of them, so that the kernel's
+        e = q − q* is the short way round (the reference path takes pin.difference)."""
+        qk = self.robot.joint_positions(q)
+        c = self._continuous
+        ref = self.post_ref[:, c]
+        self._cf_post_ref[:, c] = ref + 2.0 * np.pi * np.round((qk[c] - ref) / (2.0 * np.pi))
+        return qk
 
     def _torque_rows(self, q: np.ndarray, v: np.ndarray) -> None:
         """−τ_max − h ≤ M U α ≤ τ_max − h, as the reference's torque_rows (runs after the

@@ -18,7 +18,8 @@ STATUS_CODES = {"optimal": 0, "relaxed": 1, "fallback": 2, "fixed": 3, "bo": 4, 
 class Recorder:
     """Arrays of shape (ticks, ...) filled by :meth:`record`.
 
-    Columns: ``t`` [s], ``q`` [rad], ``v`` [rad/s], ``command`` ([rad/s²] or [rad/s]),
+    Columns: ``t`` [s], ``q`` (the configuration, nq entries: [rad] or [m], a continuous joint as
+    (cos θ, sin θ); :meth:`Robot.joint_positions` gives angles), ``v`` [rad/s], ``command`` ([rad/s²] or [rad/s]),
     ``alpha``, ``g_o`` (objective values), ``objective_error`` (distance [m], g+1, ... against
     the true scene), ``objective_error_measured`` (the same as the controller measured it),
     ``g_c`` (constraint values as the controller measured them), ``margin`` (b − g from
@@ -45,12 +46,13 @@ class Recorder:
         n_obstacles: int,
         n_targets: int,
         extra: dict[str, tuple[int, ...]] | None = None,
+        nq: int | None = None,
     ) -> None:
         self.n = 0
         z = np.zeros
         self.data: dict[str, np.ndarray] = {
             "t": z(ticks),
-            "q": z((ticks, nv)),
+            "q": z((ticks, nv if nq is None else nq)),
             "v": z((ticks, nv)),
             "command": z((ticks, nv)),
             "alpha": z((ticks, n_tasks)),

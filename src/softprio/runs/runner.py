@@ -167,7 +167,7 @@ def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndar
     level = ep.controller.motion_level
     out = np.zeros((len(arrays["t"]), len(ep.controller.constraints)))
     for k, (t, q, v, cmd) in enumerate(zip(arrays["t"], arrays["q"], arrays["v"], arrays["command"], strict=True)):
-        q_mid = q + v * h + 0.5 * cmd * h * h if level == "acceleration" else q + cmd * h
+        q_mid = ep.robot.integrate(q, v * h + 0.5 * cmd * h * h if level == "acceleration" else cmd * h)
         out[k] = _margins_at(ep, q_mid, ep.world.scene(t + h))
     return out
 
@@ -175,6 +175,11 @@ def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndar
 def select_implementation(ep: Episode) -> tuple[Controller, str]:
     """The controller to tick (compiled or reference) and a note saying which and why."""
     wanted = ep.scenario.control.implementation
+    if ep.scenario.tuner.method == "pink":
+        from softprio.peers.pink_ik import PinkController
+
+        peer = PinkController(ep.controller, ep.world.scene(0.0))
+        return peer, f"pink {peer.version}"
     if wanted == "reference":
         return ep.controller, "reference"
     from softprio.fast import NotCompilableError, compile_controller
@@ -216,7 +221,8 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     ideal_sensor = sensor.ideal
     rec = Recorder(
-        ticks, nv, ep.controller.n_weights, len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra
+        ticks, nv, ep.controller.n_weights, len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra,
+        nq=ep.robot.nq,
     )
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
     with warnings.catch_warnings():  # the summary reports every relaxed or fallback tick

@@ -281,7 +281,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
                 f"the scenario has {len(tasks)}"
             )
         tuner = ScheduledWeights(schedule, scenario.control.dt)
-    else:
+    else:  # fixed; a peer method (pink) is built on the fixed-weight controller it replaces
         tuner = make_tuner("fixed", weights=tuner_spec.fixed_weights)
     control = scenario.control
     safety = build_safety(scenario.safety, nv, [t.name for t in tasks])
@@ -315,5 +315,5 @@ def build_episode(scenario: s.Scenario) -> Episode:
             ps.q_noise_std, ps.v_noise_std, seed=scenario.seed + 2,
         )  # fmt: skip
     else:
-        plant = KinematicPlant(np.asarray(scenario.start.q), v0, control.dt, control.level)
+        plant = KinematicPlant(robot.configuration(scenario.start.q), v0, control.dt, control.level, robot)
     return Episode(scenario, robot, controller, plant, world, sensor)

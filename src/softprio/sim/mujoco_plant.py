@@ -146,8 +146,12 @@ class MujocoPlant:
         mujoco = self._mj = _mujoco()
         if robot.urdf_path is None:
             raise SoftprioError(f"MuJoCo plant: robot {robot.name!r} was not loaded from a URDF")
-        if robot.model.nq != robot.model.njoints - 1:
-            raise SoftprioError("MuJoCo plant: only robots with one-DoF joints are supported")
+        if robot.continuous.size:
+            names = [robot.joint_names[j] for j in robot.continuous]
+            raise SoftprioError(
+                f"MuJoCo plant: robot {robot.name!r} has continuous joints {names} (nq != nv), which this plant "
+                "does not map yet; use plant: kinematic"
+            )
         multi = [n for n, value in robot.locked_joints.items() if value is None]
         if multi:
             raise SoftprioError(

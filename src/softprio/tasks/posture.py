@@ -10,8 +10,10 @@ from softprio.tasks.base import Task, TaskTerms
 
 
 class PostureTask(Task):
-    """e = S (q − q*) [rad] for the joints selected by ``mask`` (S a selection matrix).
+    """e = S (q ⊖ q*) [rad] for the joints selected by ``mask`` (S a selection matrix).
 
+    ``reference`` q* holds joint positions (nv, [rad] or [m]; see :meth:`Robot.configuration`);
+    q ⊖ q* is q − q*, taken the short way round on continuous joints (:meth:`Robot.offset`).
     J = S, so J⁺ = Sᵀ exactly and no damping is needed: masked-out joints get zero.
     """
 
@@ -40,10 +42,10 @@ class PostureTask(Task):
         rows = np.flatnonzero(self.mask)
         jac = np.eye(robot.nv)[rows]
         zero = np.zeros(rows.size)
-        return TaskTerms((robot.q - self.reference)[rows], jac, zero, zero)
+        return TaskTerms(robot.offset(robot.q, self.reference)[rows], jac, zero, zero)
 
     def acceleration(self, robot: Robot, scene: Scene) -> np.ndarray:
-        return -self.mask * (self.kd * robot.v + self.kp * (robot.q - self.reference))
+        return -self.mask * (self.kd * robot.v + self.kp * robot.offset(robot.q, self.reference))
 
     def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
-        return -self.mask * self.kp * (robot.q - self.reference)
+        return -self.mask * self.kp * robot.offset(robot.q, self.reference)
