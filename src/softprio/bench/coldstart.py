@@ -48,10 +48,48 @@ def _run(args: list[str], cache: str | None) -> tuple[float, str]:
     return time.perf_counter() - start, proc.stdout
 
 
+def _source_tree() -> str | None:
+    """The checkout this softprio runs from (an editable install), or None (installed from a wheel)."""
+    from pathlib import Path
+
+    import softprio
+
+    root = Path(softprio.__file__).resolve().parents[2]
+    return str(root) if (root / "pyproject.toml").is_file() and (root / "src" / "softprio").is_dir() else None
+
+
+def _fresh_venv(table: Table, ticks: str) -> None:
+    """A new virtual environment, as a new user makes one: ``pip install <checkout>[physics]``
+    (what ``make demo`` installs; packages may come from pip's local cache), ``softprio compile``,
+    then the first run. Each phase timed as its own process."""
+    tree = _source_tree()
+    if tree is None:
+        table.notes.append("fresh venv: skipped (softprio is not installed from a checkout)")
+        return
+    with tempfile.TemporaryDirectory() as venv:
+        py = os.path.join(venv, "bin", "python")
+        create, _ = _run([sys.executable, "-m", "venv", venv], None)
+        install, _ = _run([py, "-m", "pip", "install", "--quiet", f"{tree}[physics]"], None)
+        compiled, _ = _run([py, "-m", "softprio", "compile"], None)
+        wall, out = _run([py, "-c", PROBE, "paper-static-improved", ticks], None)
+        r = json.loads(out.strip().splitlines()[-1])
+        table.add("fresh venv: python -m venv", "", create, "", "", "", "", "")
+        table.add("fresh venv: pip install .[physics]", "", install, "", "", "", "", "")
+        table.add("fresh venv: softprio compile", "its four scenes", compiled, "", "", "", "", "")
+        table.add("fresh venv: first run", "paper-static-improved", wall, r["import_s"], r["ready_s"],
+                  r["first_tick_us"], r["max_tick_us"], r["median_tick_us"])  # fmt: skip
+        table.notes.append(
+            f"fresh venv: from nothing to a running controller {create + install + compiled + wall:.0f} s "
+            f"(venv {create:.0f} s, pip install {install:.0f} s with pip's cache as this machine had it, "
+            f"softprio compile {compiled:.0f} s, first run {wall:.1f} s)."
+        )
+
+
 def run(quick: bool) -> list[Table]:
     """Fresh cache: ``softprio compile`` alone, and a first run without it; warm cache: the
-    same first run again (paper-static-improved and ur5-cell). ``quick`` skips the fresh
-    compiles (a minute each) and uses the installation's own cache as the warm one."""
+    same first run again (paper-static-improved and ur5-cell); then a new virtual environment
+    from scratch (:func:`_fresh_venv`). ``quick`` skips the fresh compiles and the venv (minutes)
+    and uses the installation's own cache as the warm one."""
     ticks = "100" if quick else "1000"
     table = Table(
         f"Cold start: a new process builds a compiled controller and ticks it {ticks} times",
@@ -75,6 +113,8 @@ def run(quick: bool) -> list[Table]:
             label = "warm (this installation's)" if quick else "warm (after softprio compile)"
             table.add(label, scene, wall, r["import_s"], r["ready_s"], r["first_tick_us"],
                       r["max_tick_us"], r["median_tick_us"])  # fmt: skip
+    if not quick:
+        _fresh_venv(table, ticks)
     table.notes.append(
         f"After the controller is ready (built and primed), max tick {worst:.0f} µs against a target of "
         f"{READY_TICK_TARGET_US:.0f} µs: {'met' if worst <= READY_TICK_TARGET_US else 'NOT met'} (one run; a shared "
