@@ -143,3 +143,13 @@ def test_bad_joint_states_are_named(kinova: Robot) -> None:
 def test_mujoco_plant_names_the_continuous_joints() -> None:
     with pytest.raises(SoftprioError, match=r"continuous joints.*plant: kinematic"):
         build_episode(load_scenario("kinova-reach", ["plant={type: mujoco, timestep: 0.002}", "control.level=torque"]))
+
+
+def test_joint_limit_excursion_is_measured_on_joint_positions(kinova: Robot) -> None:
+    from softprio.runs.runner import joint_limit_excursion
+
+    inside = kinova.configuration(np.array([3.1, 3.0, 1.0, -3.1, 2.0, 3.1]))
+    beyond = kinova.configuration(np.array([3.1, kinova.limits.q_max[1] + 0.05, 1.0, -3.1, 2.0, 3.1]))
+    assert joint_limit_excursion(kinova, np.array([inside, inside])) == {"max_excursion": 0.0, "ticks_beyond": 0}
+    got = joint_limit_excursion(kinova, np.array([inside, beyond, beyond]))
+    assert got["max_excursion"] == pytest.approx(0.05, abs=1e-12) and got["ticks_beyond"] == 2

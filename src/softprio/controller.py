@@ -371,6 +371,19 @@ class SoftPriorityController:
         )
         return problem, obj_values, obj_errors, con_values, margins
 
+    def joint_space_rows(self, scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        """Every row of the tick's weight QP in joint space, lower ≤ G x ≤ upper with x the
+        joint acceleration [rad/s²] (velocity [rad/s] at velocity level): the constraints, then
+        the joint (and, at torque level, effort) limits, at the kinematics of the last
+        :meth:`Robot.update`. These are the weight QP's rows for the columns I (A = G U)."""
+        saved = self.columns
+        self.columns = np.eye(self.robot.nv)
+        try:
+            problem = self.build_problem(scene)[0]
+        finally:
+            self.columns = saved
+        return problem.matrix, problem.lower, problem.upper, problem.row_names
+
     def escape_metric(self) -> np.ndarray:
         """The metric W of the escape correction at the current state: M(q) or I."""
         if self.safety.escape_metric == "identity":

@@ -97,6 +97,7 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
         "infeasible_rate": (summary["qp"]["relaxed_ticks"] + summary["qp"]["fallback_ticks"]) / ticks,
         "tick_median_us": summary["timing_us"]["tick"]["median"],
         "implementation": summary["implementation"],
+        "joint_limit_excursion": summary.get("joint_limits", {}).get("max_excursion", 0.0),
     }
 
 

@@ -117,6 +117,12 @@ def summarize_campaign(out: Path) -> dict:
             "tick_median_us": float(ok["tick_median_us"].median()) if n else float("nan"),
             "errors": sorted(set(rows.loc[rows["status"] != "ok", "error"]))[:5],
         }
+        if n and "joint_limit_excursion" in ok:
+            excursion = ok["joint_limit_excursion"].to_numpy(dtype=float)
+            methods[method]["joint_limits"] = {
+                "worst_excursion": float(excursion.max()),
+                "episodes_beyond": int((excursion > 0).sum()),
+            }
         if n and "mujoco_min_margin_m" in ok and np.isfinite(ok["mujoco_min_margin_m"].to_numpy(dtype=float)).any():
             methods[method]["physics"] = {
                 "worst_mujoco_margin_m": float(ok["mujoco_min_margin_m"].min()),
@@ -213,17 +219,28 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"robot-obstacle contact: {p['episodes_with_contact']}/{summary['methods'][name]['completed']}"
             for name, p in physics.items()
         ]
+    beyond = {name: m["joint_limits"] for name, m in summary["methods"].items()
+              if m.get("joint_limits", {}).get("episodes_beyond")}  # fmt: skip
+    if beyond:
+        lines += ["", "Joint position limits crossed (the recorded joint positions against the URDF's limits):", ""]
+        lines += [
+            f"- `{name}`: {j['episodes_beyond']}/{summary['methods'][name]['completed']} episodes, worst "
+            f"{j['worst_excursion'] * 1000:.1f} mrad (or mm) beyond a limit"
+            for name, j in beyond.items()
+        ]
     infeasible = {name: m["infeasible_episodes"] for name, m in summary["methods"].items() if m["infeasible_episodes"]}
     if infeasible:
         lines += [
             "",
             "Episodes with ticks where even the escape problem (or, without escape, the α-QP) was infeasible, "
-            "with their worst margin and the rows that needed slack (ticks):",
+            "with their worst margin and the rows that needed slack (ticks; a peer's IK QP that had no solution "
+            "names no rows):",
             "",
         ]
         for name, eps in infeasible.items():
             lines += [f"- `{name}`: " + "; ".join(
-                f"episode {e['episode']} ({e['min_margin_m'] * 1000:+.1f} mm): {e['rows']}" for e in eps)]  # fmt: skip
+                f"episode {e['episode']} ({e['min_margin_m'] * 1000:+.1f} mm): {e['rows'] or 'no solution'}"
+                for e in eps)]  # fmt: skip
     lines += ["", "![margin CDF](margin_cdf.png) ![success](success.png)", ""]
     for name, m in summary["methods"].items():
         for err in m["errors"]:

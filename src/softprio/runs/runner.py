@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from softprio.controller import Controller
 from softprio.errors import SoftprioWarning, StartStateError
+from softprio.robot import Robot
 from softprio.runs.metrics import summarize
 from softprio.runs.recorder import Recorder, atomic_write_text, current_umask, save_run, strict_json
 from softprio.scenario import Scenario, build_episode, dump
@@ -180,6 +181,10 @@ def select_implementation(ep: Episode) -> tuple[Controller, str]:
 
         peer = PinkController(ep.controller, ep.world.scene(0.0))
         return peer, f"pink {peer.version}"
+    if ep.scenario.tuner.method == "hqp":
+        from softprio.peers.hqp import HierarchyController
+
+        return HierarchyController(ep.controller, ep.world.scene(0.0)), "hqp (lexicographic DAQP cascade)"
     if wanted == "reference":
         return ep.controller, "reference"
     from softprio.fast import NotCompilableError, compile_controller
@@ -276,7 +281,18 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     meta["infeasible_rows"] = dict(sorted(rec.infeasible_rows.items()))
     meta["loosened_ticks"] = rec.loosened_ticks
     meta["goal"] = goal_reachability(ep, world.scene(ticks * dt))
-    return RunResult(arrays, meta, summarize(arrays, meta))
+    summary = summarize(arrays, meta)
+    summary["joint_limits"] = joint_limit_excursion(ep.robot, arrays["q"])
+    return RunResult(arrays, meta, summary)
+
+
+def joint_limit_excursion(robot: Robot, q: np.ndarray) -> dict:
+    """How far the recorded configurations (ticks, nq) went beyond the joint position limits:
+    the largest excursion [rad or m] (0 within them) and the ticks with any joint beyond."""
+    positions = q if not robot.continuous.size else np.array([robot.joint_positions(x) for x in q])
+    lim = robot.limits
+    beyond = np.maximum(positions - lim.q_max, lim.q_min - positions).max(axis=1, initial=-np.inf)
+    return {"max_excursion": float(beyond.max(initial=0.0)), "ticks_beyond": int(np.sum(beyond > 0.0))}
 
 
 def write_run(result: RunResult, scenario: Scenario, out: Path, figures: bool = True) -> None:

@@ -439,7 +439,11 @@ class LimitsSpec(Strict):
 
 
 class TunerSpec(Strict):
-    method: Literal["qp", "fixed", "bo", "learned"] = "qp"
+    method: Literal["qp", "fixed", "bo", "learned", "pink", "hqp"] = Field(
+        "qp",
+        description="qp / fixed / bo / learned weights, or a peer: pink (Pink's IK with barriers), hqp (strict "
+        "priorities, a lexicographic QP cascade)",
+    )
     solver: str = "daqp"
     q_rule: Literal["adaptive", "fixed"] = "adaptive"
     q_fixed: float = Field(1e-3, gt=0)

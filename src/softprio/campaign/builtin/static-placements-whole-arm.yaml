@@ -21,4 +21,7 @@ methods:
   qp-improved-capsules: {scenario: paper-static-whole-arm-capsules, set: [safety.escape=true, safety.slide=true]}
   # Ablation: sliding columns without the objectives' descent column.
   qp-improved-no-descent: {set: [safety.slide_descent=false]}
+  # Peer: Pink's IK (fixed costs, posture as a 1e-3 regulariser) with every clearance row as a
+  # Pink barrier and the same joint position, velocity and acceleration limits (softprio.peers).
+  pink: {set: [tuner.method=pink]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

@@ -1,0 +1,233 @@
+"""Peer method ``pink``: Pink's differential IK (``pink.solve_ik``, fixed task costs) on the same
+Pinocchio model, with every clearance constraint of the scenario as a Pink barrier.
+
+Mapping (anything else raises :class:`~softprio.errors.ScenarioError` naming the element):
+
+- ``frame_position`` → ``FrameTask`` with position cost = the weight of the scenario's
+  ``target_distance`` objective on that frame (1 without one) and orientation cost 0, its target
+  the measured target point;
+- ``orientation`` / ``pose`` → ``FrameTask`` with orientation (and position) cost;
+- ``axis_alignment`` → ``FrameTask`` on the frame's orientation, cost 0 about the aligned axis
+  (its twist is free) and about none else, target the rotation that turns the axis onto its
+  direction the shortest way;
+- ``posture`` → ``PostureTask`` (masked joints get cost 0), ``damping`` → ``DampingTask``;
+- task gains: Pink corrects the fraction ``gain`` of a task's error per step, softprio's
+  velocity-level task q̇ = −k_p J⁺ e corrects k_p Δt of it, so ``gain = min(1, k_p Δt)``;
+- every inequality constraint (clearance, segment, collision and self-collision rows) →
+  :class:`ConstraintBarrier`, h = b − inflation − g(q) with softprio's own g and ∂g/∂q, and
+  Pink's condition ∂h/∂q q̇ + k h ≥ 0 with the constraint's gain k. Pink's barriers are static:
+  the obstacle's velocity (∂g/∂t) does not enter, as in Pink; the obstacle's measured position
+  is read every tick;
+- joint limits: Pink's ``ConfigurationLimit``, ``VelocityLimit`` and ``AccelerationLimit`` (the
+  robot's a_max, from the previous tick's velocity).
+
+Pink returns a joint velocity. At velocity level it is the command; at acceleration level the
+command is (q̇_pink − q̇)/Δt, so that the plant reaches Pink's velocity at the end of the tick.
+A tick whose IK QP has no solution brakes at the acceleration limit and is counted as a
+``fallback``; every other tick's status is ``fixed`` (Pink's weights do not change) and its α
+column is 1.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
+from softprio.errors import ScenarioError
+from softprio.objectives import AxisAlignment, TargetDistance
+from softprio.objectives.base import Constraint
+from softprio.robot import Robot
+from softprio.scene import Scene
+from softprio.tasks import (
+    AxisAlignmentTask,
+    FramePoseTask,
+    FramePositionTask,
+    JointDampingTask,
+    OrientationTask,
+    PostureTask,
+)
+from softprio.tuners import TuningResult
+
+#: Cost of a posture task [cost/rad]: a regulariser, as in Pink's own examples (1e-3). With 1.0,
+#: one radian of posture error weighs as much as one metre of position error and the tool of
+#: paper-static-whole-arm stopped 0.47 m short.
+POSTURE_COST = 1e-3
+#: Cost of a joint damping task [cost/(rad/s)], also a regulariser.
+DAMPING_COST = 1e-4
+
+
+def _pink():
+    try:
+        import pink
+    except ImportError as exc:
+        raise ScenarioError("method pink needs pin-pink: pip install 'softprio[peers]'") from exc
+    return pink
+
+
+def _aligning_rotation(current: np.ndarray, axis: int, direction: np.ndarray) -> np.ndarray:
+    """The rotation nearest to ``current`` whose column ``axis`` is ``direction``."""
+    a = current[:, axis]
+    w = np.cross(a, direction)
+    s, c = np.linalg.norm(w), float(a @ direction)
+    if s < 1e-12:
+        if c > 0:
+            return current.copy()
+        # Opposite: half a turn about any axis perpendicular to a.
+        perp = np.cross(a, np.eye(3)[np.argmin(np.abs(a))])
+        w, s, c = perp / np.linalg.norm(perp), 0.0, -1.0
+        return pin.AngleAxis(np.pi, w).matrix() @ current
+    return pin.AngleAxis(np.arctan2(s, c), w / s).matrix() @ current
+
+
+class ConstraintBarrier:
+    """Factory of the Pink barrier for one softprio inequality constraint (see the module
+    docstring); built lazily so that importing softprio does not need Pink."""
+
+    @staticmethod
+    def make(constraint: Constraint, robot: Robot, scene_ref: list[Scene]):
+        from pink.barriers import Barrier
+
+        class _Barrier(Barrier):
+            def __init__(self) -> None:
+                super().__init__(dim=1, gain=constraint.gain, safe_displacement_gain=0.0)
+                self.constraint = constraint
+
+            def refresh(self) -> None:
+                # Pink caches h and ∂h/∂q per q; the obstacle may have moved with q unchanged.
+                self._Barrier__q_cache = None
+
+            def compute_barrier(self, configuration) -> np.ndarray:
+                ev = constraint.function.evaluate(robot, scene_ref[0])
+                return np.array([constraint.bound - constraint.inflation - ev.value])
+
+            def compute_jacobian(self, configuration) -> np.ndarray:
+                ev = constraint.function.evaluate(robot, scene_ref[0])
+                return -np.asarray(ev.gradient, dtype=float).reshape(1, -1)
+
+        return _Barrier()
+
+
+class PinkController:
+    """Ticks like a softprio controller (``tick(q, q̇, scene) -> TickOutput``) with Pink's IK
+    in place of the weight QP; ``base`` is the scenario's controller, whose tasks, objectives
+    and constraints are mapped (and whose robot evaluates them)."""
+
+    def __init__(self, base: SoftPriorityController, scene: Scene) -> None:
+        pink = _pink()
+        from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
+
+        if base.level == "torque":
+            raise ScenarioError("method pink: control.level torque cannot be mapped (Pink is a velocity IK)")
+        self.base, self.robot, self.dt = base, base.robot, base.dt
+        self.version = pink.__version__
+        robot = self.robot
+        base.bind(scene)
+        self._data = robot.model.createData()
+        self._config = pink.Configuration(robot.model, self._data, pin.neutral(robot.model), copy_data=False)
+        weights = {o.function.frame: o.weight for o in base.objectives if isinstance(o.function, TargetDistance)}
+        axis_weights = {(o.function.frame, o.function.axis): o.weight for o in base.objectives
+                        if isinstance(o.function, AxisAlignment)}  # fmt: skip
+        self._frames: list[tuple[object, object]] = []  # (pink task, softprio task)
+        self.pink_tasks = []
+        for task in base.tasks:
+            gain = float(min(1.0, task.kp * self.dt)) if task.kp > 0 else 1.0
+            if isinstance(task, FramePositionTask):
+                t = pink.tasks.FrameTask(task.frame, position_cost=weights.get(task.frame, 1.0), orientation_cost=0.0,
+                                         gain=gain)  # fmt: skip
+            elif isinstance(task, FramePoseTask | OrientationTask):
+                position = 1.0 if isinstance(task, FramePoseTask) else 0.0
+                t = pink.tasks.FrameTask(task.frame, position_cost=position, orientation_cost=1.0, gain=gain)
+            elif isinstance(task, AxisAlignmentTask):
+                t = pink.tasks.FrameTask(task.frame, position_cost=0.0, orientation_cost=1.0, gain=gain)
+                cost = np.full(3, axis_weights.get((task.frame, task.axis), 1.0))
+                cost[task.axis] = 0.0  # the twist about the aligned axis is free
+                t.set_orientation_cost(cost)
+            elif isinstance(task, PostureTask):
+                t = pink.tasks.PostureTask(cost=POSTURE_COST, gain=gain)
+                t.cost = POSTURE_COST * task.mask
+            elif isinstance(task, JointDampingTask):
+                t = pink.tasks.DampingTask(cost=DAMPING_COST)
+            else:
+                raise ScenarioError(
+                    f"method pink: task {task.name!r} ({type(task).__name__}) has no Pink counterpart; "
+                    "remove it or use another method"
+                )
+            self.pink_tasks.append(t)
+            self._frames.append((t, task))
+        self._scene = [scene]
+        self.barriers = []
+        for c in base.constraints:
+            if c.kind != "inequality":
+                raise ScenarioError(f"method pink: equality constraint {c.function.name!r} cannot be a Pink barrier")
+            self.barriers.append(ConstraintBarrier.make(c, robot, self._scene))
+        self._acceleration = AccelerationLimit(robot.model, robot.limits.a_max.copy())
+        self.limits = [ConfigurationLimit(robot.model), VelocityLimit(robot.model), self._acceleration]
+        self._no_solution = pink.exceptions.NoSolutionFound
+        self.status_counts: dict[str, int] = {}
+        self.alpha = np.ones(base.n_weights)
+
+    def _set_targets(self, scene: Scene) -> None:
+        robot = self.robot
+        for t, task in self._frames:
+            if isinstance(task, FramePositionTask):
+                current = robot.rotation[robot.track(task.frame)]
+                t.set_target(pin.SE3(current, np.asarray(scene.targets[task.target][0], dtype=float)))
+            elif isinstance(task, FramePoseTask):
+                t.set_target(pin.SE3(task.target_rotation, np.asarray(scene.targets[task.target][0], dtype=float)))
+            elif isinstance(task, OrientationTask):
+                k = robot.track(task.frame)
+                t.set_target(pin.SE3(task.target_rotation, robot.position[k].copy()))
+            elif isinstance(task, AxisAlignmentTask):
+                k = robot.track(task.frame)
+                target = _aligning_rotation(robot.rotation[k], task.axis, task.direction)
+                t.set_target(pin.SE3(target, robot.position[k].copy()))
+            elif isinstance(task, PostureTask):
+                t.set_target(robot.configuration(task.reference))
+
+    def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
+        """Pink's command for joint state (q, q̇) and the measured scene (see the module docstring)."""
+        start = time.perf_counter()
+        check_joint_state(self.robot, q, v)
+        base, robot = self.base, self.robot
+        scene, fallback = base._checked_scene(scene)
+        self._scene[0] = scene
+        robot.update(q, v)
+        self._config.update(np.asarray(q, dtype=float))
+        self._set_targets(scene)
+        for b in self.barriers:
+            b.refresh()
+        self._acceleration.set_last_integration(np.asarray(v, dtype=float), self.dt)
+        solve = time.perf_counter()
+        try:
+            velocity = self._pink_solve()
+            status = "fixed"
+        except self._no_solution:  # brake at the acceleration limit
+            a_max = robot.limits.a_max * self.dt
+            velocity, status = v - np.clip(v, -a_max, a_max), "fallback"
+        solve_time = time.perf_counter() - solve
+        self.status_counts[status] = self.status_counts.get(status, 0) + 1
+        command = velocity if base.motion_level == "velocity" else (velocity - v) / self.dt
+        obj = np.array([o.function.evaluate(robot, scene).value for o in base.objectives])
+        err = np.array([o.function.error(robot, scene) for o in base.objectives])
+        con = np.array([c.function.evaluate(robot, scene).value for c in base.constraints])
+        margins = np.array([c.bound for c in base.constraints]) - con if con.size else con
+        result = TuningResult(self.alpha.copy(), status, 0.0, solve_time)
+        return TickOutput(command, self.alpha.copy(), result, obj, err, con, margins, fallback,
+                          time.perf_counter() - start, command)  # fmt: skip
+
+    def _pink_solve(self) -> np.ndarray:
+        import pink
+
+        # Pink logs a warning on every tick that starts beyond a joint limit; the run summary
+        # counts those ticks instead (``joint_limits``).
+        previous = logging.root.manager.disable
+        logging.disable(logging.WARNING)
+        try:
+            return pink.solve_ik(self._config, self.pink_tasks, self.dt, solver="daqp", limits=self.limits,
+                                 barriers=self.barriers, safety_break=False)  # fmt: skip
+        finally:
+            logging.disable(previous)
