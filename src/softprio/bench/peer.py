@@ -1,5 +1,6 @@
 """Suite ``peer``: softprio (weights re-tuned by a QP every tick) against Pink
-(differential IK on Pinocchio, fixed task weights), same UR5, same states, velocity level."""
+(differential IK on Pinocchio, fixed task weights) and a strict hierarchy (softprio.peers.hqp:
+a lexicographic DAQP cascade on the same tasks and rows), same UR5, same states, velocity level."""
 
 from __future__ import annotations
 
@@ -46,22 +47,38 @@ def run(quick: bool) -> list[Table]:
         config.update(states[i][0])
         pink.solve_ik(config, [frame_task, posture], dt, solver="daqp", limits=limits)
 
-    times = alternate({"softprio": tick_softprio, "pink": tick_pink}, len(states))
+    from softprio.peers.hqp import HierarchyController
+    from softprio.scenario import build_episode
+
+    hierarchy = HierarchyController(build_episode(ep.scenario).controller, states[0][2])
+
+    def tick_hqp(i: int) -> None:
+        hierarchy.tick(*states[i])
+
+    times = alternate({"softprio": tick_softprio, "pink": tick_pink, "hqp": tick_hqp}, len(states))
     table = Table(
-        "softprio vs Pink, UR5 at velocity level (position + orientation + posture, joint limits)",
-        ["library", "what one tick does", "median µs", "p95 µs", "p99 µs", "softprio / Pink"],
+        "softprio vs Pink and a strict hierarchy, UR5 at velocity level (position + orientation + posture, joint "
+        "limits)",
+        ["library", "what one tick does", "median µs", "p95 µs", "p99 µs", "softprio / this"],
     )
     s, p = stats_us(times["softprio"]), stats_us(times["pink"])
     ratio = s["median_us"] / p["median_us"]
     table.add(
         "softprio (compiled)",
         "3 task solves, objectives, clearance constraint, limits, weight QP (DAQP)",
-        s["median_us"], s["p95_us"], s["p99_us"], ratio,
+        s["median_us"], s["p95_us"], s["p99_us"], 1.0,
     )  # fmt: skip
     table.add(
         f"Pink {pink.__version__}",
         "FrameTask + PostureTask, configuration + velocity limits, IK QP (DAQP)",
-        p["median_us"], p["p95_us"], p["p99_us"], 1.0,
+        p["median_us"], p["p95_us"], p["p99_us"], ratio,
+    )  # fmt: skip
+    h = stats_us(times["hqp"])
+    table.add(
+        "hqp (softprio.peers, Python)",
+        "the same 3 tasks as strict priorities below the clearance and limit rows: one DAQP solve per level "
+        "plus a feasibility probe",
+        h["median_us"], h["p95_us"], h["p99_us"], s["median_us"] / h["median_us"],
     )  # fmt: skip
     table.notes.append(
         f"Ticks alternate on the same {len(states)} states in one process. Target softprio / Pink ≤ {TARGET_RATIO}: "

@@ -122,7 +122,7 @@ class HierarchyController:
         base, robot = self.base, self.robot
         scene, fallback = base._checked_scene(scene)
         robot.update(q, v)
-        U = base.compute_columns(scene).copy()
+        U = base.compute_columns(scene)[:, : len(base.tasks)].copy()  # the tasks' own columns
         jacobians = [np.atleast_2d(task.terms(robot, scene).jacobian) for task in base.tasks]
         G, lower, upper, names = base.joint_space_rows(scene)
         x, status, slack, spent = self.solve(U, jacobians, G, lower, upper)

@@ -17,4 +17,7 @@ methods:
   # Ablations: the earlier half-squared position objective; no descent column.
   qp-improved-half-squared: {set: [objectives.0.form=half_squared]}
   qp-improved-no-descent: {set: [safety.slide_descent=false]}
+  # Peer: strict priorities (every row hard, then the tasks in order), a lexicographic DAQP cascade.
+  # (Pink cannot run this scene: it has no counterpart of the repulsion tasks.)
+  hqp: {set: [tuner.method=hqp]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}
