@@ -158,8 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario and write run file, summary and figures")
     run.add_argument("scenario", help="built-in name or YAML file")
-    run.add_argument("--method", choices=["qp", "fixed", "bo", "learned", "pink", "hqp"],
-                     help="weight tuner, or a peer: pink, hqp (default: the file's)")
+    run.add_argument("--method", choices=["qp", "fixed", "bo", "learned", "pink", "mink", "hqp"],
+                     help="weight tuner, or a peer: pink, mink, hqp (default: the file's)")
     run.add_argument("--weights", help="weights.json from softprio learn (implies --method learned)")
     run.add_argument("--out", help="output folder (default runs/NAME-METHOD)")
     run.add_argument("--duration", type=float, help="episode length [s]")
@@ -261,7 +261,7 @@ def writable_folder(path: Path) -> None:
 EXTRAS = {
     "dask": "campaign", "distributed": "campaign", "pyarrow": "campaign", "pandas": "campaign",
     "mujoco": "physics", "quadprog": "solvers", "proxsuite": "bench", "osqp": "bench", "piqp": "bench",
-    "clarabel": "bench", "pink": "peers", "playwright": "dev",
+    "clarabel": "bench", "pink": "peers", "mink": "peers", "playwright": "dev",
 }  # fmt: skip
 
 

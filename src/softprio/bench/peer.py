@@ -55,7 +55,16 @@ def run(quick: bool) -> list[Table]:
     def tick_hqp(i: int) -> None:
         hierarchy.tick(*states[i])
 
-    times = alternate({"softprio": tick_softprio, "pink": tick_pink, "hqp": tick_hqp}, len(states))
+    calls = {"softprio": tick_softprio, "pink": tick_pink, "hqp": tick_hqp}
+    try:
+        from softprio.peers.mink_ik import MinkController
+
+        mink_ep = build_episode(ep.scenario)
+        mink_peer = MinkController(mink_ep.controller, states[0][2], mink_ep.world)
+        calls["mink"] = lambda i: mink_peer.tick(*states[i])
+    except Exception as exc:  # mink or MuJoCo missing: the row says so
+        mink_missing = f"{type(exc).__name__}: {exc}"
+    times = alternate(calls, len(states))
     table = Table(
         "softprio vs Pink and a strict hierarchy, UR5 at velocity level (position + orientation + posture, joint "
         "limits)",
@@ -80,6 +89,16 @@ def run(quick: bool) -> list[Table]:
         "plus a feasibility probe",
         h["median_us"], h["p95_us"], h["p99_us"], s["median_us"] / h["median_us"],
     )  # fmt: skip
+    if "mink" in times:
+        k = stats_us(times["mink"])
+        table.add(
+            f"mink {mink_peer.version} (softprio.peers)",
+            "the same 3 tasks as FrameTask / PostureTask, the clearance as a CollisionAvoidanceLimit, configuration, "
+            "velocity and acceleration limits, IK QP (DAQP); objectives and margins evaluated for the record",
+            k["median_us"], k["p95_us"], k["p99_us"], s["median_us"] / k["median_us"],
+        )  # fmt: skip
+    else:
+        table.notes.append(f"mink: not measured ({mink_missing})")
     table.notes.append(
         f"Ticks alternate on the same {len(states)} states in one process. Target softprio / Pink ≤ {TARGET_RATIO}: "
         + ("met" if ratio <= TARGET_RATIO else "NOT met")

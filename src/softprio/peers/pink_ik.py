@@ -23,9 +23,10 @@ Mapping (anything else raises :class:`~softprio.errors.ScenarioError` naming the
 
 Pink returns a joint velocity. At velocity level it is the command; at acceleration level the
 command is (q̇_pink − q̇)/Δt, so that the plant reaches Pink's velocity at the end of the tick.
-A tick whose IK QP has no solution brakes at the acceleration limit and is counted as a
-``fallback``; every other tick's status is ``fixed`` (Pink's weights do not change) and its α
-column is 1.
+A tick whose IK QP has no solution (or a non-finite one: Pink's acceleration limit takes the
+square root of a negative braking distance once a joint is beyond its limit) brakes at the
+acceleration limit and is counted as a ``fallback``; every other tick's status is ``fixed``
+(Pink's weights do not change) and its α column is 1.
 """
 
 from __future__ import annotations
@@ -205,7 +206,9 @@ class PinkController:
         try:
             velocity = self._pink_solve()
             status = "fixed"
-        except self._no_solution:  # brake at the acceleration limit
+        except self._no_solution:
+            velocity, status = None, "fallback"
+        if velocity is None or not np.isfinite(velocity).all():  # brake at the acceleration limit
             a_max = robot.limits.a_max * self.dt
             velocity, status = v - np.clip(v, -a_max, a_max), "fallback"
         solve_time = time.perf_counter() - solve

@@ -181,6 +181,11 @@ def select_implementation(ep: Episode) -> tuple[Controller, str]:
 
         peer = PinkController(ep.controller, ep.world.scene(0.0))
         return peer, f"pink {peer.version}"
+    if ep.scenario.tuner.method == "mink":
+        from softprio.peers.mink_ik import MinkController
+
+        peer = MinkController(ep.controller, ep.world.scene(0.0), ep.world)
+        return peer, f"mink {peer.version}"
     if ep.scenario.tuner.method == "hqp":
         from softprio.peers.hqp import HierarchyController
 

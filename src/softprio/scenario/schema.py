@@ -439,9 +439,10 @@ class LimitsSpec(Strict):
 
 
 class TunerSpec(Strict):
-    method: Literal["qp", "fixed", "bo", "learned", "pink", "hqp"] = Field(
+    method: Literal["qp", "fixed", "bo", "learned", "pink", "mink", "hqp"] = Field(
         "qp",
-        description="qp / fixed / bo / learned weights, or a peer: pink (Pink's IK with barriers), hqp (strict "
+        description="qp / fixed / bo / learned weights, or a peer: pink (Pink's IK with barriers), mink (mink's IK "
+        "with collision avoidance limits), hqp (strict "
         "priorities, a lexicographic QP cascade)",
     )
     solver: str = "daqp"

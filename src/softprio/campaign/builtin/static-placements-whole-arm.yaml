@@ -24,6 +24,8 @@ methods:
   # Peer: Pink's IK (fixed costs, posture as a 1e-3 regulariser) with every clearance row as a
   # Pink barrier and the same joint position, velocity and acceleration limits (softprio.peers).
   pink: {set: [tuner.method=pink]}
+  # Peer: mink's IK on the MuJoCo model of the same URDF, every clearance row a CollisionAvoidanceLimit.
+  mink: {set: [tuner.method=mink]}
   # Peer: strict priorities (every row hard, then the tasks in order), a lexicographic DAQP cascade.
   hqp: {set: [tuner.method=hqp]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}
