@@ -10,7 +10,8 @@ import pytest
 pytest.importorskip("pink")
 
 from softprio.errors import ScenarioError
-from softprio.peers.pink_ik import PinkController, _aligning_rotation
+from softprio.peers.common import aligning_rotation
+from softprio.peers.pink_ik import PinkController
 from softprio.runs import run_episode
 from softprio.scenario import build_episode, load_scenario
 
@@ -51,7 +52,7 @@ def test_aligning_rotation_turns_the_axis_the_shortest_way(rng: np.random.Genera
         d = rng.normal(size=3)
         d /= np.linalg.norm(d)
         axis = int(rng.integers(3))
-        T = _aligning_rotation(R, axis, d)
+        T = aligning_rotation(R, axis, d)
         np.testing.assert_allclose(T.T @ T, np.eye(3), atol=1e-12)
         np.testing.assert_allclose(T[:, axis], d, atol=1e-12)
         angle = np.linalg.norm(pin.log3(T @ R.T))

@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
+from softprio.peers.common import evaluations
 from softprio.scene import Scene
 from softprio.tuners import TuningResult
 from softprio.tuners.solvers import solve_daqp
@@ -130,10 +131,7 @@ class HierarchyController:
         command = x
         if base.level == "torque":  # joint_space_rows computed M and h for the effort rows
             command = robot.mass_matrix @ x + robot.bias
-        obj = np.array([o.function.evaluate(robot, scene).value for o in base.objectives])
-        err = np.array([o.function.error(robot, scene) for o in base.objectives])
-        con = np.array([c.function.evaluate(robot, scene).value for c in base.constraints])
-        margins = np.array([c.bound for c in base.constraints]) - con if con.size else con
+        obj, err, con, margins = evaluations(base, scene)
         violated = tuple(n for n, s in zip(names, slack, strict=True) if s > 1e-9)
         result = TuningResult(self.alpha.copy(), status, float(slack.max(initial=0.0)), spent,
                               violated_rows=violated)  # fmt: skip

@@ -4,7 +4,7 @@ hulls, obstacles as mocap geoms), every clearance constraint a ``CollisionAvoida
 
 Mapping (anything else raises :class:`~softprio.errors.ScenarioError` naming the element):
 
-- tasks as for Pink (:mod:`softprio.peers.pink_ik`): ``FrameTask`` on the MuJoCo body (or the
+- tasks as for Pink (:mod:`softprio.peers.common`): ``FrameTask`` on the MuJoCo body (or the
   plant's site) of the frame, costs from the objective weights, posture cost 1e-3 /rad, damping
   1e-4, gain min(1, k_p Δt);
 - a ``collision_clearance`` / ``self_collision`` row → a ``CollisionAvoidanceLimit`` between the
@@ -31,8 +31,8 @@ import numpy as np
 
 from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
 from softprio.errors import ScenarioError
-from softprio.objectives import AxisAlignment, Clearance, CollisionClearance, SelfCollisionClearance, TargetDistance
-from softprio.peers.pink_ik import DAMPING_COST, POSTURE_COST, _aligning_rotation
+from softprio.objectives import Clearance, CollisionClearance, SelfCollisionClearance
+from softprio.peers.common import DAMPING_COST, POSTURE_COST, finish_tick, frame_costs, frame_target, task_gain
 from softprio.scene import Scene
 from softprio.tasks import (
     AxisAlignmentTask,
@@ -42,7 +42,6 @@ from softprio.tasks import (
     OrientationTask,
     PostureTask,
 )
-from softprio.tuners import TuningResult
 
 #: Detection distance of a collision row whose activation margin is unbounded [m].
 DETECTION_DISTANCE = 0.3
@@ -84,24 +83,15 @@ class MinkController:
         self._qadr, self._vadr = plant._qadr, plant._vadr
         self._mocap = dict(zip(plant.obstacle_names, plant._mocap, strict=True))
         self.configuration = mink.Configuration(model)
-        weights = {o.function.frame: o.weight for o in base.objectives if isinstance(o.function, TargetDistance)}
-        axis_weights = {(o.function.frame, o.function.axis): o.weight for o in base.objectives
-                        if isinstance(o.function, AxisAlignment)}  # fmt: skip
         self._frames: list[tuple[object, object]] = []
         self.mink_tasks = []
+        frames = FramePositionTask | FramePoseTask | OrientationTask | AxisAlignmentTask
         for task in base.tasks:
-            gain = float(min(1.0, task.kp * self.dt)) if task.kp > 0 else 1.0
-            if isinstance(task, FramePositionTask | FramePoseTask | OrientationTask | AxisAlignmentTask):
+            gain = task_gain(task, self.dt)
+            if isinstance(task, frames):
                 name, kind = self._frame(task.frame)
-                if isinstance(task, FramePositionTask):
-                    pos, ori = weights.get(task.frame, 1.0), 0.0
-                elif isinstance(task, AxisAlignmentTask):
-                    pos = 0.0
-                    ori = np.full(3, axis_weights.get((task.frame, task.axis), 1.0))
-                    ori[task.axis] = 0.0  # the twist about the aligned axis is free
-                else:
-                    pos, ori = (1.0 if isinstance(task, FramePoseTask) else 0.0), 1.0
-                t = mink.FrameTask(name, kind, position_cost=pos, orientation_cost=ori, gain=gain)
+                position, orientation = frame_costs(base, task)
+                t = mink.FrameTask(name, kind, position_cost=position, orientation_cost=orientation, gain=gain)
             elif isinstance(task, PostureTask):
                 t = mink.PostureTask(model, cost=POSTURE_COST * task.mask, gain=gain)
             elif isinstance(task, JointDampingTask):
@@ -126,7 +116,6 @@ class MinkController:
         self._no_solution = mink.NoSolutionFound
         self._mujoco = mujoco
         self.status_counts: dict[str, int] = {}
-        self.alpha = np.ones(base.n_weights)
 
     def _frame(self, frame: str) -> tuple[str, str]:
         m = self._model
@@ -162,23 +151,14 @@ class MinkController:
     def _set_targets(self, scene: Scene) -> None:
         mink, robot = _mink(), self.robot
         for t, task in self._frames:
-            k = robot.track(task.frame) if hasattr(task, "frame") else None
-            if isinstance(task, FramePositionTask):
-                R, p = robot.rotation[k], np.asarray(scene.targets[task.target][0], dtype=float)
-            elif isinstance(task, FramePoseTask):
-                R, p = task.target_rotation, np.asarray(scene.targets[task.target][0], dtype=float)
-            elif isinstance(task, OrientationTask):
-                R, p = task.target_rotation, robot.position[k].copy()
-            elif isinstance(task, AxisAlignmentTask):
-                R, p = _aligning_rotation(robot.rotation[k], task.axis, task.direction), robot.position[k].copy()
+            target = frame_target(task, robot, scene)
+            if target is not None:
+                rotation, position = target
+                t.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position))
             elif isinstance(task, PostureTask):
-                target = np.zeros(self._model.nq)
-                target[self._qadr] = robot.configuration(task.reference)
-                t.set_target(target)
-                continue
-            else:
-                continue
-            t.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(np.asarray(R)), p))
+                qpos = np.zeros(self._model.nq)
+                qpos[self._qadr] = robot.configuration(task.reference)
+                t.set_target(qpos)
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """mink's command for joint state (q, q̇) and the measured scene."""
@@ -199,22 +179,10 @@ class MinkController:
         solve = time.perf_counter()
         try:
             dq = mink.solve_ik(self.configuration, self.mink_tasks, self.dt, solver="daqp", limits=self.limits)
-            velocity, status = dq[self._vadr], "fixed"
+            velocity = dq[self._vadr]
         except self._no_solution:
-            velocity, status = None, "fallback"
-        if velocity is None or not np.isfinite(velocity).all():  # brake at the acceleration limit
-            a_max = robot.limits.a_max * self.dt
-            velocity, status = v - np.clip(v, -a_max, a_max), "fallback"
-        solve_time = time.perf_counter() - solve
-        self.status_counts[status] = self.status_counts.get(status, 0) + 1
-        command = velocity if base.motion_level == "velocity" else (velocity - v) / self.dt
-        obj = np.array([o.function.evaluate(robot, scene).value for o in base.objectives])
-        err = np.array([o.function.error(robot, scene) for o in base.objectives])
-        con = np.array([c.function.evaluate(robot, scene).value for c in base.constraints])
-        margins = np.array([c.bound for c in base.constraints]) - con if con.size else con
-        result = TuningResult(self.alpha.copy(), status, 0.0, solve_time)
-        return TickOutput(command, self.alpha.copy(), result, obj, err, con, margins, fallback,
-                          time.perf_counter() - start, command)  # fmt: skip
+            velocity = None
+        return finish_tick(base, scene, v, velocity, time.perf_counter() - solve, start, fallback, self.status_counts)
 
 
 def _acceleration_limit(mink, nv: int, vadr: np.ndarray, a_max: np.ndarray):

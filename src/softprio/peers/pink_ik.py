@@ -39,8 +39,8 @@ import pinocchio as pin
 
 from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
 from softprio.errors import ScenarioError
-from softprio.objectives import AxisAlignment, TargetDistance
 from softprio.objectives.base import Constraint
+from softprio.peers.common import DAMPING_COST, POSTURE_COST, finish_tick, frame_costs, frame_target, task_gain
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks import (
@@ -51,14 +51,6 @@ from softprio.tasks import (
     OrientationTask,
     PostureTask,
 )
-from softprio.tuners import TuningResult
-
-#: Cost of a posture task [cost/rad]: a regulariser, as in Pink's own examples (1e-3). With 1.0,
-#: one radian of posture error weighs as much as one metre of position error and the tool of
-#: paper-static-whole-arm stopped 0.47 m short.
-POSTURE_COST = 1e-3
-#: Cost of a joint damping task [cost/(rad/s)], also a regulariser.
-DAMPING_COST = 1e-4
 
 
 def _pink():
@@ -67,21 +59,6 @@ def _pink():
     except ImportError as exc:
         raise ScenarioError("method pink needs pin-pink: pip install 'softprio[peers]'") from exc
     return pink
-
-
-def _aligning_rotation(current: np.ndarray, axis: int, direction: np.ndarray) -> np.ndarray:
-    """The rotation nearest to ``current`` whose column ``axis`` is ``direction``."""
-    a = current[:, axis]
-    w = np.cross(a, direction)
-    s, c = np.linalg.norm(w), float(a @ direction)
-    if s < 1e-12:
-        if c > 0:
-            return current.copy()
-        # Opposite: half a turn about any axis perpendicular to a.
-        perp = np.cross(a, np.eye(3)[np.argmin(np.abs(a))])
-        w, s, c = perp / np.linalg.norm(perp), 0.0, -1.0
-        return pin.AngleAxis(np.pi, w).matrix() @ current
-    return pin.AngleAxis(np.arctan2(s, c), w / s).matrix() @ current
 
 
 class ConstraintBarrier:
@@ -129,24 +106,14 @@ class PinkController:
         base.bind(scene)
         self._data = robot.model.createData()
         self._config = pink.Configuration(robot.model, self._data, pin.neutral(robot.model), copy_data=False)
-        weights = {o.function.frame: o.weight for o in base.objectives if isinstance(o.function, TargetDistance)}
-        axis_weights = {(o.function.frame, o.function.axis): o.weight for o in base.objectives
-                        if isinstance(o.function, AxisAlignment)}  # fmt: skip
         self._frames: list[tuple[object, object]] = []  # (pink task, softprio task)
         self.pink_tasks = []
+        frames = FramePositionTask | FramePoseTask | OrientationTask | AxisAlignmentTask
         for task in base.tasks:
-            gain = float(min(1.0, task.kp * self.dt)) if task.kp > 0 else 1.0
-            if isinstance(task, FramePositionTask):
-                t = pink.tasks.FrameTask(task.frame, position_cost=weights.get(task.frame, 1.0), orientation_cost=0.0,
-                                         gain=gain)  # fmt: skip
-            elif isinstance(task, FramePoseTask | OrientationTask):
-                position = 1.0 if isinstance(task, FramePoseTask) else 0.0
-                t = pink.tasks.FrameTask(task.frame, position_cost=position, orientation_cost=1.0, gain=gain)
-            elif isinstance(task, AxisAlignmentTask):
-                t = pink.tasks.FrameTask(task.frame, position_cost=0.0, orientation_cost=1.0, gain=gain)
-                cost = np.full(3, axis_weights.get((task.frame, task.axis), 1.0))
-                cost[task.axis] = 0.0  # the twist about the aligned axis is free
-                t.set_orientation_cost(cost)
+            gain = task_gain(task, self.dt)
+            if isinstance(task, frames):
+                position, orientation = frame_costs(base, task)
+                t = pink.tasks.FrameTask(task.frame, position_cost=position, orientation_cost=orientation, gain=gain)
             elif isinstance(task, PostureTask):
                 t = pink.tasks.PostureTask(cost=POSTURE_COST, gain=gain)
                 t.cost = POSTURE_COST * task.mask
@@ -169,23 +136,13 @@ class PinkController:
         self.limits = [ConfigurationLimit(robot.model), VelocityLimit(robot.model), self._acceleration]
         self._no_solution = pink.exceptions.NoSolutionFound
         self.status_counts: dict[str, int] = {}
-        self.alpha = np.ones(base.n_weights)
 
     def _set_targets(self, scene: Scene) -> None:
         robot = self.robot
         for t, task in self._frames:
-            if isinstance(task, FramePositionTask):
-                current = robot.rotation[robot.track(task.frame)]
-                t.set_target(pin.SE3(current, np.asarray(scene.targets[task.target][0], dtype=float)))
-            elif isinstance(task, FramePoseTask):
-                t.set_target(pin.SE3(task.target_rotation, np.asarray(scene.targets[task.target][0], dtype=float)))
-            elif isinstance(task, OrientationTask):
-                k = robot.track(task.frame)
-                t.set_target(pin.SE3(task.target_rotation, robot.position[k].copy()))
-            elif isinstance(task, AxisAlignmentTask):
-                k = robot.track(task.frame)
-                target = _aligning_rotation(robot.rotation[k], task.axis, task.direction)
-                t.set_target(pin.SE3(target, robot.position[k].copy()))
+            target = frame_target(task, robot, scene)
+            if target is not None:
+                t.set_target(pin.SE3(*target))
             elif isinstance(task, PostureTask):
                 t.set_target(robot.configuration(task.reference))
 
@@ -205,22 +162,9 @@ class PinkController:
         solve = time.perf_counter()
         try:
             velocity = self._pink_solve()
-            status = "fixed"
         except self._no_solution:
-            velocity, status = None, "fallback"
-        if velocity is None or not np.isfinite(velocity).all():  # brake at the acceleration limit
-            a_max = robot.limits.a_max * self.dt
-            velocity, status = v - np.clip(v, -a_max, a_max), "fallback"
-        solve_time = time.perf_counter() - solve
-        self.status_counts[status] = self.status_counts.get(status, 0) + 1
-        command = velocity if base.motion_level == "velocity" else (velocity - v) / self.dt
-        obj = np.array([o.function.evaluate(robot, scene).value for o in base.objectives])
-        err = np.array([o.function.error(robot, scene) for o in base.objectives])
-        con = np.array([c.function.evaluate(robot, scene).value for c in base.constraints])
-        margins = np.array([c.bound for c in base.constraints]) - con if con.size else con
-        result = TuningResult(self.alpha.copy(), status, 0.0, solve_time)
-        return TickOutput(command, self.alpha.copy(), result, obj, err, con, margins, fallback,
-                          time.perf_counter() - start, command)  # fmt: skip
+            velocity = None
+        return finish_tick(base, scene, v, velocity, time.perf_counter() - solve, start, fallback, self.status_counts)
 
     def _pink_solve(self) -> np.ndarray:
         import pink
