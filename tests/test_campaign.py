@@ -120,8 +120,9 @@ def test_wilson_interval() -> None:
     assert wilson(0, 5)[0] == 0.0 and np.isnan(wilson(0, 0)[0])
 
 
-def test_builtin_campaigns_load() -> None:
+def test_builtin_campaigns_load(tmp_path: Path) -> None:
     from softprio.campaign import builtin_campaigns
+    from softprio.campaign.spec import training_overrides
 
     assert builtin_campaigns() == [
         "cell-placements", "moving-obstacle", "moving-target", "panda-placements", "static-placements",
@@ -130,10 +131,14 @@ def test_builtin_campaigns_load() -> None:
     for name in builtin_campaigns():
         spec = load_campaign(name)
         for method in spec.methods:
-            scenario, overrides = episode_overrides(spec, 0, method)
+            scenario, overrides = episode_overrides(spec, 0, method, tmp_path)
             load_scenario(scenario, overrides)  # every draw gives a valid scenario
-        # Each compares fixed weights, the paper's QP, the improved QP before and with escape/sliding.
+            if spec.methods[method].learn is not None:
+                load_scenario(*training_overrides(spec, method))  # and so does the training scene
+        # Each compares fixed weights, the paper's QP, the improved QP before and with escape/sliding,
+        # and the strict hierarchy (the one peer that maps every scene).
         assert list(spec.methods)[:4] == ["fixed", "qp-faithful", "qp-improved-before", "qp-improved"]
+        assert "hqp" in spec.methods
 
 
 def test_near_segment_draws_lie_near_the_segment() -> None:
@@ -191,3 +196,47 @@ def test_campaign_cli_refuses_a_changed_spec(spec_file: Path, tmp_path: Path, ca
     assert err.startswith("softprio: error:") and "--fresh" in err
     assert main(["campaign", str(spec_file), "--episodes", "1", "--workers", "0", "--out", str(out), "--quiet",
                  "--fresh"]) == 0  # fmt: skip
+
+
+LEARNED_SPEC = """
+name: test-learned
+base: paper-static
+episodes: 2
+seed: 5
+duration: 0.5
+vary:
+  world.obstacles.ball.motion.position: {type: uniform, low: [0.55, -0.22, 0.40], high: [0.60, -0.18, 0.45]}
+methods:
+  learned: {learn: {parameterisation: constant, population: 3, generations: 2, restarts: 1, seed: 2}}
+"""
+
+
+def test_learned_method_trains_once_on_the_nominal_scene_and_replays(tmp_path: Path) -> None:
+    from softprio.learning import LearningBudget, evaluate
+    from softprio.tuners.scheduled import WeightSchedule
+
+    path = tmp_path / "learned.yaml"
+    path.write_text(LEARNED_SPEC)
+    spec = load_campaign(str(path))
+    out = run_campaign(spec, tmp_path / "out", workers=0, progress=False)
+    weights = out / "learned" / "learned" / "weights.json"
+    saved = __import__("json").loads(weights.read_text())
+    assert saved["spec_hash"] == spec_hash(spec)
+    curve = __import__("json").loads((out / "learned" / "learned" / "learning.json").read_text())["curve"]
+    # IPOP: 2 generations of 3, then 2 of 6.
+    assert [c["restart"] for c in curve] == [0, 0, 1, 1] and curve[-1]["evaluations"] == 18
+    assert LearningBudget(population=3, generations=2, restarts=1).episodes == 18
+    # The weights are the best schedule on the nominal scene (no draws), as their fitness says.
+    nominal = load_scenario("paper-static", ["tuner.method=fixed", "control.duration=0.5"])
+    assert evaluate(nominal, WeightSchedule.load(weights)) == pytest.approx(saved["fitness"], rel=1e-12)
+    rows = load_rows(out)
+    assert len(rows) == 2 and (rows["status"] == "ok").all()
+    assert all(f"tuner.weights_file={weights}" in episode_overrides(spec, e, "learned", out)[1] for e in (0, 1))
+    stamp = weights.stat().st_mtime_ns
+    (out / "episodes" / "learned" / "00001.parquet").unlink()
+    run_campaign(spec, out, workers=0, progress=False)  # resumes: the weights are reused, not re-learned
+    assert weights.stat().st_mtime_ns == stamp and len(load_rows(out)) == 2
+    with pytest.raises(ValueError, match="needs the campaign folder"):
+        episode_overrides(spec, 0, "learned")
+    report = summarize_campaign(out) and (out / "report.md").read_text()
+    assert "weights learned offline by CMA-ES on the nominal scene" in report and "(18 episodes)" in report

@@ -111,8 +111,9 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         overrides.append(f"control.duration={args.duration}")
     scenario = load_scenario(args.scenario, overrides)
     result = learn(
-        scenario, args.param, args.basis, args.population, args.generations, args.seed, not args.quiet, args.workers
-    )
+        scenario, args.param, args.basis, args.population, args.generations, args.seed, not args.quiet, args.workers,
+        args.restarts,
+    )  # fmt: skip
     weights = save_learning(result, scenario, Path(args.out))
     first, last = result.curve[0]["best"], result.curve[-1]["best_so_far"]
     print(f"{scenario.name}: fitness {first:.4g} (generation 0) -> {last:.4g}; wrote {weights}")
@@ -201,9 +202,13 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.add_argument("scenario", help="built-in name or YAML file")
     lrn.add_argument("--out", required=True, help="folder for weights.json, learning.json, learning_curve.png")
     lrn.add_argument("--param", choices=["constant", "rbf"], default="rbf", help="weights constant or α(t) (RBF)")
-    lrn.add_argument("--basis", type=int, default=4, help="RBF basis functions per task")
-    lrn.add_argument("--population", type=int, default=8)
-    lrn.add_argument("--generations", type=int, default=10)
+    from softprio.learning import LearningBudget
+
+    budget = LearningBudget()
+    lrn.add_argument("--basis", type=int, default=budget.basis, help="RBF basis functions per task")
+    lrn.add_argument("--population", type=int, default=budget.population)
+    lrn.add_argument("--generations", type=int, default=budget.generations, help="per restart")
+    lrn.add_argument("--restarts", type=int, default=budget.restarts, help="IPOP restarts (population ×2 each)")
     lrn.add_argument("--seed", type=int, default=0)
     lrn.add_argument("--workers", type=int, default=0, help="evaluate each generation on a Dask LocalCluster")
     lrn.add_argument("--duration", type=float, help="episode length [s]")

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from softprio.campaign.spec import CampaignSpec, episode_overrides, episode_seed
+from softprio.campaign.spec import CampaignSpec, episode_overrides, episode_seed, learned_weights, training_overrides
 from softprio.runs.recorder import atomic_write_bytes, atomic_write_text, strict_json
 
 
@@ -42,7 +42,7 @@ def run_task(spec_json: str, method: str, episode: int, out: str, invocation: st
     row: dict = {"method": method, "episode": episode, "seed": episode_seed(spec, episode), "status": "ok", "error": "",
                  "spec_hash": spec_hash(spec)}  # fmt: skip
     try:
-        scenario_name, overrides = episode_overrides(spec, episode, method)
+        scenario_name, overrides = episode_overrides(spec, episode, method, Path(out))
         summary = run_episode(load_scenario(scenario_name, overrides)).summary
         row.update(metrics(summary, spec))
     except Exception as exc:
@@ -152,8 +152,33 @@ def check_resumable(spec: CampaignSpec, out: Path, fresh: bool = False) -> None:
             f"{out} holds episodes of a different campaign spec (hash {old} ≠ {spec_hash(spec)}); "
             "use another --out, or --fresh to delete them"
         )
-    for folder in ("episodes", "attempts", "errors"):
+    for folder in ("episodes", "attempts", "errors", "learned"):
         shutil.rmtree(out / folder, ignore_errors=True)
+
+
+def prepare_learned(spec: CampaignSpec, out: Path, todo: list[tuple[str, int]], progress: bool, client: object) -> None:
+    """Learn the weights of every learned method that still has episodes to run, unless the
+    folder already holds weights learned for this spec (a resumed campaign reuses them)."""
+    from softprio.learning import learn_with, save_learning
+    from softprio.runs import run_episode
+    from softprio.scenario import load_scenario
+    from softprio.tuners.scheduled import ScheduledWeights
+
+    for method in dict.fromkeys(m for m, _ in todo):
+        budget = spec.methods[method].learn
+        if budget is None:
+            continue
+        path = learned_weights(out, method)
+        if path.is_file() and json.loads(path.read_text()).get("spec_hash") == spec_hash(spec):
+            continue
+        scenario = load_scenario(*training_overrides(spec, method))
+        result = learn_with(scenario, budget, progress, client)
+        # How the learned weights do on the scene they were trained on, for the report.
+        replay = run_episode(scenario, tuner=ScheduledWeights(result.schedule, scenario.control.dt)).summary
+        keep = ("success", "min_margin_m", "final_position_m", "final_alignment", "time_to_converge_s")
+        on_training = {k: None if v != v else v for k, v in metrics(replay, spec).items() if k in keep}  # NaN: null
+        save_learning(result, scenario, path.parent, spec_hash=spec_hash(spec), method=method,
+                      budget_episodes=budget.episodes, training_scene=on_training)  # fmt: skip
 
 
 def run_campaign(
@@ -181,6 +206,8 @@ def run_campaign(
     todo = pending(spec, out, n)
     invocation = uuid.uuid4().hex[:8]
     spec_json = spec.model_dump_json()
+    if scheduler is None and workers == 0:
+        prepare_learned(spec, out, todo, progress, None)
     bar = tqdm(total=len(todo), desc=spec.name, unit="episode", disable=not progress)
     if scheduler is None and workers == 0:
         for method, episode in todo:
@@ -202,6 +229,7 @@ def run_campaign(
     else:
         client = Client(scheduler)
     try:
+        prepare_learned(spec, out, todo, progress, client)
         futures = [
             client.submit(run_task, spec_json, m, e, str(out), invocation, key=f"{m}-{e}-{uuid.uuid4().hex[:6]}")
             for m, e in todo

@@ -12,6 +12,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from softprio.errors import ScenarioError
+from softprio.learning import LearningBudget
 from softprio.yamlio import load_yaml
 
 _BUILTIN = "softprio.campaign.builtin"
@@ -60,10 +61,16 @@ Distribution = Annotated[Union[Uniform, Normal, Choice, NearSegment], Field(disc
 
 
 class MethodSpec(Strict):
-    """A method: the base scenario (or another scenario) with overrides (``key=value``)."""
+    """A method: the base scenario (or another scenario) with overrides (``key=value``).
+
+    With ``learn``, the method is the offline-learned baseline: before any episode, CMA-ES learns
+    α(t) on the method's scenario as it is before the draws (the nominal scene: base, the
+    campaign's and the method's overrides), once per campaign folder; every episode then replays
+    those weights (``tuner.method=learned``) on its own random scene."""
 
     scenario: str | None = None
     set: list[str] = []
+    learn: LearningBudget | None = None
 
 
 class SuccessSpec(Strict):
@@ -136,13 +143,32 @@ def sample(dist: Distribution, rng: np.random.Generator) -> Any:
     return value.tolist() if np.ndim(value) else float(value)
 
 
-def episode_overrides(spec: CampaignSpec, episode: int, method: str) -> tuple[str, list[str]]:
+def episode_overrides(spec: CampaignSpec, episode: int, method: str, out: Path | None = None) -> tuple[str, list[str]]:
     """Scenario and ``--set`` overrides of one (episode, method): the same draws for every
-    method of an episode, so methods are compared on identical scenes."""
+    method of an episode, so methods are compared on identical scenes. A learned method
+    replays the weights learned into the campaign folder ``out``."""
     rng = np.random.default_rng(episode_seed(spec, episode))
     draws = [f"{key}={json.dumps(sample(d, rng))}" for key, d in spec.vary.items()]  # JSON is valid YAML
     m = spec.methods[method]
     overrides = [*spec.set, *draws, f"seed={episode_seed(spec, episode) % 2**31}", *m.set]
     if spec.duration is not None:
         overrides.append(f"control.duration={spec.duration}")
+    if m.learn is not None:
+        if out is None:
+            raise ValueError(f"method {method!r} replays learned weights: episode_overrides needs the campaign folder")
+        overrides += ["tuner.method=learned", f"tuner.weights_file={learned_weights(out, method)}"]
     return m.scenario or spec.base, overrides
+
+
+def training_overrides(spec: CampaignSpec, method: str) -> tuple[str, list[str]]:
+    """Scenario and overrides of the nominal scene a learned method is trained on: no draws."""
+    m = spec.methods[method]
+    overrides = [*spec.set, *m.set, "tuner.method=fixed"]
+    if spec.duration is not None:
+        overrides.append(f"control.duration={spec.duration}")
+    return m.scenario or spec.base, overrides
+
+
+def learned_weights(out: Path, method: str) -> Path:
+    """Where a campaign keeps the weights a learned method replays."""
+    return Path(out).resolve() / "learned" / method / "weights.json"

@@ -177,6 +177,30 @@ def _interval_s(median: float, ci: tuple[float, float]) -> str:
     return "—" if median != median else f"{median:.2f} s ({ci[0]:.2f}-{ci[1]:.2f})"  # NaN: none converged
 
 
+def _learned_lines(spec: dict, out: Path) -> list[str]:
+    """What each learned method was trained with, and how its weights do on that training scene."""
+    lines = []
+    for name, m in spec["methods"].items():
+        path = out / "learned" / name / "weights.json"
+        if not m.get("learn") or not path.is_file():
+            continue
+        w, b = json.loads(path.read_text()), m["learn"]
+        t = w["training_scene"]
+        converged = "never" if t["time_to_converge_s"] is None else f"at {t['time_to_converge_s']:.2f} s"
+        lines += [
+            "",
+            f"`{name}`: weights learned offline by CMA-ES on the nominal scene (`{w['scenario']}` before the "
+            f"draws): {b['parameterisation']} α(t)"
+            + (f" with {b['basis']} RBFs per task" if b["parameterisation"] == "rbf" else "")
+            + f", population {b['population']}, {b['generations']} generations, {b['restarts']} IPOP restarts "
+            f"({w['budget_episodes']} episodes), seed {b['seed']}; best fitness {w['fitness']:.4g}. On that training "
+            f"scene they {'succeed' if t['success'] else 'fail'}: final position error "
+            f"{t['final_position_m'] * 1000:.1f} mm, worst margin {t['min_margin_m'] * 1000:+.1f} mm, converged "
+            f"{converged}. Every episode replays them. Learning curve: `learned/{name}/learning_curve.png`.",
+        ]
+    return lines
+
+
 def _report(summary: dict, spec: dict, out: Path) -> None:
     s = spec["success"]
     lines = [
@@ -195,8 +219,8 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
         "| method | episodes | success (95 % CI) | success, reachable goals (95 % CI) | violation (95 % CI) | "
         "worst margin | median margin | converged | time to converge, median (95 % CI) | stalled at the end | "
         "α total variation, median | episodes with escape | episodes with infeasible ticks | violations without "
-        "infeasible ticks | infeasible ticks | retried | failed |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "infeasible ticks | infeasible ticks | tick, median | retried | failed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, m in summary["methods"].items():
         sc, vc, tc = m["success_ci95"], m["violation_ci95"], m["time_to_converge_ci95_s"]
@@ -209,7 +233,7 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"{_interval_s(m['time_to_converge_median_s'], tc)} | {m['stalled_at_end']} | "
             f"{m['alpha_total_variation_median']:.1f} | {m['episodes_with_escape']} | "
             f"{m['episodes_with_infeasible_ticks']} | {m['violations_without_infeasible_ticks']} | "
-            f"{100 * m['infeasible_tick_rate']:.2f} % | {m['retried']} | {m['failed']} |"
+            f"{100 * m['infeasible_tick_rate']:.2f} % | {m['tick_median_us']:.0f} µs | {m['retried']} | {m['failed']} |"
         )
     physics = {name: m["physics"] for name, m in summary["methods"].items() if "physics" in m}
     if physics:
@@ -241,6 +265,7 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             lines += [f"- `{name}`: " + "; ".join(
                 f"episode {e['episode']} ({e['min_margin_m'] * 1000:+.1f} mm): {e['rows'] or 'no solution'}"
                 for e in eps)]  # fmt: skip
+    lines += _learned_lines(spec, out)
     lines += ["", "![margin CDF](margin_cdf.png) ![success](success.png)", ""]
     for name, m in summary["methods"].items():
         for err in m["errors"]:

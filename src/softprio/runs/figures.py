@@ -3,6 +3,7 @@ constraint against the safety bound). Headless (Agg backend)."""
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import matplotlib
@@ -134,7 +135,11 @@ def plot_learning_curve(curve: list[dict[str, float]], path: Path, title: str) -
     ax.plot(g, [c["best"] for c in curve], "o-", label="best of generation")
     ax.plot(g, [c["mean"] for c in curve], "s--", label="mean of generation", alpha=0.7)
     ax.plot(g, [c["best_so_far"] for c in curve], "k-", lw=1, label="best so far")
-    ax.set(xlabel="generation", ylabel="fitness (lower is better)", yscale="log", title=title)
+    for a, b in itertools.pairwise(curve):
+        if b.get("restart", 0) != a.get("restart", 0):  # an IPOP restart (population doubled)
+            ax.axvline(b["generation"] - 0.5, color="grey", ls=":", lw=1)
+    ax.set(xlabel="generation (dotted: restart, population ×2)", ylabel="fitness (lower is better)", yscale="log",
+           title=title)  # fmt: skip
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()

@@ -19,4 +19,9 @@ methods:
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
   # The same without the cylinder's speed-dependent separation (a fixed 5 cm from its surface).
   qp-improved-fixed-distance: {set: [safety.escape=true, safety.slide=true, constraints.3.separation_time=0.0]}
+  # Peers on the same tasks, rows and limits (softprio.peers): Pink barriers and mink collision
+  # limits for every clearance and self-collision row (both without the cylinder's velocity).
+  pink: {set: [tuner.method=pink]}
+  mink: {set: [tuner.method=mink]}
+  hqp: {set: [tuner.method=hqp]}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

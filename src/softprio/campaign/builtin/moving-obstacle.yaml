@@ -11,4 +11,10 @@ methods:
   qp-faithful: {set: [tuner.method=qp]}
   qp-improved-before: {scenario: paper-dynamic-obstacle-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.02, constraints.0.inflation=0.015]}
   qp-improved: {scenario: paper-dynamic-obstacle-improved}
+  # Peer: strict priorities (every row hard, then the tasks in order), a lexicographic DAQP cascade.
+  # (Pink and mink cannot run this scene: they have no counterpart of the joint-4 repulsion task.)
+  hqp: {scenario: paper-dynamic-obstacle-improved, set: [tuner.method=hqp]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
 success: {max_violation_m: 0.001, position_m: 0.05, alignment: 0.05}

@@ -12,4 +12,11 @@ methods:
   qp-faithful: {set: [tuner.method=qp]}
   qp-improved-before: {scenario: paper-dynamic-target-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {scenario: paper-dynamic-target-improved}
+  # Peers on the improved scene's tasks, rows and limits (softprio.peers).
+  pink: {scenario: paper-dynamic-target-improved, set: [tuner.method=pink]}
+  mink: {scenario: paper-dynamic-target-improved, set: [tuner.method=mink]}
+  hqp: {scenario: paper-dynamic-target-improved, set: [tuner.method=hqp]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
 success: {max_violation_m: 0.001, position_m: 0.03, alignment: 0.05}

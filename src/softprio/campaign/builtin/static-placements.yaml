@@ -14,3 +14,6 @@ methods:
   pink: {scenario: paper-static-improved, set: [tuner.method=pink]}
   mink: {scenario: paper-static-improved, set: [tuner.method=mink]}
   hqp: {scenario: paper-static-improved, set: [tuner.method=hqp]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
