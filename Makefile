@@ -45,6 +45,7 @@ CAMPAIGNS := static-placements static-placements-whole-arm torque-placements pan
 	talos-placements whole-arm-moving moving-obstacle moving-target cell-placements
 campaigns: $(STAMP)
 	for c in $(CAMPAIGNS); do $(BIN)/softprio campaign $$c --out campaigns/$$c --workers 2 --fresh --quiet || exit 1; done
+	$(BIN)/softprio campaign campaigns --overview
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -240,3 +240,11 @@ def test_learned_method_trains_once_on_the_nominal_scene_and_replays(tmp_path: P
         episode_overrides(spec, 0, "learned")
     report = summarize_campaign(out) and (out / "report.md").read_text()
     assert "weights learned offline by CMA-ES on the nominal scene" in report and "(18 episodes)" in report
+    from softprio.campaign.overview import write_overview
+
+    overview = write_overview(tmp_path).read_text()
+    rows = [line for line in overview.splitlines() if line.startswith("| learned |")]
+    assert len(rows) == 1 and "of 2 |" in rows[0]
+    assert "`learned` on its own training scene" in overview
+    with pytest.raises(FileNotFoundError, match="no campaign summaries"):
+        write_overview(tmp_path / "out" / "learned")

@@ -78,3 +78,13 @@ def test_parallel_generation_evaluation_gives_the_same_result() -> None:
     parallel = learn(sc, "constant", population=4, generations=2, seed=3, workers=2)
     assert parallel.curve == serial.curve
     assert parallel.schedule.params == serial.schedule.params
+
+
+def test_fitness_runs_skip_only_the_post_run_checks() -> None:
+    from softprio.runs import run_episode
+
+    sc = load_scenario("paper-static-whole-arm", ["tuner.method=fixed", "control.duration=0.3"])
+    full, bare = run_episode(sc), run_episode(sc, checks=False)
+    assert bare.summary == {} and "margin_between_ticks" not in bare.arrays and full.summary
+    for key in ("q", "v", "command", "alpha", "objective_error", "margin_true"):
+        np.testing.assert_array_equal(bare.arrays[key], full.arrays[key])

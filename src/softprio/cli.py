@@ -123,6 +123,11 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from softprio.campaign import load_campaign, run_campaign, summarize_campaign
 
+    if args.overview:
+        from softprio.campaign.overview import write_overview
+
+        print(f"wrote {write_overview(Path(args.spec))}")
+        return 0
     spec = load_campaign(args.spec)
     out = Path(args.out) if args.out else Path("runs") / "campaigns" / safe_name(spec.name)
     writable_folder(out)
@@ -217,7 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     lrn.set_defaults(func=_cmd_learn)
 
     camp = sub.add_parser("campaign", help="run a statistical campaign over random scenes on Dask")
-    camp.add_argument("spec", help="built-in campaign name or YAML file")
+    camp.add_argument("spec", help="built-in campaign name or YAML file (with --overview: a folder of campaigns)")
     camp.add_argument("--episodes", type=int, help="episodes per method (default: the spec's)")
     where = camp.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (0 = in this process)")
@@ -227,6 +232,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     camp.add_argument("--fresh", action="store_true", help="delete the episodes in --out first and start over")
     camp.add_argument("--quiet", action="store_true")
+    camp.add_argument(
+        "--overview", action="store_true",
+        help="write SPEC/overview.md, one table per campaign folder under SPEC (e.g. campaigns), and stop",
+    )  # fmt: skip
     camp.set_defaults(func=_cmd_campaign)
 
     repro = sub.add_parser("reproduce", help="run every experiment of the paper and write report.md")

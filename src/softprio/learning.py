@@ -81,7 +81,7 @@ def evaluate(scenario: Scenario, schedule: WeightSchedule) -> float:
 
     robot = build_robot(scenario.robot)
     lim = robot.limits
-    result = run_episode(scenario, tuner=ScheduledWeights(schedule, scenario.control.dt))
+    result = run_episode(scenario, tuner=ScheduledWeights(schedule, scenario.control.dt), checks=False)
     arrays = result.arrays
     if robot.continuous.size:  # limits are on joint positions (nv), q is the configuration (nq)
         arrays = {**arrays, "q": np.array([robot.joint_positions(q) for q in arrays["q"]])}

@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from softprio.bench.common import machine
 from softprio.bench.table1 import table as table1_table
-from softprio.learning import learn, save_learning
+from softprio.learning import LearningBudget, learn, save_learning
 from softprio.reproduce.table1 import measure as measure_table1
 from softprio.runs import RunResult, run_episode, write_run
 from softprio.runs.figures import objectives_ylim, plot_alpha, plot_comparison, plot_objectives
@@ -58,8 +58,8 @@ EXPERIMENTS = [
     Experiment("dynamic-target-improved-qp", "dynamic-target", "paper-dynamic-target-improved", "qp", "improved", 5.0),
     Experiment("dynamic-target-learned", "dynamic-target", "paper-dynamic-target", "learned", "faithful", 5.0),
 ]
-#: CMA-ES budget of the transfer study: (population, generations), quick and full.
-LEARNING_BUDGET = {True: (6, 4), False: (10, 30)}
+#: CMA-ES budget of the transfer study, quick and full (the full one solves paper-static).
+LEARNING_BUDGET = {True: LearningBudget(basis=4, population=6, generations=4), False: LearningBudget()}
 SCENES = {
     "static": "Static obstacle (Sec. III-A, B, C; Figs. 3-8)",
     "dynamic-obstacle": "Randomly moving obstacle (Sec. III-D-1; Figs. 9-11)",
@@ -199,12 +199,14 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, tuple[Experiment, RunResult]] = {}
-    population, generations = LEARNING_BUDGET[quick]
+    budget = LEARNING_BUDGET[quick]
     learn_on = load_scenario(
         "paper-static",
         ["tuner.method=fixed"] + ([f"control.duration={EXPERIMENTS[0].quick_duration}"] if quick else []),
     )
-    learned = learn(learn_on, "rbf", 4, population, generations, seed=0, progress=progress)
+    b = budget  # the full budget's 2400 episodes on two worker processes (same result as serial)
+    learned = learn(learn_on, b.parameterisation, b.basis, b.population, b.generations, b.seed, progress,
+                    0 if quick else 2, b.restarts)  # fmt: skip
     weights = save_learning(learned, learn_on, out / "learned")
     for exp in tqdm(EXPERIMENTS, desc="experiments", disable=not progress, leave=False):
         result, scenario = _run(exp, quick, weights)
@@ -272,7 +274,8 @@ def reproduce(out: Path, quick: bool = False, progress: bool = True) -> Path:
         "",
         "## Offline-learned weights (transfer study)",
         "",
-        f"CMA-ES (`cma`, population {population}, {generations} generations, 4 RBF weights per task, seed 0) "
+        f"CMA-ES (`cma`, population {budget.population}, {budget.generations} generations, {budget.restarts} "
+        f"restarts: {budget.episodes} episodes; {budget.basis} RBF weights per task, seed {budget.seed}) "
         f"learned α(t) on `paper-static` (best fitness {learned.fitness:.4g}; fitness = mean weighted objective "
         "error over the episode + 1000 × deepest violation [m]); the runs `learned` replay them on every scene. "
         "On the moving-obstacle scene task 3 is the joint-4 repulsion, so the third learned weight drives it: "

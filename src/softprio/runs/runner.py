@@ -202,9 +202,13 @@ def select_implementation(ep: Episode) -> tuple[Controller, str]:
         return ep.controller, f"reference ({exc})"
 
 
-def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner | None = None) -> RunResult:
+def run_episode(
+    scenario: Scenario, progress: bool = False, tuner: WeightTuner | None = None, checks: bool = True
+) -> RunResult:
     """Simulate the scenario for its duration (with ``tuner`` instead of the scenario's, if
-    given); raises on a bad start or bad input."""
+    given); raises on a bad start or bad input. ``checks=False`` skips the post-run checks
+    (margins halfway between ticks, mesh distances to obstacle centres, goal reachability) and
+    the summary (left empty): for fitness evaluations that read only the recorded arrays."""
     ep = build_episode(scenario)
     if tuner is not None:
         ep.controller.tuner = tuner
@@ -231,7 +235,14 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     ideal_sensor = sensor.ideal
     rec = Recorder(
-        ticks, nv, ep.controller.n_weights, len(ep.controller.objectives), n_con, n_obs, len(world.targets), extra,
+        ticks,
+        nv,
+        ep.controller.n_weights,
+        len(ep.controller.objectives),
+        n_con,
+        n_obs,
+        len(world.targets),
+        extra,
         nq=ep.robot.nq,
     )
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
@@ -274,6 +285,8 @@ def run_episode(scenario: Scenario, progress: bool = False, tuner: WeightTuner |
             bar.update()
     bar.close()
     arrays, meta = rec.arrays(), _meta(ep)
+    if not checks:
+        return RunResult(arrays, meta, {})
     if not physics:
         arrays["margin_between_ticks"] = margins_between_ticks(ep, arrays)
     mesh = mesh_distances(ep, arrays)

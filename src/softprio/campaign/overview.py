@@ -1,0 +1,87 @@
+"""One side-by-side table per campaign, from the campaign folders' ``summary.json`` files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from softprio.runs.recorder import atomic_write_text
+
+#: Column order of the methods every campaign may compare (others follow, in the spec's order).
+CORE = ["fixed", "qp-faithful", "qp-improved-before", "qp-improved", "bo", "learned", "pink", "mink", "hqp"]
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None or x != x else f"{100 * x:.0f} %"
+
+
+def _ci(ci: list[float]) -> str:
+    return f"{100 * ci[0]:.0f}-{100 * ci[1]:.0f} %"
+
+
+def _mm(x: float | None) -> str:
+    return "—" if x is None or x != x else f"{x * 1000:+.1f} mm"
+
+
+def campaign_table(folder: Path) -> list[str]:
+    """The markdown lines of one campaign: a row per method (core methods first)."""
+    summary = json.loads((folder / "summary.json").read_text())
+    spec = json.loads((folder / "campaign.json").read_text())
+    methods = summary["methods"]
+    order = [m for m in CORE if m in methods] + [m for m in methods if m not in CORE]
+    lines = [
+        f"### `{summary['campaign']}` ([report]({folder.name}/report.md))",
+        "",
+        spec.get("description", "").strip(),
+        "",
+        "| method | success (95 % CI) | success, reachable goals | clearance violations > 1 mm (95 % CI) | "
+        "worst / median margin | time to converge, median (95 % CI) | joint limits crossed | tick, median |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in order:
+        m = methods[name]
+        ttc, ci = m["time_to_converge_median_s"], m["time_to_converge_ci95_s"]
+        converge = "—" if ttc is None or ttc != ttc else f"{ttc:.2f} s ({ci[0]:.2f}-{ci[1]:.2f})"
+        joints = m.get("joint_limits", {})
+        crossed = (
+            f"{joints['episodes_beyond']} episodes, up to {joints['worst_excursion'] * 1000:.0f} mrad"
+            if joints.get("episodes_beyond")
+            else "0"
+        )
+        lines.append(
+            f"| {name} | {_pct(m['success_rate'])} ({_ci(m['success_ci95'])}) | "
+            f"{_pct(m['success_rate_reachable'])} of {m['reachable']} | "
+            f"{_pct(m['violation_rate'])} ({_ci(m['violation_ci95'])}) | "
+            f"{_mm(m['worst_margin_m'])} / {_mm(m['median_margin_m'])} | {converge} | {crossed} | "
+            f"{m['tick_median_us']:.0f} µs |"
+        )
+    for name in order:
+        weights = folder / "learned" / name / "weights.json"
+        if weights.is_file():
+            t = json.loads(weights.read_text())["training_scene"]
+            lines += [
+                "",
+                f"`{name}` on its own training scene: {'success' if t['success'] else 'failure'}, final position "
+                f"error {t['final_position_m'] * 1000:.1f} mm, worst margin {_mm(t['min_margin_m'])}.",
+            ]
+    return [*lines, ""]
+
+
+def write_overview(root: Path) -> Path:
+    """Write ``root/overview.md``: every campaign folder under ``root`` that has a summary."""
+    folders = sorted(p.parent for p in root.glob("*/summary.json"))
+    if not folders:
+        raise FileNotFoundError(f"no campaign summaries (*/summary.json) under {root}")
+    lines = [
+        "# Campaigns side by side",
+        "",
+        "Written by `softprio campaign --overview` from each folder's `summary.json` (success: no clearance "
+        "violation beyond the campaign's bound and the goal reached at the end; 95 % Wilson intervals for "
+        "rates, bootstrap intervals for medians; tick times from each campaign's own run).",
+        "",
+    ]
+    for folder in folders:
+        lines += campaign_table(folder)
+    path = root / "overview.md"
+    atomic_write_text(path, "\n".join(lines))
+    return path
