@@ -67,6 +67,29 @@ def campaign_table(folder: Path) -> list[str]:
     return [*lines, ""]
 
 
+def matrix(folders: list[Path]) -> list[str]:
+    """Campaigns × core methods; each cell success on reachable goals [95 % CI] / violations / worst margin."""
+    summaries = {f: json.loads((f / "summary.json").read_text()) for f in folders}
+    present = [m for m in CORE if any(m in s["methods"] for s in summaries.values())]
+    lines = [
+        "| campaign | " + " | ".join(present) + " |",
+        "|---|" + "---|" * len(present),
+    ]
+    for folder, summary in summaries.items():
+        cells = []
+        for name in present:
+            m = summary["methods"].get(name)
+            cells.append(
+                "not run"
+                if m is None
+                else f"{_pct(m['success_rate_reachable'])} [{_ci(m['success_reachable_ci95'])[:-2]}] / "
+                f"{_pct(m['violation_rate'])} / "
+                f"{_mm(m['worst_margin_m'])}"
+            )
+        lines.append(f"| `{folder.name}` | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
 def write_overview(root: Path) -> Path:
     """Write ``root/overview.md``: every campaign folder under ``root`` that has a summary."""
     folders = sorted(p.parent for p in root.glob("*/summary.json"))
@@ -79,6 +102,11 @@ def write_overview(root: Path) -> Path:
         "violation beyond the campaign's bound and the goal reached at the end; 95 % Wilson intervals for "
         "rates, bootstrap intervals for medians; tick times from each campaign's own run).",
         "",
+        "Each cell: success among the episodes whose goal is reachable [95 % CI] / episodes with a clearance "
+        "violation beyond 1 mm / worst margin. "
+        "*not run*: the method cannot map that scene (see the campaign's YAML) or was not afforded there.",
+        "",
+        *matrix(folders),
     ]
     for folder in folders:
         lines += campaign_table(folder)
