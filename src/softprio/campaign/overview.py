@@ -23,6 +23,11 @@ def _mm(x: float | None) -> str:
     return "—" if x is None or x != x else f"{x * 1000:+.1f} mm"
 
 
+def _mrad(x: float) -> str:
+    """An excursion [rad] in mrad; below 1 mrad with one significant digit (rounding at a limit)."""
+    return f"{x * 1000:.0f} mrad" if x >= 1e-3 else f"{x * 1000:.1g} mrad"
+
+
 def campaign_table(folder: Path) -> list[str]:
     """The markdown lines of one campaign: a row per method (core methods first)."""
     summary = json.loads((folder / "summary.json").read_text())
@@ -44,7 +49,7 @@ def campaign_table(folder: Path) -> list[str]:
         converge = "—" if ttc is None or ttc != ttc else f"{ttc:.2f} s ({ci[0]:.2f}-{ci[1]:.2f})"
         joints = m.get("joint_limits", {})
         crossed = (
-            f"{joints['episodes_beyond']} episodes, up to {joints['worst_excursion'] * 1000:.0f} mrad"
+            f"{joints['episodes_beyond']} episodes, up to {_mrad(joints['worst_excursion'])}"
             if joints.get("episodes_beyond")
             else "0"
         )
