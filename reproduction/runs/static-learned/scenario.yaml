@@ -146,7 +146,7 @@ tuner:
   bo_init_points: 5
   bo_retune_rate: 10.0
   bo_horizon: 0.15
-  weights_file: reproduction/learned/weights.json
+  weights_file: /tmp/repro/out/learned/weights.json
 safety:
   escape: false
   escape_metric: inertia
