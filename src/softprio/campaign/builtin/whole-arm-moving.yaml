@@ -33,4 +33,7 @@ methods:
   pink: {set: [tuner.method=pink, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
   mink: {set: [tuner.method=mink, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
   hqp: {set: [tuner.method=hqp, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
 success: {max_violation_m: 0.001, position_m: 0.03, alignment: 0.05}
