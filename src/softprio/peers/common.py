@@ -9,10 +9,18 @@ import numpy as np
 import pinocchio as pin
 
 from softprio.controller import SoftPriorityController, TickOutput
+from softprio.errors import ScenarioError
 from softprio.objectives import AxisAlignment, TargetDistance
 from softprio.robot import Robot
 from softprio.scene import Scene
-from softprio.tasks import AxisAlignmentTask, FramePoseTask, FramePositionTask, OrientationTask
+from softprio.tasks import (
+    AxisAlignmentTask,
+    FramePoseTask,
+    FramePositionTask,
+    JointDampingTask,
+    OrientationTask,
+    PostureTask,
+)
 from softprio.tuners import TuningResult
 
 #: Cost of a posture task [cost/rad]: a regulariser, as in Pink's own examples (1e-3). With 1.0,
@@ -21,6 +29,45 @@ from softprio.tuners import TuningResult
 POSTURE_COST = 1e-3
 #: Cost of a joint damping task [cost/(rad/s)], also a regulariser.
 DAMPING_COST = 1e-4
+
+
+#: softprio tasks an IK peer maps to a frame task.
+FRAME_TASKS = FramePositionTask | FramePoseTask | OrientationTask | AxisAlignmentTask
+
+
+def require(module: str, missing: str):
+    """The peer's library, imported on first use (importing softprio does not need it);
+    ``missing`` is the error when it is not installed (name the extra to install)."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise ScenarioError(missing) from exc
+
+
+def map_tasks(base: SoftPriorityController, peer: str, frame, posture, damping) -> list[tuple[object, object]]:
+    """(peer task, softprio task) for each of the scenario's tasks, in order, built by the peer's
+    constructors ``frame(task, position_cost, orientation_cost, gain)``, ``posture(task, gain)``
+    and ``damping(task)`` (costs from :func:`frame_costs`, gains from :func:`task_gain`); any
+    other task type has no counterpart and raises, naming it. ``peer``: the library's name as
+    written (``Pink``, ``mink``); the method is its lower case."""
+    mapped = []
+    for task in base.tasks:
+        gain = task_gain(task, base.dt)
+        if isinstance(task, FRAME_TASKS):
+            t = frame(task, *frame_costs(base, task), gain)
+        elif isinstance(task, PostureTask):
+            t = posture(task, gain)
+        elif isinstance(task, JointDampingTask):
+            t = damping(task)
+        else:
+            raise ScenarioError(
+                f"method {peer.lower()}: task {task.name!r} ({type(task).__name__}) has no {peer} "
+                "counterpart; remove it or use another method"
+            )
+        mapped.append((t, task))
+    return mapped
 
 
 def task_gain(task, dt: float) -> float:

@@ -32,27 +32,16 @@ import numpy as np
 from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
 from softprio.errors import ScenarioError
 from softprio.objectives import Clearance, CollisionClearance, SelfCollisionClearance
-from softprio.peers.common import DAMPING_COST, POSTURE_COST, finish_tick, frame_costs, frame_target, task_gain
+from softprio.peers.common import DAMPING_COST, POSTURE_COST, finish_tick, frame_target, map_tasks, require
 from softprio.scene import Scene
-from softprio.tasks import (
-    AxisAlignmentTask,
-    FramePoseTask,
-    FramePositionTask,
-    JointDampingTask,
-    OrientationTask,
-    PostureTask,
-)
+from softprio.tasks import PostureTask
 
 #: Detection distance of a collision row whose activation margin is unbounded [m].
 DETECTION_DISTANCE = 0.3
 
 
 def _mink():
-    try:
-        import mink
-    except ImportError as exc:
-        raise ScenarioError("method mink needs mink and MuJoCo: pip install 'softprio[peers,physics]'") from exc
-    return mink
+    return require("mink", "method mink needs mink and MuJoCo: pip install 'softprio[peers,physics]'")
 
 
 class MinkController:
@@ -83,26 +72,17 @@ class MinkController:
         self._qadr, self._vadr = plant._qadr, plant._vadr
         self._mocap = dict(zip(plant.obstacle_names, plant._mocap, strict=True))
         self.configuration = mink.Configuration(model)
-        self._frames: list[tuple[object, object]] = []
-        self.mink_tasks = []
-        frames = FramePositionTask | FramePoseTask | OrientationTask | AxisAlignmentTask
-        for task in base.tasks:
-            gain = task_gain(task, self.dt)
-            if isinstance(task, frames):
-                name, kind = self._frame(task.frame)
-                position, orientation = frame_costs(base, task)
-                t = mink.FrameTask(name, kind, position_cost=position, orientation_cost=orientation, gain=gain)
-            elif isinstance(task, PostureTask):
-                t = mink.PostureTask(model, cost=POSTURE_COST * task.mask, gain=gain)
-            elif isinstance(task, JointDampingTask):
-                t = mink.DampingTask(model, cost=DAMPING_COST)
-            else:
-                raise ScenarioError(
-                    f"method mink: task {task.name!r} ({type(task).__name__}) has no mink counterpart; "
-                    "remove it or use another method"
-                )
-            self.mink_tasks.append(t)
-            self._frames.append((t, task))
+
+        def frame(task, position, orientation, gain):
+            name, kind = self._frame(task.frame)
+            return mink.FrameTask(name, kind, position_cost=position, orientation_cost=orientation, gain=gain)
+
+        self._frames = map_tasks(  # (mink task, softprio task)
+            base, "mink", frame,
+            lambda task, gain: mink.PostureTask(model, cost=POSTURE_COST * task.mask, gain=gain),
+            lambda task: mink.DampingTask(model, cost=DAMPING_COST),
+        )  # fmt: skip
+        self.mink_tasks = [t for t, _ in self._frames]
         speeds = dict(zip(robot.joint_names, robot.limits.v_max, strict=True))
         self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, speeds)]
         for j, c in enumerate(base.constraints):

@@ -40,25 +40,14 @@ import pinocchio as pin
 from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
 from softprio.errors import ScenarioError
 from softprio.objectives.base import Constraint
-from softprio.peers.common import DAMPING_COST, POSTURE_COST, finish_tick, frame_costs, frame_target, task_gain
+from softprio.peers.common import DAMPING_COST, POSTURE_COST, finish_tick, frame_target, map_tasks, require
 from softprio.robot import Robot
 from softprio.scene import Scene
-from softprio.tasks import (
-    AxisAlignmentTask,
-    FramePoseTask,
-    FramePositionTask,
-    JointDampingTask,
-    OrientationTask,
-    PostureTask,
-)
+from softprio.tasks import PostureTask
 
 
 def _pink():
-    try:
-        import pink
-    except ImportError as exc:
-        raise ScenarioError("method pink needs pin-pink: pip install 'softprio[peers]'") from exc
-    return pink
+    return require("pink", "method pink needs pin-pink: pip install 'softprio[peers]'")
 
 
 class ConstraintBarrier:
@@ -106,26 +95,20 @@ class PinkController:
         base.bind(scene)
         self._data = robot.model.createData()
         self._config = pink.Configuration(robot.model, self._data, pin.neutral(robot.model), copy_data=False)
-        self._frames: list[tuple[object, object]] = []  # (pink task, softprio task)
-        self.pink_tasks = []
-        frames = FramePositionTask | FramePoseTask | OrientationTask | AxisAlignmentTask
-        for task in base.tasks:
-            gain = task_gain(task, self.dt)
-            if isinstance(task, frames):
-                position, orientation = frame_costs(base, task)
-                t = pink.tasks.FrameTask(task.frame, position_cost=position, orientation_cost=orientation, gain=gain)
-            elif isinstance(task, PostureTask):
-                t = pink.tasks.PostureTask(cost=POSTURE_COST, gain=gain)
-                t.cost = POSTURE_COST * task.mask
-            elif isinstance(task, JointDampingTask):
-                t = pink.tasks.DampingTask(cost=DAMPING_COST)
-            else:
-                raise ScenarioError(
-                    f"method pink: task {task.name!r} ({type(task).__name__}) has no Pink counterpart; "
-                    "remove it or use another method"
-                )
-            self.pink_tasks.append(t)
-            self._frames.append((t, task))
+
+        def posture(task, gain):
+            t = pink.tasks.PostureTask(cost=POSTURE_COST, gain=gain)
+            t.cost = POSTURE_COST * task.mask
+            return t
+
+        self._frames = map_tasks(  # (pink task, softprio task)
+            base, "Pink",
+            lambda task, position, orientation, gain: pink.tasks.FrameTask(
+                task.frame, position_cost=position, orientation_cost=orientation, gain=gain),
+            posture,
+            lambda task: pink.tasks.DampingTask(cost=DAMPING_COST),
+        )  # fmt: skip
+        self.pink_tasks = [t for t, _ in self._frames]
         self._scene = [scene]
         self.barriers = []
         for c in base.constraints:
