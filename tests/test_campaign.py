@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from softprio.campaign import load_campaign, run_campaign, summarize_campaign
-from softprio.campaign.run import spec_hash
+from softprio.campaign.run import method_hash, spec_hash
 from softprio.campaign.spec import episode_overrides
 from softprio.campaign.summary import load_rows, wilson
 from softprio.errors import ScenarioError
@@ -184,6 +184,52 @@ def test_changed_spec_is_refused_and_counts_stay_consistent(spec_file: Path, tmp
     assert all(m["retried"] == 0 for m in summarize_campaign(out)["methods"].values())
 
 
+def _stamps(out: Path, method: str) -> dict[str, int]:
+    return {p.name: p.stat().st_mtime_ns for p in (out / "episodes" / method).glob("*.parquet")}
+
+
+def test_an_added_or_changed_method_reruns_alone(spec_file: Path, tmp_path: Path) -> None:
+    import json
+
+    spec = load_campaign(str(spec_file))
+    out = run_campaign(spec, tmp_path / "grow", episodes=2, workers=0, progress=False)
+    # A folder written before per-method hashes (no method_hash column, none in campaign.json).
+    for path in (out / "episodes").glob("*/*.parquet"):
+        pd.read_parquet(path).drop(columns="method_hash").to_parquet(path, index=False)
+    record = json.loads((out / "campaign.json").read_text())
+    del record["method_hashes"]
+    (out / "campaign.json").write_text(json.dumps(record))
+    kept = {m: _stamps(out, m) for m in ("qp", "fixed")}
+    methods = {**spec.methods, "qp-smooth": spec.methods["qp"].model_copy(update={"set": ["tuner.smoothing=0.5"]})}
+    grown = spec.model_copy(update={"methods": methods})
+    run_campaign(grown, out, episodes=2, workers=0, progress=False)
+    rows = load_rows(out)
+    assert sorted(rows["method"].unique()) == ["fixed", "qp", "qp-smooth"] and len(rows) == 6
+    for m in ("qp", "fixed"):  # stamped with their method's hash, not rerun: the same rows
+        assert set(rows[rows["method"] == m]["method_hash"]) == {method_hash(spec, m)} == {method_hash(grown, m)}
+    summary = summarize_campaign(out)
+    assert set(summary["methods"]) == {"fixed", "qp", "qp-smooth"}
+    assert all(m["episodes"] == 2 for m in summary["methods"].values())
+    # Changing one method names it and keeps the others; --redo reruns it alone.
+    changed = grown.model_copy(update={"methods": {**methods, "fixed": methods["fixed"].model_copy(
+        update={"set": ["tuner.method=fixed", "tuner.smoothing=0.2"]})}})  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"different campaign spec .* for fixed; use --redo fixed") as err:
+        run_campaign(changed, out, episodes=2, workers=0, progress=False)
+    assert "qp" not in str(err.value).split(" for ")[1].split(";")[0]
+    qp_before = _stamps(out, "qp")
+    run_campaign(changed, out, episodes=2, workers=0, progress=False, redo=("fixed",))
+    assert _stamps(out, "qp") == qp_before and _stamps(out, "fixed") != kept["fixed"]
+    assert set(load_rows(out)["method_hash"]) == {method_hash(changed, m) for m in changed.methods}
+    # A method removed from the spec is named too, until --redo deletes its episodes.
+    shrunk = changed.model_copy(update={"methods": {k: v for k, v in changed.methods.items() if k != "qp-smooth"}})
+    with pytest.raises(ScenarioError, match="for qp-smooth;"):
+        run_campaign(shrunk, out, episodes=2, workers=0, progress=False)
+    run_campaign(shrunk, out, episodes=2, workers=0, progress=False, redo=("qp-smooth",))
+    assert sorted(load_rows(out)["method"].unique()) == ["fixed", "qp"]
+    with pytest.raises(ScenarioError, match="--redo names no method"):
+        run_campaign(shrunk, out, episodes=2, workers=0, progress=False, redo=("nope",))
+
+
 def test_campaign_cli_refuses_a_changed_spec(spec_file: Path, tmp_path: Path, capsys) -> None:
     from softprio.cli import main
 
@@ -221,7 +267,7 @@ def test_learned_method_trains_once_on_the_nominal_scene_and_replays(tmp_path: P
     out = run_campaign(spec, tmp_path / "out", workers=0, progress=False)
     weights = out / "learned" / "learned" / "weights.json"
     saved = __import__("json").loads(weights.read_text())
-    assert saved["spec_hash"] == spec_hash(spec)
+    assert saved["spec_hash"] == spec_hash(spec) and saved["method_hash"] == method_hash(spec, "learned")
     curve = __import__("json").loads((out / "learned" / "learned" / "learning.json").read_text())["curve"]
     # IPOP: 2 generations of 3, then 2 of 6.
     assert [c["restart"] for c in curve] == [0, 0, 1, 1] and curve[-1]["evaluations"] == 18

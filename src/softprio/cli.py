@@ -131,7 +131,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     spec = load_campaign(args.spec)
     out = Path(args.out) if args.out else Path("runs") / "campaigns" / safe_name(spec.name)
     writable_folder(out)
-    run_campaign(spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet, fresh=args.fresh)
+    run_campaign(
+        spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet, fresh=args.fresh,
+        redo=tuple(args.redo),
+    )  # fmt: skip
     summary = summarize_campaign(out)
     for name, m in summary["methods"].items():
         lo, hi = m["success_ci95"]
@@ -231,6 +234,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", help="output folder (default runs/campaigns/NAME; committed ones: campaigns/NAME); re-running resumes"
     )
     camp.add_argument("--fresh", action="store_true", help="delete the episodes in --out first and start over")
+    camp.add_argument(
+        "--redo", action="append", default=[], metavar="METHOD",
+        help="delete this method's episodes (and learned weights) in --out first and rerun them (repeatable); "
+        "the other methods' episodes are kept when their definition is unchanged",
+    )  # fmt: skip
     camp.add_argument("--quiet", action="store_true")
     camp.add_argument(
         "--overview", action="store_true",

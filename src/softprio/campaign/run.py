@@ -1,7 +1,8 @@
 """Run a campaign: every (episode, method) as one task, on Dask distributed or in process.
 
 No lost work: each finished task is written at once as ``episodes/<method>/<episode>.parquet``
-(atomically); a re-run with the same ``out`` skips those; a task whose worker dies is
+(atomically); a re-run with the same ``out`` skips those (per method: adding a method to a
+campaign, or changing one, reruns only that method's episodes); a task whose worker dies is
 rescheduled by Dask on another worker; an episode that raises is recorded with its error.
 Every attempt leaves a marker in ``attempts/`` named with the invocation that made it, so the
 summary counts as retried only tasks attempted more than once by one invocation (a lost worker),
@@ -40,7 +41,7 @@ def run_task(spec_json: str, method: str, episode: int, out: str, invocation: st
     marker.parent.mkdir(parents=True, exist_ok=True)
     marker.write_text(str(os.getpid()))
     row: dict = {"method": method, "episode": episode, "seed": episode_seed(spec, episode), "status": "ok", "error": "",
-                 "spec_hash": spec_hash(spec)}  # fmt: skip
+                 "spec_hash": spec_hash(spec), "method_hash": method_hash(spec, method)}  # fmt: skip
     try:
         scenario_name, overrides = episode_overrides(spec, episode, method, Path(out))
         summary = run_episode(load_scenario(scenario_name, overrides)).summary
@@ -124,36 +125,104 @@ def pending(spec: CampaignSpec, out: Path, episodes: int) -> list[tuple[str, int
 
 def spec_hash(spec: CampaignSpec) -> str:
     """A digest of everything in the spec that changes an episode's result (not the count)."""
-    import hashlib
-
     fields = spec.model_dump(mode="json")
     fields.pop("episodes")
     fields.pop("description")
+    return _digest(fields)
+
+
+def method_hash(spec: CampaignSpec, method: str) -> str:
+    """A digest of what changes the episodes of one method: the spec without the other
+    methods (and without the count and description)."""
+    fields = spec.model_dump(mode="json")
+    fields.pop("episodes")
+    fields.pop("description")
+    fields["methods"] = {method: fields["methods"][method]}
+    return _digest(fields)
+
+
+def _digest(fields: dict) -> str:
+    import hashlib
+
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def check_resumable(spec: CampaignSpec, out: Path, fresh: bool = False) -> None:
-    """Refuse to mix episodes of two specs in one folder: a folder whose campaign.json was
-    written for another spec is an error. ``fresh`` deletes the folder's episodes instead
-    (whatever their spec), so that the campaign starts over."""
+def _recorded_spec(record: dict) -> CampaignSpec | None:
+    """The spec a campaign.json was written for (None when it no longer validates)."""
+    from pydantic import ValidationError
+
+    fields = {k: v for k, v in record.items() if k not in ("spec_hash", "method_hashes")}
+    try:
+        return CampaignSpec.model_validate(fields)
+    except ValidationError:
+        return None
+
+
+def _delete_method(out: Path, method: str) -> None:
+    import shutil
+
+    shutil.rmtree(out / "episodes" / method, ignore_errors=True)
+    shutil.rmtree(out / "learned" / method, ignore_errors=True)
+    for folder in ("attempts", "errors"):
+        for item in (out / folder).glob(f"{method}.*"):
+            item.unlink()
+
+
+def check_resumable(spec: CampaignSpec, out: Path, fresh: bool = False, redo: tuple[str, ...] = ()) -> None:
+    """Refuse to mix episodes of two specs in one folder, method by method: the episodes of a
+    method whose definition is unchanged (:func:`method_hash`, against the spec recorded in
+    campaign.json) are kept and skipped, so a method added to a campaign runs alone; a folder
+    holding episodes of a changed or removed method is an error naming them. ``redo`` deletes
+    those methods' episodes (and learned weights) first; ``fresh`` deletes every episode."""
     import shutil
 
     from softprio.errors import ScenarioError
 
+    unknown = sorted(set(redo) - set(spec.methods) - {p.name for p in (out / "episodes").glob("*")})
+    if unknown:
+        raise ScenarioError(f"--redo names no method of this campaign or folder: {', '.join(unknown)}")
+    if fresh:
+        for folder in ("episodes", "attempts", "errors", "learned"):
+            shutil.rmtree(out / folder, ignore_errors=True)
+        return
+    for method in redo:
+        _delete_method(out, method)
+    held = sorted(p.name for p in (out / "episodes").glob("*") if any(p.glob("*.parquet")))
+    if not held:
+        return
     previous = out / "campaign.json"
-    has_episodes = any((out / "episodes").glob("*/*.parquet"))
-    if not has_episodes:
-        return
-    old = json.loads(previous.read_text()).get("spec_hash") if previous.is_file() else None
-    if old == spec_hash(spec) and not fresh:
-        return
-    if not fresh:
+    record = json.loads(previous.read_text()) if previous.is_file() else {}
+    old = _recorded_spec(record) if record else None
+    if old is not None and record.get("spec_hash") != spec_hash(old):
+        old = None  # written by another version of the spec schema: cannot tell what changed
+    stale = [
+        m for m in held
+        if old is None or m not in spec.methods or m not in old.methods or method_hash(old, m) != method_hash(spec, m)
+    ]  # fmt: skip
+    if stale:
+        was = record.get("spec_hash")
         raise ScenarioError(
-            f"{out} holds episodes of a different campaign spec (hash {old} ≠ {spec_hash(spec)}); "
-            "use another --out, or --fresh to delete them"
+            f"{out} holds episodes of a different campaign spec (hash {was} ≠ {spec_hash(spec)}) for "
+            f"{', '.join(stale)}; use --redo {' --redo '.join(stale)} to rerun those methods, another --out, "
+            "or --fresh to delete every episode"
         )
-    for folder in ("episodes", "attempts", "errors", "learned"):
-        shutil.rmtree(out / folder, ignore_errors=True)
+    if "method_hashes" not in record:
+        _stamp_method_hashes(out, old, record.get("spec_hash"))
+
+
+def _stamp_method_hashes(out: Path, old: CampaignSpec, old_hash: str | None) -> None:
+    """Give the episode files of a folder written before per-method resume their method's hash
+    (only rows of the recorded spec, so that the summary keeps them when the spec gains a method)."""
+    import pandas as pd
+
+    for path in (out / "episodes").glob("*/*.parquet"):
+        frame = pd.read_parquet(path)
+        if "method_hash" in frame or (frame["spec_hash"] != old_hash).any():
+            continue
+        frame["method_hash"] = [method_hash(old, m) for m in frame["method"]]
+        buf = io.BytesIO()
+        frame.to_parquet(buf, index=False)
+        atomic_write_bytes(path, buf.getvalue())
 
 
 def prepare_learned(spec: CampaignSpec, out: Path, todo: list[tuple[str, int]], progress: bool, client: object) -> None:
@@ -169,7 +238,7 @@ def prepare_learned(spec: CampaignSpec, out: Path, todo: list[tuple[str, int]], 
         if budget is None:
             continue
         path = learned_weights(out, method)
-        if path.is_file() and json.loads(path.read_text()).get("spec_hash") == spec_hash(spec):
+        if path.is_file() and _learned_for(json.loads(path.read_text()), spec, method):
             continue
         scenario = load_scenario(*training_overrides(spec, method))
         result = learn_with(scenario, budget, progress, client)
@@ -178,7 +247,16 @@ def prepare_learned(spec: CampaignSpec, out: Path, todo: list[tuple[str, int]], 
         keep = ("success", "min_margin_m", "final_position_m", "final_alignment", "time_to_converge_s")
         on_training = {k: None if v != v else v for k, v in metrics(replay, spec).items() if k in keep}  # NaN: null
         save_learning(result, scenario, path.parent, spec_hash=spec_hash(spec), method=method,
-                      budget_episodes=budget.episodes, training_scene=on_training)  # fmt: skip
+                      method_hash=method_hash(spec, method), budget_episodes=budget.episodes,
+                      training_scene=on_training)  # fmt: skip
+
+
+def _learned_for(saved: dict, spec: CampaignSpec, method: str) -> bool:
+    """Whether saved weights were learned for this method as the spec defines it (files from
+    before per-method hashes: for exactly this spec)."""
+    if "method_hash" in saved:
+        return saved["method_hash"] == method_hash(spec, method)
+    return saved.get("spec_hash") == spec_hash(spec)
 
 
 def run_campaign(
@@ -190,18 +268,22 @@ def run_campaign(
     progress: bool = True,
     on_result: Callable[[dict, object], None] | None = None,
     fresh: bool = False,
+    redo: tuple[str, ...] = (),
 ) -> Path:
     """Run what is not done yet; ``workers=0`` runs in this process. Returns ``out``.
 
-    Every episode file records the spec's hash; a folder holding episodes of another spec is
-    refused; ``fresh=True`` deletes the folder's episodes first and starts over.
+    Every episode file records its method's hash (:func:`method_hash`): episodes of unchanged
+    methods are kept, a folder holding episodes of a changed or removed method is refused
+    (:func:`check_resumable`); ``redo`` deletes those methods' episodes first, ``fresh=True``
+    every episode.
     ``on_result(row, client)`` is called after each result is saved (tests use it to kill a
     worker mid-campaign; ``client`` is None in process).
     """
     n = episodes or spec.episodes
     out.mkdir(parents=True, exist_ok=True)
-    check_resumable(spec, out, fresh)
-    record = {**spec.model_dump(mode="json"), "episodes": n, "spec_hash": spec_hash(spec)}
+    check_resumable(spec, out, fresh, tuple(redo))
+    record = {**spec.model_dump(mode="json"), "episodes": n, "spec_hash": spec_hash(spec),
+              "method_hashes": {m: method_hash(spec, m) for m in spec.methods}}  # fmt: skip
     atomic_write_text(out / "campaign.json", strict_json(record))
     todo = pending(spec, out, n)
     invocation = uuid.uuid4().hex[:8]

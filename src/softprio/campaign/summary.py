@@ -67,7 +67,9 @@ def summarize_campaign(out: Path) -> dict:
     spec = json.loads((out / "campaign.json").read_text())
     if not frame.empty:  # only this campaign's episodes, only as many as it asked for
         frame = frame[frame["episode"] < spec["episodes"]]
-        if "spec_hash" in frame and "spec_hash" in spec:
+        if "method_hashes" in spec and "method_hash" in frame:  # each method's rows of its own definition
+            frame = frame[frame["method_hash"] == frame["method"].map(spec["method_hashes"])]
+        elif "spec_hash" in frame and "spec_hash" in spec:
             frame = frame[frame["spec_hash"] == spec["spec_hash"]]
     methods = {}
     for method, rows in frame.groupby("method", sort=False) if not frame.empty else []:

@@ -24,4 +24,7 @@ methods:
   pink: {set: [tuner.method=pink]}
   mink: {set: [tuner.method=mink]}
   hqp: {set: [tuner.method=hqp]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

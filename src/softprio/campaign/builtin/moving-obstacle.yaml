@@ -17,4 +17,7 @@ methods:
   # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
   # 2400 episodes), replayed unchanged on every random scene.
   learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
+  # The paper's per-tick Bayesian-optimisation baseline (Sec. III-C) on the faithful scene: 20 GP-UCB
+  # evaluations of the forecast objectives every 10 ticks (10 Hz), 0.15 s ahead.
+  bo: {set: [tuner.method=bo]}
 success: {max_violation_m: 0.001, position_m: 0.05, alignment: 0.05}

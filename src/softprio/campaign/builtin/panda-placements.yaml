@@ -20,4 +20,7 @@ methods:
   # Peer: strict priorities (every row hard, then the tasks in order), a lexicographic DAQP cascade.
   # (Pink cannot run this scene: it has no counterpart of the repulsion tasks.)
   hqp: {set: [tuner.method=hqp]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
 success: {max_violation_m: 0.001, position_m: 0.005, alignment: 0.02}

@@ -14,4 +14,7 @@ methods:
   # Peer: strict priorities (every row hard, then the ten tasks in order), a lexicographic DAQP cascade.
   # (Pink has no counterpart of the gaze task; mink's MuJoCo model cannot weld Talos's floating base.)
   hqp: {set: [tuner.method=hqp]}
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
 success: {max_violation_m: 0.001, position_m: 0.03, alignment: 0.1}
