@@ -46,6 +46,9 @@ def test_deterministic_for_a_seed() -> None:
     np.testing.assert_array_equal(runs[0], runs[1])
     other = BayesianTuner(evaluations=8, seed=6).solve(problem(Recorder(np.full(3, 0.3)))).alpha
     assert not np.array_equal(runs[0], other)
+    # A campaign's episode seeds fill [0, 2³²): the largest one tunes too (each step seeded below 2³²).
+    big = [BayesianTuner(evaluations=6, seed=2**32 - 1).solve(problem(Recorder(np.full(3, 0.3)))).alpha for _ in "ab"]
+    np.testing.assert_array_equal(big[0], big[1])
 
 
 def test_violating_predictions_are_penalised() -> None:

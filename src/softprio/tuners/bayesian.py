@@ -62,7 +62,9 @@ class BayesianTuner(WeightTuner):
             count += 1
             return -forecast(np.array([params[k] for k in names]), self.horizon)
 
-        seed = self.seed * 1_000_003 + self._step
+        # NumPy's legacy generator (bayes_opt's) takes seeds below 2³²; a campaign's episode seeds
+        # fill that range, so the step's seed wraps (unchanged for the small seeds used before).
+        seed = (self.seed * 1_000_003 + self._step) % 2**32
         opt = BayesianOptimization(
             f=target, pbounds={k: (0.0, 1.0) for k in names}, acquisition_function=_ucb(),
             random_state=seed, verbose=0, allow_duplicate_points=True,
