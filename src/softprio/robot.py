@@ -369,6 +369,22 @@ class Robot:
         self.velocity[:] = np.nan
         self.drift[:] = np.nan
 
+    def tracked_positions(self, qs: np.ndarray) -> np.ndarray:
+        """The tracked frames' world positions [m] (T, n_tracked, 3) at many configurations
+        ``qs`` (T, nq): one forward-kinematics pass per row and only the tracked frames placed
+        (a run's post-processing). Leaves the per-frame state NaN, as :meth:`update_placements`
+        without frames does."""
+        m, d = self.model, self.data
+        out = np.empty((len(qs), len(self._frame_ids), 3))
+        fk, place = pin.forwardKinematics, pin.updateFramePlacement
+        for i, q in enumerate(qs):
+            fk(m, d, q)
+            for k, fid in enumerate(self._frame_ids):
+                out[i, k] = place(m, d, fid).translation
+        if len(qs):
+            self.update_placements(qs[-1], frames=False)
+        return out
+
     # ------------------------------------------------------------------ dynamics
     @property
     def joint_damping(self) -> np.ndarray:

@@ -54,6 +54,12 @@ class GlobalFunction(ABC):
     def error(self, robot: Robot, scene: Scene) -> float:
         """The reported error (≥ 0, 0 when the function is at its goal)."""
 
+    def values_from_positions(self, positions: np.ndarray, obstacles: dict[str, np.ndarray]) -> np.ndarray | None:
+        """g at many states at once (T,), from the tracked frames' positions (T, n_tracked, 3)
+        [m] (:meth:`Robot.tracked_positions`) and the obstacles' centres (name → (T, 3)) [m];
+        None when g needs more than those (it is then evaluated state by state)."""
+        return None
+
     def evaluate_above(self, robot: Robot, scene: Scene, floor: float) -> Evaluation:
         """As :meth:`evaluate`, for a constraint row that is out of the QP while g + tightening
         < ``floor``: a function that can cheaply prove it may then return an over-estimate of g

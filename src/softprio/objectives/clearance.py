@@ -36,5 +36,8 @@ class Clearance(GlobalFunction):
         n = diff / max(d, 1e-12)
         return Evaluation(-d, -(n @ robot.jacobian[self._k, :3]), float(n @ v_o))
 
+    def values_from_positions(self, positions: np.ndarray, obstacles: dict[str, np.ndarray]) -> np.ndarray:
+        return -np.linalg.norm(positions[:, self._k] - obstacles[self.obstacle], axis=1)
+
     def error(self, robot: Robot, scene: Scene) -> float:
         return float(np.linalg.norm(robot.position[self._k] - scene.obstacles[self.obstacle][0]))

@@ -58,5 +58,13 @@ class SegmentClearance(GlobalFunction):
         jac = (1.0 - s) * robot.jacobian[self._ka, :3] + s * robot.jacobian[self._kb, :3]
         return Evaluation(-(d - self.radius), -(n @ jac), float(n @ v_o))
 
+    def values_from_positions(self, positions: np.ndarray, obstacles: dict[str, np.ndarray]) -> np.ndarray:
+        a, b, p = positions[:, self._ka], positions[:, self._kb], obstacles[self.obstacle]
+        ab = b - a
+        denom = np.einsum("ij,ij->i", ab, ab)
+        s = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.where(denom < 1e-18, 1.0, denom), 0.0, 1.0)
+        s[denom < 1e-18] = 0.0
+        return -(np.linalg.norm(a + s[:, None] * ab - p, axis=1) - self.radius)
+
     def error(self, robot: Robot, scene: Scene) -> float:
         return float(np.linalg.norm(self._closest(robot, scene)[0])) - self.radius

@@ -167,7 +167,8 @@ def _mesh_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
     if "mesh_distance" not in arrays or not len(arrays["mesh_distance"]):
         return {"min_distance_to_centre_m": {}, "min_margin_m": None}
     mesh, safety = arrays["mesh_distance"], meta.get("centre_safety_distance", {})
-    closest = {name: float(mesh[:, k].min()) for k, name in enumerate(meta["obstacles"])}
+    # NaN: ticks the bounded search proved farther than the closest approach (runner.closest_mesh_distances).
+    closest = {name: float(np.nanmin(mesh[:, k])) for k, name in enumerate(meta["obstacles"])}
     margins = [closest[n] - d for n, d in safety.items() if n in closest]
     return {"min_distance_to_centre_m": closest, "min_margin_m": min(margins) if margins else None}
 

@@ -87,38 +87,58 @@ class Recorder:
         v: np.ndarray,
         out: TickOutput,
         margin_true: np.ndarray,
-        obstacles: np.ndarray,
-        targets: np.ndarray,
+        obstacles: np.ndarray | None = None,
+        targets: np.ndarray | None = None,
         extra: dict[str, np.ndarray | float] | None = None,
         objective_error_true: np.ndarray | None = None,
     ) -> None:
         """Store one tick (``extra`` must give every extra column; ``objective_error_true``
-        defaults to the controller's own errors, right when it saw the true scene)."""
+        defaults to the controller's own errors, right when it saw the true scene; the true
+        ``obstacles`` and ``targets`` positions (n, 3) may instead be set for all ticks at once
+        afterwards with :meth:`set_trajectories`)."""
         k, d = self.n, self.data
         d["t"][k] = t
-        d["q"][k], d["v"][k], d["command"][k] = q, v, out.command
+        d["q"][k] = q
+        d["v"][k] = v
+        d["command"][k] = out.command
         d["alpha"][k] = out.alpha
-        d["g_o"][k], d["objective_error_measured"][k] = out.objective_values, out.objective_errors
-        d["objective_error"][k] = out.objective_errors if objective_error_true is None else objective_error_true
-        d["g_c"][k], d["margin"][k] = out.constraint_values, out.constraint_margins
+        d["g_o"][k] = out.objective_values
+        errors = out.objective_errors
+        d["objective_error_measured"][k] = errors
+        d["objective_error"][k] = errors if objective_error_true is None else objective_error_true
+        d["g_c"][k] = out.constraint_values
+        d["margin"][k] = out.constraint_margins
         d["margin_true"][k] = margin_true
-        d["status"][k] = STATUS_CODES[out.result.status]
-        d["slack"][k] = out.result.slack if np.isfinite(out.result.slack) else -1.0
-        d["solve_time"][k], d["tick_time"][k] = out.result.solve_time, out.tick_time
+        result = out.result
+        d["status"][k] = STATUS_CODES[result.status]
+        slack = result.slack
+        d["slack"][k] = slack if slack == slack and abs(slack) != np.inf else -1.0
+        d["solve_time"][k] = result.solve_time
+        d["tick_time"][k] = out.tick_time
         d["scene_fallback"][k] = out.scene_fallback
         if out.correction is not None:
             d["escape_norm"][k] = float(np.linalg.norm(out.correction))
-        for row in out.result.violated_rows:
+        for row in result.violated_rows:
             self.infeasible_rows[row] = self.infeasible_rows.get(row, 0) + 1
-        if out.result.loosened_rows:
+        if result.loosened_rows:
             self.loosened_ticks += 1
-        d["obstacles"][k], d["targets"][k] = obstacles, targets
+        if obstacles is not None:
+            d["obstacles"][k] = obstacles
+        if targets is not None:
+            d["targets"][k] = targets
         if self.extra:
             if extra is None or set(extra) != set(self.extra):
                 raise ValueError(f"record needs the extra columns {sorted(self.extra)}")
             for name, value in extra.items():
                 d[name][k] = value
         self.n += 1
+
+    def set_trajectories(self, obstacles: np.ndarray, targets: np.ndarray) -> None:
+        """The true obstacle and target positions [m] of every tick recorded so far, (n, n_obstacles,
+        3) and (n, n_targets, 3), in the world's order (:meth:`World.trajectories`)."""
+        n = self.n
+        self.data["obstacles"][:n] = obstacles.reshape(n, -1, 3)
+        self.data["targets"][:n] = targets.reshape(n, -1, 3)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded rows (trimmed to the ticks actually run)."""

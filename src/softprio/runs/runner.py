@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from softprio.controller import Controller
 from softprio.errors import SoftprioWarning, StartStateError
+from softprio.objectives.base import GlobalFunction
 from softprio.robot import Robot
 from softprio.runs.metrics import summarize
 from softprio.runs.recorder import Recorder, atomic_write_text, current_umask, save_run, strict_json
@@ -129,31 +130,79 @@ def centre_safety_distances(ep: Episode) -> dict[str, float]:
     return out
 
 
-def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | None:
-    """(ticks, n_obstacles): the smallest distance [m] from any of the robot's movable collision
-    geometries (convex hulls of its URDF meshes, coal; those fixed to the world, such as a base
-    or locked legs, cannot get out of the way and are left out) to each obstacle's centre, on the
-    true trajectory and the true obstacle positions; None when the robot has no collision
-    geometry. What a hand-placed capsule protects is checked here against the real link shapes."""
+def _mesh_queries(ep: Episode) -> tuple | None:
+    """The collision model with a point obstacle per world obstacle (``measure:NAME``), the
+    pair groups (movable robot geometries × each obstacle), the obstacle keys and the movable
+    geometries' indices; None when the robot has no collision geometry or the world no obstacle."""
     if ep.robot.collision_model is None or ep.robot.collision_model.ngeoms == 0 or not ep.world.obstacles:
         return None
     from softprio.geometry import Shape
 
     model = ep.robot.collision
-    names = list(ep.world.obstacles)
-    keys = [f"measure:{n}" for n in names]
+    keys = [f"measure:{n}" for n in ep.world.obstacles]
     for key in keys:
         model.add_obstacle(key, Shape("sphere"))
-    movable = [o.name for o in model.geometry.geometryObjects[: len(model.robot_geometries)] if o.parentJoint > 0]
-    pairs = [[model.pair(g, key, obstacle=True) for g in movable] for key in keys]
+    objects = model.geometry.geometryObjects[: len(model.robot_geometries)]
+    movable = [k for k, o in enumerate(objects) if o.parentJoint > 0]
+    groups = [np.array([model.pair(objects[g].name, key, obstacle=True) for g in movable], dtype=np.int64)
+              for key in keys]  # fmt: skip
+    return model, groups, keys, movable
+
+
+def mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | None:
+    """(ticks, n_obstacles): the smallest distance [m] from any of the robot's movable collision
+    geometries (convex hulls of its URDF meshes, coal; those fixed to the world, such as a base
+    or locked legs, cannot get out of the way and are left out) to each obstacle's centre, on the
+    true trajectory and the true obstacle positions, at every tick; None when the robot has no
+    collision geometry. :func:`closest_mesh_distances` finds the minimum over the run from a
+    fraction of the ticks."""
+    setup = _mesh_queries(ep)
+    if setup is None:
+        return None
+    model, groups, keys, _ = setup
     # Per tick, a placements-only pass and the exact closest hull per obstacle (bounded search,
     # CollisionModel.min_distances), at the recorded true obstacle positions (world order).
-    groups = [np.array(row, dtype=np.int64) for row in pairs]
-    out = np.full((len(arrays["t"]), len(names)), np.nan)
+    out = np.full((len(arrays["t"]), len(keys)), np.nan)
     for k, (q, centres) in enumerate(zip(arrays["q"], arrays["obstacles"], strict=True)):
         ep.robot.update_placements(q, frames=False)
         out[k] = model.min_distances(groups, dict(zip(keys, centres, strict=True)))
     return out
+
+
+def closest_mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray | None:
+    """As :func:`mesh_distances`, with only the ticks queried that could hold an obstacle's
+    closest approach (:mod:`softprio.runs.mesh_check`: a Lipschitz bound in the joint angles
+    and the obstacle's motion proves the others farther): the column minima are exact and
+    equal :func:`mesh_distances`'s, the entries of ticks left out are NaN. Every tick is
+    queried when a joint moving the geometry is not revolute, or a query hit a deep
+    penetration (whose replacement distance the bound does not cover)."""
+    from softprio.runs.mesh_check import closest_approach, joint_reach, wrapped_joints
+
+    setup = _mesh_queries(ep)
+    if setup is None:
+        return None
+    model, groups, keys, movable = setup
+    reach = joint_reach(model, movable)
+    if reach is None or not len(arrays["t"]):
+        return mesh_distances(ep, arrays)
+    deep = model.deep_penetrations
+    qs = arrays["q"]
+    theta = qs if not ep.robot.continuous.size else np.array([ep.robot.joint_positions(q) for q in qs])
+    _, out = closest_approach(model, groups, keys, theta, qs, arrays["obstacles"], reach, wrapped_joints(ep.robot))
+    return out if model.deep_penetrations == deep else mesh_distances(ep, arrays)
+
+
+def _midpoints(ep: Episode, arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The configurations (T, nq) and times (T,) halfway through each control period."""
+    h = 0.5 * ep.controller.dt
+    q, v, cmd = arrays["q"], arrays["v"], arrays["command"]
+    dq = v * h + 0.5 * cmd * h * h if ep.controller.motion_level == "acceleration" else cmd * h
+    robot = ep.robot
+    if robot.continuous.size:  # on the unit circle (Robot.integrate), row by row
+        q_mid = np.array([robot.integrate(qk, dk) for qk, dk in zip(q, dq, strict=True)]).reshape(len(q), -1)
+    else:
+        q_mid = q + dq
+    return q_mid, arrays["t"] + h
 
 
 def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray:
@@ -163,14 +212,47 @@ def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndar
     velocity, over Δt), so the state at t + Δt/2 is known in closed form; the obstacles are
     taken from the true world at that time. A command that moves fast can cross a safety
     sphere between two ticks while every tick looks safe: this is where it shows.
+
+    Constraints whose values follow from frame positions (point and segment clearances,
+    :meth:`GlobalFunction.values_from_positions`) are evaluated for all ticks at once, the
+    others state by state; :func:`margins_between_ticks_reference` evaluates every one state by
+    state (the same margins to rounding, tested).
     """
-    h = 0.5 * ep.controller.dt
-    level = ep.controller.motion_level
-    out = np.zeros((len(arrays["t"]), len(ep.controller.constraints)))
-    for k, (t, q, v, cmd) in enumerate(zip(arrays["t"], arrays["q"], arrays["v"], arrays["command"], strict=True)):
-        q_mid = ep.robot.integrate(q, v * h + 0.5 * cmd * h * h if level == "acceleration" else cmd * h)
-        out[k] = _margins_at(ep, q_mid, ep.world.scene(t + h))
+    constraints = ep.controller.constraints
+    out = np.zeros((len(arrays["t"]), len(constraints)))
+    if not len(out) or not constraints:
+        return out
+    q_mid, t_mid = _midpoints(ep, arrays)
+    _, obstacles = ep.world.trajectories(t_mid)
+    fns = [c.function for c in constraints]
+    rest = [j for j, fn in enumerate(fns) if type(fn).values_from_positions is GlobalFunction.values_from_positions]
+    if rest:  # one placements pass per state for those, whose tracked positions serve the others
+        positions = np.empty((len(q_mid), *ep.robot.position.shape))
+        for k, (q, t) in enumerate(zip(q_mid, t_mid, strict=True)):
+            ep.robot.update_placements(q)
+            positions[k] = ep.robot.position
+            scene = ep.world.scene(float(t))
+            out[k, rest] = [constraints[j].margin(fns[j].evaluate(ep.robot, scene).value) for j in rest]
+    else:
+        positions = ep.robot.tracked_positions(q_mid)
+    for j, c in enumerate(constraints):
+        if j not in rest:
+            out[:, j] = c.margin(c.function.values_from_positions(positions, obstacles))
     return out
+
+
+def margins_between_ticks_reference(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """:func:`margins_between_ticks` state by state (each constraint's full evaluation)."""
+    q_mid, t_mid = _midpoints(ep, arrays)
+    out = np.zeros((len(arrays["t"]), len(ep.controller.constraints)))
+    for k, (q, t) in enumerate(zip(q_mid, t_mid, strict=True)):
+        out[k] = _margins_at(ep, q, ep.world.scene(float(t)))
+    return out
+
+
+def _stack(positions: dict[str, np.ndarray], n: int) -> np.ndarray:
+    """(n, len(positions), 3) from name → (n, 3), in the dict's order."""
+    return np.stack(list(positions.values()), axis=1) if positions else np.zeros((n, 0, 3))
 
 
 def select_implementation(ep: Episode) -> tuple[Controller, str]:
@@ -250,46 +332,41 @@ def run_episode(
         warnings.simplefilter("ignore", SoftprioWarning)
         for k in range(ticks):
             t = k * dt
-            q, v = plant.q.copy(), plant.v.copy()
-            q_seen, v_seen = plant.measure()
+            q_seen, v_seen = plant.measure()  # copies
+            q, v = (q_seen, v_seen) if exact_state else (plant.q.copy(), plant.v.copy())
             seen = sensor.measure(t)
             out = ctrl.tick(q_seen, v_seen, seen)
-            truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns world.scene(t)
             errors = None
             if ideal_sensor and exact_state:
                 margins = out.constraint_margins
             else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
+                truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns world.scene(t)
                 ep.robot.update(q, v)
                 margins = _true_margins(ep, truth)
                 errors = np.array([o.function.error(ep.robot, truth) for o in ep.controller.objectives])
-            values: dict[str, np.ndarray | float] = {}
-            if "acceleration" in extra:
-                values["acceleration"] = out.acceleration
-            if physics:
-                seen_by_mujoco = plant.clearances()
-                values |= {"mujoco_margin": seen_by_mujoco.margin, "mesh_clearance": seen_by_mujoco.mesh}
+            values: dict[str, np.ndarray | float] | None = None
+            if extra:
+                values = {}
+                if "acceleration" in extra:
+                    values["acceleration"] = out.acceleration
+                if physics:
+                    seen_by_mujoco = plant.clearances()
+                    values |= {"mujoco_margin": seen_by_mujoco.margin, "mesh_clearance": seen_by_mujoco.mesh}
             plant.step(out.command)
             if physics:
                 values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
-            rec.record(
-                t,
-                q,
-                v,
-                out,
-                margins,
-                np.array([p for p, _ in truth.obstacles.values()]).reshape(-1, 3),
-                np.array([p for p, _ in truth.targets.values()]).reshape(-1, 3),
-                values,
-                errors,
-            )
+            rec.record(t, q, v, out, margins, None, None, values, errors)
             bar.update()
     bar.close()
+    # The true obstacle and target positions of every tick, from the world's motions at once.
+    targets, obstacles = world.trajectories(np.arange(rec.n) * dt)
+    rec.set_trajectories(_stack(obstacles, rec.n), _stack(targets, rec.n))
     arrays, meta = rec.arrays(), _meta(ep)
     if not checks:
         return RunResult(arrays, meta, {})
     if not physics:
         arrays["margin_between_ticks"] = margins_between_ticks(ep, arrays)
-    mesh = mesh_distances(ep, arrays)
+    mesh = closest_mesh_distances(ep, arrays)
     if mesh is not None:
         arrays["mesh_distance"] = mesh
     meta["centre_safety_distance"] = centre_safety_distances(ep)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 if TYPE_CHECKING:
     from softprio.robot import Robot
@@ -41,14 +42,30 @@ class KinematicPlant:
 
     def step(self, command: np.ndarray) -> None:
         """Advance the state by one control period under ``command``."""
-        dt = self.dt
-        if self.level == "acceleration":
-            dq = self.v * dt + 0.5 * command * dt * dt
-            self.v += command * dt
-        else:
-            dq = command * dt
-            self.v = np.array(command, dtype=float)
         if self._curved:
+            dt = self.dt
+            if self.level == "acceleration":
+                dq = self.v * dt + 0.5 * command * dt * dt
+                self.v += command * dt
+            else:
+                dq = command * dt
+                self.v = np.array(command, dtype=float)
             self.q[:] = self._robot.integrate(self.q, dq)  # type: ignore[union-attr]
+            return
+        command = np.asarray(command, dtype=float)
+        if command.shape != self.v.shape:
+            raise ValueError(f"command has shape {command.shape}; the plant needs {self.v.shape}")
+        _step(self.q, self.v, command, self.dt, self.level == "acceleration")
+
+
+@njit(cache=True)
+def _step(q, v, command, dt, acceleration):  # pragma: no cover - compiled
+    """In place, element by element in the order of the NumPy expressions in :meth:`KinematicPlant.step`
+    (q += v Δt + ½ q̈ Δt², v += q̈ Δt; or q += u Δt, v = u): the same values."""
+    for i in range(q.size):
+        if acceleration:
+            q[i] += v[i] * dt + 0.5 * command[i] * dt * dt
+            v[i] += command[i] * dt
         else:
-            self.q += dq
+            q[i] += command[i] * dt
+            v[i] = command[i]

@@ -18,6 +18,10 @@ class Motion(ABC):
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(position, velocity) at time t."""
 
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        """Positions [m] (T, 3) at the times ``ts`` [s] (non-decreasing), as :meth:`state` gives them."""
+        return np.array([self.state(float(t))[0] for t in ts]).reshape(-1, 3)
+
 
 class StaticMotion(Motion):
     """A point at rest."""
@@ -27,6 +31,9 @@ class StaticMotion(Motion):
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         return self.position.copy(), np.zeros(3)
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        return np.tile(self.position, (len(ts), 1))
 
 
 class LinearMotion(Motion):
@@ -38,6 +45,9 @@ class LinearMotion(Motion):
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         return self.position + self.velocity * t, self.velocity.copy()
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        return self.position + self.velocity * np.asarray(ts, dtype=float)[:, None]
 
 
 class CircularMotion(Motion):
@@ -67,6 +77,10 @@ class CircularMotion(Motion):
         p = self.center + self.radius * (c * self._u + s * self._w)
         v = self.radius * self.rate * (-s * self._u + c * self._w)
         return p, v
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        th = self.phase + self.rate * np.asarray(ts, dtype=float)[:, None]
+        return self.center + self.radius * (np.cos(th) * self._u + np.sin(th) * self._w)
 
 
 class RandomWaypointMotion(Motion):
@@ -138,6 +152,15 @@ class World:
 
     targets: dict[str, Motion] = field(default_factory=dict)
     obstacles: dict[str, Obstacle] = field(default_factory=dict)
+
+    def trajectories(self, ts: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The true positions [m] of every target and obstacle at the times ``ts`` [s]
+        (non-decreasing): (targets, obstacles), each name → (T, 3)."""
+        ts = np.asarray(ts, dtype=float)
+        return (
+            {k: m.positions(ts) for k, m in self.targets.items()},
+            {k: o.motion.positions(ts) for k, o in self.obstacles.items()},
+        )
 
     def scene(self, t: float) -> Scene:
         """The true scene at time t."""

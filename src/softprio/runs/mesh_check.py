@@ -1,0 +1,144 @@
+"""The closest approach of the robot's collision meshes to each obstacle's centre over a run,
+exact, from a fraction of the ticks.
+
+Moving a revolute joint by Δθ moves every point of the links it carries by at most ρ |Δθ|,
+where ρ bounds their distance from the joint's origin in any configuration (link offsets
+down the chain plus the geometry's bounding sphere). A point's (signed) distance to a convex
+body changes no faster than the body's points move, so between any two ticks a and j
+
+    |d_j − d_a| ≤ Σ_i ρ_i |θ_j,i − θ_a,i| + ‖p_j − p_a‖   (p: the obstacle's centre).
+
+The distances are computed exactly (coal) on every ``stride``-th tick; a tick between two
+queried ticks a and b gets the lower bound max(d_a − D(a, j), d_b − D(j, b)), and an interval
+is split (at its lowest bound) only while some bound in it is below the smallest distance found
+so far. Every tick left out is provably no closer than the minimum returned.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from softprio.geometry import CollisionModel
+
+#: Joint types whose motion is a rotation about a fixed axis through the joint's origin.
+_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+             "JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned")  # fmt: skip
+
+
+def joint_reach(model: CollisionModel, geometries: list[int]) -> np.ndarray | None:
+    """ρ (nv,) [m/rad]: per joint, an upper bound on the distance from its origin to any point
+    of the given robot geometries that it moves, valid in every configuration; 0 for joints
+    that move none of them. None when a joint moving them is not revolute (a prismatic joint or
+    a floating base would need another bound)."""
+    pmodel = model.model
+    reach = np.zeros(pmodel.nv)
+    for k in geometries:
+        g = model.geometry.geometryObjects[k]
+        shape = g.geometry
+        shape.computeLocalAABB()
+        radius = float(np.linalg.norm(g.placement.act(np.asarray(shape.aabb_center)))) + float(shape.aabb_radius)
+        chain = list(pmodel.supports[g.parentJoint])[1:]  # root's child ... parent joint
+        for depth, j in enumerate(chain):
+            joint = pmodel.joints[j]
+            if joint.shortname() not in _REVOLUTE:
+                return None
+            below = sum(float(np.linalg.norm(pmodel.jointPlacements[i].translation)) for i in chain[depth + 1 :])
+            reach[joint.idx_v] = max(reach[joint.idx_v], below + radius)
+    return reach
+
+
+def _angle_steps(theta: np.ndarray, ref: np.ndarray, wrap: np.ndarray) -> np.ndarray:
+    """|θ − θ_ref| per joint, the short way round on the joints flagged in ``wrap``."""
+    d = np.abs(theta - ref)
+    d[:, wrap] = np.minimum(d[:, wrap], 2.0 * np.pi - np.mod(d[:, wrap], 2.0 * np.pi))
+    return d
+
+
+def closest_approach(
+    model: CollisionModel,
+    groups: list[np.ndarray],
+    keys: list[str],
+    theta: np.ndarray,
+    qs: np.ndarray,
+    centres: np.ndarray,
+    reach: np.ndarray,
+    wrap: np.ndarray,
+    stride: int = 32,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per obstacle, the smallest distance [m] over the ticks between the pairs of its group and
+    its centre, exact; and the (T, n_obstacles) distances of the ticks that were queried (NaN
+    elsewhere). ``theta`` (T, nv) joint angles, ``qs`` (T, nq) configurations, ``centres``
+    (T, n_obstacles, 3) the obstacles' true centres, ``reach`` from :func:`joint_reach`, ``wrap``
+    the continuous joints (bool, nv).
+
+    Every ``stride``-th tick is queried; then, best first, each interval between two queried
+    ticks whose interior bound is below an obstacle's best distance is split at its lowest
+    bound, until no interval can hold a closer tick; once a third of the ticks are queried (a
+    closest approach that lasts, such as a link resting near a table's centre) the rest are too."""
+    import heapq
+
+    n = len(qs)
+    out = np.full((n, len(keys)), np.nan)
+
+    def query(k: int) -> None:
+        model.robot.update_placements(qs[k], frames=False)
+        out[k] = model.min_distances(groups, dict(zip(keys, centres[k], strict=True)))
+
+    def interior_bound(a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per obstacle, the lowest bound on the ticks strictly between a and b, and where."""
+        inner = slice(a + 1, b)
+        low = np.full((b - a - 1, len(keys)), -np.inf)
+        for end in (a, b):
+            moved = _angle_steps(theta[inner], theta[end], wrap) @ reach
+            shift = np.linalg.norm(centres[inner] - centres[end], axis=2)  # (m, n_obstacles)
+            low = np.maximum(low, out[end] - (moved[:, None] + shift))
+        at = np.argmin(low, axis=0)
+        return low[at, np.arange(len(keys))], a + 1 + at
+
+    ticks = np.unique(np.r_[np.arange(0, n, stride), n - 1]).tolist()
+    for k in ticks:
+        query(k)
+    best = np.min(out[ticks], axis=0)
+    heap: list[tuple[float, int, int]] = []
+
+    def push(a: int, b: int) -> None:
+        if b - a < 2:
+            return
+        low, _ = interior_bound(a, b)
+        gap = float(np.min(low - best))
+        if gap < 0.0:
+            heapq.heappush(heap, (gap, a, b))
+
+    for a, b in itertools.pairwise(ticks):
+        push(a, b)
+    queried = len(ticks)
+    while heap:
+        if queried > n // 3:  # a closest approach this flat is cheaper queried tick by tick
+            for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
+                query(k)
+            return np.min(out, axis=0), out
+        _, a, b = heapq.heappop(heap)
+        low, at = interior_bound(a, b)  # with today's best: an interval may have become hopeless
+        gaps = low - best
+        o = int(np.argmin(gaps))
+        if gaps[o] >= 0.0:
+            continue
+        k = int(at[o])
+        query(k)
+        queried += 1
+        best = np.minimum(best, out[k])
+        push(a, k)
+        push(k, b)
+    return best, out
+
+
+def wrapped_joints(robot) -> np.ndarray:
+    """(nv,) bool: the continuous joints (angles the short way round)."""
+    wrap = np.zeros(robot.nv, dtype=bool)
+    wrap[robot.continuous] = True
+    return wrap
+
