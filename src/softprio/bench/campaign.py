@@ -98,25 +98,33 @@ def _episode_table(seconds: float) -> Table:
     overrides = ["control.dt=0.001", f"control.duration={seconds}"]
     scenario = load_scenario("paper-static-improved", overrides)
     run_episode(scenario)  # warm
-    walls = []
-    for _ in range(3):
+    states, ep = recorded_states("paper-static-improved", overrides)
+    fast = compile_controller(ep.controller, states[0][2])
+    walls, loops, alones = [], [], []
+    for _ in range(3):  # interleaved: the episode, its loop alone (no post-run checks), the tick alone
         t0 = time.perf_counter()
         result = run_episode(scenario)
         walls.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_episode(scenario, checks=False)
+        loops.append(time.perf_counter() - t0)
+        alones.append(stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"])
     ticks = len(result.arrays["t"])
     per_tick = float(np.median(walls)) / ticks * 1e6
-    states, ep = recorded_states("paper-static-improved", overrides)
-    fast = compile_controller(ep.controller, states[0][2])
-    alone = stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"]
+    loop = float(np.median(loops)) / ticks * 1e6
+    alone = float(np.median(alones))
     table = Table(
         f"Episode cost per tick, paper-static-improved, {seconds:.0f} s at 1 kHz, one process",
-        ["episode wall s (median of 3)", "per tick µs", "compiled tick alone µs", "episode / tick"],
-    )
+        ["episode wall s (median of 3)", "per tick µs", "loop alone per tick µs", "post-run checks per tick µs",
+         "compiled tick alone µs", "episode / tick"],
+    )  # fmt: skip
     ratio = per_tick / alone
-    table.add(float(np.median(walls)), per_tick, alone, ratio)
+    table.add(float(np.median(walls)), per_tick, loop, per_tick - loop, alone, ratio)
     table.notes.append(
         f"Target episode / tick ≤ {EPISODE_TARGET_RATIO}: {'met' if ratio <= EPISODE_TARGET_RATIO else 'NOT met'}; "
-        "the episode adds the kinematic plant, the sensor model, the recorder and the summary's post-processing "
-        "(margins halfway between ticks, mesh distances)."
+        "the loop adds the kinematic plant, the sensor model and the recorder to the tick; the post-run checks are "
+        "the margins halfway between ticks (batched) and the mesh closest approach (exact, from the ticks a Lipschitz "
+        "bound cannot rule out; softprio.runs.mesh_check). Medians of 3 interleaved rounds (episode, loop alone, "
+        "tick alone on the episode's recorded states)."
     )
     return table

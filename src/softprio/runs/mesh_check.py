@@ -16,7 +16,6 @@ so far. Every tick left out is provably no closer than the minimum returned.
 
 from __future__ import annotations
 
-import itertools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -67,7 +66,7 @@ def closest_approach(
     centres: np.ndarray,
     reach: np.ndarray,
     wrap: np.ndarray,
-    stride: int = 32,
+    stride: int = 64,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per obstacle, the smallest distance [m] over the ticks between the pairs of its group and
     its centre, exact; and the (T, n_obstacles) distances of the ticks that were queried (NaN
@@ -77,8 +76,9 @@ def closest_approach(
 
     Every ``stride``-th tick is queried; then, best first, each interval between two queried
     ticks whose interior bound is below an obstacle's best distance is split at its lowest
-    bound, until no interval can hold a closer tick; once a third of the ticks are queried (a
-    closest approach that lasts, such as a link resting near a table's centre) the rest are too."""
+    bound (an interval of at most 8 ticks has its candidates queried), until no interval can hold
+    a closer tick. When a third of the ticks are candidates or queried (a closest approach that
+    lasts, such as a link resting near a table's centre), every tick is queried instead."""
     import heapq
 
     n = len(qs)
@@ -88,51 +88,65 @@ def closest_approach(
         model.robot.update_placements(qs[k], frames=False)
         out[k] = model.min_distances(groups, dict(zip(keys, centres[k], strict=True)))
 
-    def interior_bound(a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
-        """Per obstacle, the lowest bound on the ticks strictly between a and b, and where."""
+    def interior_bound(a: int, b: int) -> np.ndarray:
+        """(b − a − 1, n_obstacles): the bounds of the ticks strictly between a and b."""
         inner = slice(a + 1, b)
         low = np.full((b - a - 1, len(keys)), -np.inf)
         for end in (a, b):
             moved = _angle_steps(theta[inner], theta[end], wrap) @ reach
             shift = np.linalg.norm(centres[inner] - centres[end], axis=2)  # (m, n_obstacles)
             low = np.maximum(low, out[end] - (moved[:, None] + shift))
-        at = np.argmin(low, axis=0)
-        return low[at, np.arange(len(keys))], a + 1 + at
+        return low
 
-    ticks = np.unique(np.r_[np.arange(0, n, stride), n - 1]).tolist()
-    for k in ticks:
+    ticks = np.unique(np.r_[np.arange(0, n, stride), n - 1])
+    for k in ticks.tolist():
         query(k)
     best = np.min(out[ticks], axis=0)
+    # Every tick's bound from the sampled ticks either side of it, at once; then only the
+    # intervals with a bound below the best distance go on the heap.
+    left = ticks[np.searchsorted(ticks, np.arange(n), side="right") - 1]
+    right = ticks[np.minimum(np.searchsorted(ticks, np.arange(n), side="left"), len(ticks) - 1)]
+    low = np.full((n, len(keys)), -np.inf)
+    for end in (left, right):
+        moved = _angle_steps(theta, theta[end], wrap) @ reach
+        low = np.maximum(low, out[end] - (moved[:, None] + np.linalg.norm(centres - centres[end], axis=2)))
+    gap = np.min(low - best, axis=1)
+    gap[ticks] = np.inf
     heap: list[tuple[float, int, int]] = []
-
-    def push(a: int, b: int) -> None:
-        if b - a < 2:
-            return
-        low, _ = interior_bound(a, b)
-        gap = float(np.min(low - best))
-        if gap < 0.0:
-            heapq.heappush(heap, (gap, a, b))
-
-    for a, b in itertools.pairwise(ticks):
-        push(a, b)
+    if np.sum(gap < 0.0) > n // 3:  # a closest approach this flat is cheaper queried tick by tick
+        for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
+            query(k)
+        return np.min(out, axis=0), out
+    if len(ticks) > 1:
+        lowest = np.minimum.reduceat(gap, ticks[:-1])  # per interval [a, b), b excluded (inf there)
+        for i in np.flatnonzero(lowest < 0.0).tolist():
+            heapq.heappush(heap, (float(lowest[i]), int(ticks[i]), int(ticks[i + 1])))
     queried = len(ticks)
     while heap:
-        if queried > n // 3:  # a closest approach this flat is cheaper queried tick by tick
+        if queried > n // 3:
             for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
                 query(k)
             return np.min(out, axis=0), out
-        _, a, b = heapq.heappop(heap)
-        low, at = interior_bound(a, b)  # with today's best: an interval may have become hopeless
-        gaps = low - best
-        o = int(np.argmin(gaps))
-        if gaps[o] >= 0.0:
+        priority, a, b = heapq.heappop(heap)
+        low = interior_bound(a, b)  # with today's best: the interval may have become hopeless
+        lowest = (low - best).min(axis=1)
+        if lowest.min() >= 0.0:
             continue
-        k = int(at[o])
+        if b - a <= 8:  # short: query its candidates, lowest bound first, while any can beat the best
+            for i in np.argsort(lowest, kind="stable").tolist():
+                if not (low[i] < best).any():
+                    continue
+                query(a + 1 + i)
+                queried += 1
+                best = np.minimum(best, out[a + 1 + i])
+            continue
+        k = a + 1 + int(np.argmin(lowest))
         query(k)
         queried += 1
         best = np.minimum(best, out[k])
-        push(a, k)
-        push(k, b)
+        for lo, hi in ((a, k), (k, b)):  # checked when popped (lazily), in the parent's order
+            if hi - lo >= 2:
+                heapq.heappush(heap, (priority, lo, hi))
     return best, out
 
 

@@ -188,7 +188,11 @@ def closest_mesh_distances(ep: Episode, arrays: dict[str, np.ndarray]) -> np.nda
     deep = model.deep_penetrations
     qs = arrays["q"]
     theta = qs if not ep.robot.continuous.size else np.array([ep.robot.joint_positions(q) for q in qs])
-    _, out = closest_approach(model, groups, keys, theta, qs, arrays["obstacles"], reach, wrapped_joints(ep.robot))
+    # Sampled every 64 ms (64 ticks at 1 kHz): at 1 kHz about 2 % of the ticks are queried in all.
+    stride = max(2, round(0.064 / ep.controller.dt))
+    _, out = closest_approach(
+        model, groups, keys, theta, qs, arrays["obstacles"], reach, wrapped_joints(ep.robot), stride
+    )
     return out if model.deep_penetrations == deep else mesh_distances(ep, arrays)
 
 
