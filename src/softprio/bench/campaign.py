@@ -36,7 +36,7 @@ def run(quick: bool) -> list[Table]:
     table.notes.append(
         "Wall time includes starting the LocalCluster (≈ 1-2 s) and each worker's first import and compilation."
     )
-    return [table, _episode_table(seconds), _scaling_table(quick)]
+    return [table, _episode_table(seconds), _mujoco_table(quick), _scaling_table(quick)]
 
 
 def _scaling_table(quick: bool) -> Table:
@@ -126,5 +126,72 @@ def _episode_table(seconds: float) -> Table:
         "the margins halfway between ticks (batched) and the mesh closest approach (exact, from the ticks a Lipschitz "
         "bound cannot rule out; softprio.runs.mesh_check). Medians of 3 interleaved rounds (episode, loop alone, "
         "tick alone on the episode's recorded states)."
+    )
+    return table
+
+
+#: Target of the speed issue for MuJoCo episodes: the episode's cost per tick against the tick
+#: alone plus MuJoCo's own step cost × substeps.
+MUJOCO_TARGET_RATIO = 1.2
+
+
+def _mujoco_table(quick: bool) -> Table:
+    """A MuJoCo episode at torque level (ur5-static-torque) in this process: its cost per tick
+    against the compiled tick alone plus MuJoCo's own step (mj_step alone, × substeps), on the
+    same states, interleaved."""
+    import numpy as np
+
+    from softprio.bench.common import alternate, stats_us
+    from softprio.bench.tick import recorded_states
+    from softprio.fast import compile_controller
+    from softprio.runs import run_episode
+    from softprio.scenario import load_scenario
+
+    overrides = [f"control.duration={0.2 if quick else 2.0}"]
+    scenario = load_scenario("ur5-static-torque", overrides)
+    run_episode(scenario)  # warm
+    states, ep = recorded_states("ur5-static-torque", overrides)
+    fast = compile_controller(ep.controller, states[0][2])
+    plant = ep.plant
+    mj, model, data = plant._mj, plant.model, plant.data
+
+    def physics(i: int) -> None:  # the plant's substeps from a recorded state, MuJoCo alone
+        q, v, _ = states[i]
+        data.qpos[plant._qadr], data.qvel[plant._vadr] = q, v
+        t0 = time.perf_counter()
+        for _ in range(plant.substeps):
+            mj.mj_step(model, data)
+        steps.append(time.perf_counter() - t0)
+
+    walls, loops, alones, engine = [], [], [], []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        result = run_episode(scenario)
+        walls.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_episode(scenario, checks=False)
+        loops.append(time.perf_counter() - t0)
+        alones.append(stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"])
+        steps: list[float] = []
+        for i in range(len(states)):
+            physics(i)
+        engine.append(float(np.median(steps)) * 1e6)
+    ticks = len(result.arrays["t"])
+    per_tick, loop = (float(np.median(x)) / ticks * 1e6 for x in (walls, loops))
+    alone, step = float(np.median(alones)), float(np.median(engine))
+    budget = alone + step
+    table = Table(
+        f"MuJoCo episode cost per tick, ur5-static-torque (torque level, {plant.substeps} substeps of "
+        f"{plant.timestep * 1000:.0f} ms per {ep.controller.dt * 1000:.0f} ms tick), one process",
+        ["per tick µs", "loop alone per tick µs", "compiled tick alone µs", f"mj_step × {plant.substeps} µs",
+         "tick + physics µs", "episode / (tick + physics)"],
+    )  # fmt: skip
+    ratio = per_tick / budget
+    table.add(per_tick, loop, alone, step, budget, ratio)
+    table.notes.append(
+        f"Target episode / (tick + physics) ≤ {MUJOCO_TARGET_RATIO}: "
+        f"{'met' if ratio <= MUJOCO_TARGET_RATIO else 'NOT met'}; the episode adds the plant's obstacle "
+        "mocap updates and contact count per substep, MuJoCo's clearance queries (every constraint and mesh, each "
+        "tick), the recorder and the post-run mesh check. Medians of 3 interleaved rounds."
     )
     return table

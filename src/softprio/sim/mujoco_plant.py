@@ -449,9 +449,19 @@ class MujocoPlant:
         return q, v
 
     def _move_obstacles(self, t: float) -> None:
-        scene = self.world.scene(t)
-        for name, mid in zip(self.obstacle_names, self._mocap, strict=True):
-            self.data.mocap_pos[mid] = scene.obstacles[name][0]
+        """The obstacles' mocap bodies to their true positions at t [s] (static ones once)."""
+        moving = getattr(self, "_moving", None)
+        if moving is None:  # first call: place every obstacle, then only the moving ones
+            from softprio.sim.world import StaticMotion
+
+            motions = [self.world.obstacles[n].motion for n in self.obstacle_names]
+            for motion, mid in zip(motions, self._mocap, strict=True):
+                self.data.mocap_pos[mid] = motion.state(t)[0]
+            self._moving = [(m, mid) for m, mid in zip(motions, self._mocap, strict=True)
+                            if not isinstance(m, StaticMotion)]  # fmt: skip
+            return
+        for motion, mid in moving:
+            self.data.mocap_pos[mid] = motion.state(t)[0]
 
     def _obstacle_contacts(self) -> int:
         d, obstacles = self.data, self._obstacle_geoms
