@@ -1,12 +1,12 @@
 """The closest approach of the robot's collision meshes to each obstacle's centre over a run,
 exact, from a fraction of the ticks.
 
-Moving a revolute joint by Δθ moves every point of the links it carries by at most ρ |Δθ|,
+Moving a revolute joint by Δθ moves every point of the links it carries by at most ρ·abs(Δθ),
 where ρ bounds their distance from the joint's origin in any configuration (link offsets
 down the chain plus the geometry's bounding sphere). A point's (signed) distance to a convex
 body changes no faster than the body's points move, so between any two ticks a and j
 
-    |d_j − d_a| ≤ Σ_i ρ_i |θ_j,i − θ_a,i| + ‖p_j − p_a‖   (p: the obstacle's centre).
+    ``abs(d_j − d_a) ≤ Σ_i ρ_i abs(θ_j,i − θ_a,i) + ‖p_j − p_a‖``   (p: the obstacle's centre).
 
 The distances are computed exactly (coal) on every ``stride``-th tick; a tick between two
 queried ticks a and b gets the lower bound max(d_a − D(a, j), d_b − D(j, b)), and an interval
