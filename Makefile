@@ -40,7 +40,7 @@ reproduce: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/softprio bench --out benchmarks/results
 
-# Regenerates every committed campaign from scratch (≈ 30 min on 2 cores).
+# Regenerates every committed campaign from scratch (a few hours on 2 cores: the learned baselines and BO dominate).
 CAMPAIGNS := static-placements static-placements-whole-arm torque-placements panda-placements \
 	talos-placements whole-arm-moving moving-obstacle moving-target cell-placements
 campaigns: $(STAMP)
