@@ -13,5 +13,6 @@ methods:
   # Peer: strict priorities at torque level (every row hard, the effort limits among them, then the
   # tasks in order), a lexicographic DAQP cascade. (Pink and mink are velocity IKs: no torque level.)
   hqp: {set: [tuner.method=hqp]}
-  # (No offline-learned baseline yet: one fixed-weight fitness episode on MuJoCo costs about 2 s, so its
-  # 2400-episode budget is about 40 min on two workers; add `learned: {learn: {...}}` to run it.)
+  # Offline-learned baseline (refs [10], [14]): α(t) learned by CMA-ES on the nominal scene (no draws,
+  # 2400 episodes), replayed unchanged on every random scene.
+  learned: {learn: {parameterisation: rbf, basis: 8, population: 16, generations: 150}}
