@@ -218,7 +218,7 @@ def _mujoco_table(quick: bool) -> Table:
     budget = alone + step
     table = Table(
         f"MuJoCo episode cost per tick, ur5-static-torque (torque level, {plant.substeps} substeps of "
-        f"{plant.timestep * 1000:.0f} ms per {ep.controller.dt * 1000:.0f} ms tick), one process",
+        f"{plant.timestep * 1000:g} ms per {ep.controller.dt * 1000:g} ms tick), one process",
         ["per tick µs", "loop alone per tick µs", "compiled tick alone µs", f"mj_step × {plant.substeps} µs",
          "tick + physics µs", "episode / (tick + physics)"],
     )  # fmt: skip

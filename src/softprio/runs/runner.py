@@ -360,7 +360,8 @@ def run_episode(
             if physics:
                 values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
             rec.record(t, q, v, out, margins, None, None, values, errors)
-            bar.update()
+            if progress:
+                bar.update()
     bar.close()
     # The true obstacle and target positions of every tick, from the world's motions at once.
     targets, obstacles = world.trajectories(np.arange(rec.n) * dt)
