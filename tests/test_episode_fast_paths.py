@@ -57,8 +57,7 @@ def test_recorded_obstacles_and_targets_are_the_world_at_each_tick(run) -> None:
 def test_closest_mesh_distance_is_exact_from_fewer_queries(run) -> None:
     result, ep = run
     full = mesh_distances(ep, result.arrays)
-    if full is None:
-        pytest.skip("no collision geometry or no obstacle")
+    assert full is not None  # every scene here has collision meshes and an obstacle
     fast = closest_mesh_distances(ep, result.arrays)
     queried = ~np.isnan(fast)
     np.testing.assert_array_equal(np.nanmin(fast, axis=0), full.min(axis=0))
@@ -76,8 +75,7 @@ def test_joint_reach_bounds_how_far_the_meshes_move(run) -> None:
     with d computed exactly on the hulls (the bound closest_approach prunes with)."""
     _, ep = run
     setup = _mesh_queries(ep)
-    if setup is None:
-        pytest.skip("no collision geometry or no obstacle")
+    assert setup is not None
     model, groups, keys, movable = setup
     reach = joint_reach(model, movable)
     assert reach is not None and (reach >= 0).all()

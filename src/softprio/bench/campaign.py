@@ -123,9 +123,7 @@ def _episode_table(seconds: float) -> Table:
     """One episode in this process (no Dask): its wall time per tick against the compiled tick
     alone on the same states, and the share of the loop's parts (plant, sensor, recorder, the
     summary's post-processing) in the difference."""
-    import numpy as np
 
-    from softprio.bench.common import alternate, stats_us
     from softprio.bench.tick import recorded_states
     from softprio.fast import compile_controller
     from softprio.runs import run_episode
@@ -136,26 +134,14 @@ def _episode_table(seconds: float) -> Table:
     run_episode(scenario)  # warm
     states, ep = recorded_states("paper-static-improved", overrides)
     fast = compile_controller(ep.controller, states[0][2])
-    walls, loops, alones = [], [], []
-    for _ in range(3):  # interleaved: the episode, its loop alone (no post-run checks), the tick alone
-        t0 = time.perf_counter()
-        result = run_episode(scenario)
-        walls.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        run_episode(scenario, checks=False)
-        loops.append(time.perf_counter() - t0)
-        alones.append(stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"])
-    ticks = len(result.arrays["t"])
-    per_tick = float(np.median(walls)) / ticks * 1e6
-    loop = float(np.median(loops)) / ticks * 1e6
-    alone = float(np.median(alones))
+    per_tick, loop, alone, _ = _interleaved(scenario, fast, states)
     table = Table(
         f"Episode cost per tick, paper-static-improved, {seconds:.0f} s at 1 kHz, one process",
         ["episode wall s (median of 3)", "per tick µs", "loop alone per tick µs", "post-run checks per tick µs",
          "compiled tick alone µs", "episode / tick"],
     )  # fmt: skip
     ratio = per_tick / alone
-    table.add(float(np.median(walls)), per_tick, loop, per_tick - loop, alone, ratio)
+    table.add(per_tick * len(states) / 1e6, per_tick, loop, per_tick - loop, alone, ratio)
     table.notes.append(
         f"Target episode / tick ≤ {EPISODE_TARGET_RATIO}: {'met' if ratio <= EPISODE_TARGET_RATIO else 'NOT met'}; "
         "the loop adds the kinematic plant, the sensor model and the recorder to the tick; the post-run checks are "
@@ -171,13 +157,36 @@ def _episode_table(seconds: float) -> Table:
 MUJOCO_TARGET_RATIO = 1.2
 
 
+def _interleaved(scenario, fast, states, extra=None) -> tuple[float, float, float, float]:
+    """Three interleaved rounds of: the episode, its loop alone (no post-run checks), the
+    compiled tick alone on the episode's recorded states, and ``extra()`` (a median [µs]) if given.
+    Returns the medians: episode and loop per tick [µs], tick alone [µs], extra (NaN without)."""
+    import numpy as np
+
+    from softprio.bench.common import alternate, stats_us
+    from softprio.runs import run_episode
+
+    walls, loops, alones, extras = [], [], [], []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        result = run_episode(scenario)
+        walls.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_episode(scenario, checks=False)
+        loops.append(time.perf_counter() - t0)
+        alones.append(stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"])
+        extras.append(extra() if extra is not None else float("nan"))
+    ticks = len(result.arrays["t"])
+    return (float(np.median(walls)) / ticks * 1e6, float(np.median(loops)) / ticks * 1e6, float(np.median(alones)),
+            float(np.median(extras)))  # fmt: skip
+
+
 def _mujoco_table(quick: bool) -> Table:
     """A MuJoCo episode at torque level (ur5-static-torque) in this process: its cost per tick
     against the compiled tick alone plus MuJoCo's own step (mj_step alone, × substeps), on the
     same states, interleaved."""
     import numpy as np
 
-    from softprio.bench.common import alternate, stats_us
     from softprio.bench.tick import recorded_states
     from softprio.fast import compile_controller
     from softprio.runs import run_episode
@@ -191,30 +200,18 @@ def _mujoco_table(quick: bool) -> Table:
     plant = ep.plant
     mj, model, data = plant._mj, plant.model, plant.data
 
-    def physics(i: int) -> None:  # the plant's substeps from a recorded state, MuJoCo alone
-        q, v, _ = states[i]
-        data.qpos[plant._qadr], data.qvel[plant._vadr] = q, v
-        t0 = time.perf_counter()
-        for _ in range(plant.substeps):
-            mj.mj_step(model, data)
-        steps.append(time.perf_counter() - t0)
+    def physics() -> float:
+        """Median wall time [µs] of the plant's substeps from each recorded state, MuJoCo alone."""
+        steps = []
+        for q, v, _ in states:
+            data.qpos[plant._qadr], data.qvel[plant._vadr] = q, v
+            t0 = time.perf_counter()
+            for _ in range(plant.substeps):
+                mj.mj_step(model, data)
+            steps.append(time.perf_counter() - t0)
+        return float(np.median(steps)) * 1e6
 
-    walls, loops, alones, engine = [], [], [], []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        result = run_episode(scenario)
-        walls.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        run_episode(scenario, checks=False)
-        loops.append(time.perf_counter() - t0)
-        alones.append(stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"])
-        steps: list[float] = []
-        for i in range(len(states)):
-            physics(i)
-        engine.append(float(np.median(steps)) * 1e6)
-    ticks = len(result.arrays["t"])
-    per_tick, loop = (float(np.median(x)) / ticks * 1e6 for x in (walls, loops))
-    alone, step = float(np.median(alones)), float(np.median(engine))
+    per_tick, loop, alone, step = _interleaved(scenario, fast, states, physics)
     budget = alone + step
     table = Table(
         f"MuJoCo episode cost per tick, ur5-static-torque (torque level, {plant.substeps} substeps of "
