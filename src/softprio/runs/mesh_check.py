@@ -88,6 +88,11 @@ def closest_approach(
         model.robot.update_placements(qs[k], frames=False)
         out[k] = model.min_distances(groups, dict(zip(keys, centres[k], strict=True)))
 
+    def query_the_rest() -> tuple[np.ndarray, np.ndarray]:
+        for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
+            query(k)
+        return np.min(out, axis=0), out
+
     def interior_bound(a: int, b: int) -> np.ndarray:
         """(b − a − 1, n_obstacles): the bounds of the ticks strictly between a and b."""
         inner = slice(a + 1, b)
@@ -114,9 +119,7 @@ def closest_approach(
     gap[ticks] = np.inf
     heap: list[tuple[float, int, int]] = []
     if np.sum(gap < 0.0) > n // 3:  # a closest approach this flat is cheaper queried tick by tick
-        for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
-            query(k)
-        return np.min(out, axis=0), out
+        return query_the_rest()
     if len(ticks) > 1:
         lowest = np.minimum.reduceat(gap, ticks[:-1])  # per interval [a, b), b excluded (inf there)
         for i in np.flatnonzero(lowest < 0.0).tolist():
@@ -124,9 +127,7 @@ def closest_approach(
     queried = len(ticks)
     while heap:
         if queried > n // 3:
-            for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
-                query(k)
-            return np.min(out, axis=0), out
+            return query_the_rest()
         priority, a, b = heapq.heappop(heap)
         low = interior_bound(a, b)  # with today's best: the interval may have become hopeless
         lowest = (low - best).min(axis=1)
