@@ -42,6 +42,8 @@ CASES = {
     "gaze": ("paper-static", GAZE),
     "gaze-velocity": ("paper-static", [*GAZE, "control.level=velocity"]),
     "panda-static": ("panda-static", []),
+    # Huber-shaped objectives, wide enough that both enter their fading band within the run.
+    "objective-tolerance": ("paper-static-improved", ["objectives.0.tolerance=0.05", "objectives.1.tolerance=0.5"]),
     "torque-mujoco": ("ur5-static-torque", []),
     "orientation": ("paper-static", [ORIENT]),
     "infeasible": (

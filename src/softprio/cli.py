@@ -122,6 +122,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from softprio.campaign import load_campaign, run_campaign, summarize_campaign
+    from softprio.campaign.reachability import check_reachability
 
     if args.overview:
         from softprio.campaign.overview import write_overview
@@ -135,6 +136,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         spec, out, args.episodes, args.workers, args.scheduler, progress=not args.quiet, fresh=args.fresh,
         redo=tuple(args.redo),
     )  # fmt: skip
+    check_reachability(spec, out, progress=not args.quiet)
     summary = summarize_campaign(out)
     for name, m in summary["methods"].items():
         lo, hi = m["success_ci95"]
@@ -167,8 +169,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario and write run file, summary and figures")
     run.add_argument("scenario", help="built-in name or YAML file")
-    run.add_argument("--method", choices=["qp", "fixed", "bo", "learned", "pink", "mink", "hqp"],
-                     help="weight tuner, or a peer: pink, mink, hqp (default: the file's)")
+    run.add_argument(
+        "--method",
+        choices=["qp", "fixed", "bo", "learned", "pink", "mink", "hqp"],
+        help="weight tuner, or a peer: pink, mink, hqp (default: the file's)",
+    )
     run.add_argument("--weights", help="weights.json from softprio learn (implies --method learned)")
     run.add_argument("--out", help="output folder (default runs/NAME-METHOD)")
     run.add_argument("--duration", type=float, help="episode length [s]")

@@ -286,11 +286,13 @@ class SoftPriorityController:
             ev = objective.function.evaluate(robot, scene)
             obj_values[j] = ev.value
             obj_errors[j] = objective.function.error(robot, scene)
-            grad += objective.weight * ev.gradient
+            slope, excess = objective.shaped(ev.value)
+            w = objective.weight * slope
+            grad += w * ev.gradient
             if objective.function.lowest is not None:
-                goal_grad += objective.weight * ev.gradient
-                goal_error += objective.weight * (ev.value - objective.function.lowest)
-                goal_rate += objective.weight * ev.rate
+                goal_grad += w * ev.gradient
+                goal_error += objective.weight * excess
+                goal_rate += w * ev.rate
 
         n_c = len(self.constraints)
         scale = dt if self.motion_level == "acceleration" else 1.0

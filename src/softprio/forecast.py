@@ -66,4 +66,4 @@ class Forecast:
         for c in ctrl.constraints:
             if c.margin(c.function.evaluate(self.robot, scene).value) < c.inflation:
                 return self.penalty
-        return float(sum(o.weight * o.function.evaluate(self.robot, scene).value for o in ctrl.objectives))
+        return float(sum(o.cost(o.function.evaluate(self.robot, scene).value) for o in ctrl.objectives))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from softprio.runs.reachability import RANDOM_STARTS
 from softprio.runs.recorder import atomic_write_text, strict_json
 
 Z95 = 1.959963984540054
@@ -71,6 +72,14 @@ def summarize_campaign(out: Path) -> dict:
             frame = frame[frame["method_hash"] == frame["method"].map(spec["method_hashes"])]
         elif "spec_hash" in frame and "spec_hash" in spec:
             frame = frame[frame["spec_hash"] == spec["spec_hash"]]
+    verdicts_file = out / "reachability" / "verdicts.json"
+    if not frame.empty and verdicts_file.is_file():  # the whole-robot judgement (campaign.reachability)
+        verdicts = json.loads(verdicts_file.read_text())
+        frame = frame.copy()
+        frame["reachable"] = [
+            bool(verdicts.get(f"{m}/{int(e)}", r))
+            for m, e, r in zip(frame["method"], frame["episode"], frame["reachable"], strict=True)
+        ]
     methods = {}
     for method, rows in frame.groupby("method", sort=False) if not frame.empty else []:
         ok = rows[rows["status"] == "ok"]
@@ -130,7 +139,8 @@ def summarize_campaign(out: Path) -> dict:
                 "worst_mujoco_margin_m": float(ok["mujoco_min_margin_m"].min()),
                 "episodes_with_contact": int((ok["contact_ticks"] > 0).sum()),
             }
-    summary = {"campaign": spec["name"], "episodes": spec["episodes"], "methods": methods}
+    summary = {"campaign": spec["name"], "episodes": spec["episodes"], "methods": methods,
+               "posture_search": _posture_searches(out)}  # fmt: skip
     atomic_write_text(out / "summary.json", strict_json(summary))
     if not frame.empty:
         _plots(frame, methods, out)
@@ -169,6 +179,21 @@ def _plots(frame, methods: dict, out: Path) -> None:
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     _save(fig, out / "success.png")
+
+
+def _posture_searches(out: Path) -> dict:
+    """The scenes that got a posture search (no method succeeded there), and their verdicts."""
+    records = [json.loads(p.read_text()) for p in sorted((out / "reachability").glob("*.json"))
+               if p.name != "verdicts.json"]  # fmt: skip
+    return {
+        "searched": len(records),
+        "unreachable_episodes": sorted({int(r["episode"]) for r in records if not r["found"] and not r["skipped"]}),
+        "found_episodes": sorted({int(r["episode"]) for r in records if r["found"]}),
+    }
+
+
+def _episodes(numbers: list[int]) -> str:
+    return ", ".join(str(n) for n in numbers) or "none"
 
 
 def _pct(x: float) -> str:
@@ -237,6 +262,17 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"{m['episodes_with_infeasible_ticks']} | {m['violations_without_infeasible_ticks']} | "
             f"{100 * m['infeasible_tick_rate']:.2f} % | {m['tick_median_us']:.0f} µs | {m['retried']} | {m['failed']} |"
         )
+    search = summary.get("posture_search", {})
+    if search.get("searched"):
+        lines += [
+            "",
+            f"Goal reachability for the whole robot: {search['searched']} scenes where no method succeeded got a "
+            f"posture search (SLSQP from the start and {RANDOM_STARTS} seeded random postures, with the success "
+            "tolerances and every constraint; `softprio.campaign.reachability`). A posture was found in "
+            f"{len(search['found_episodes'])} (episodes {_episodes(search['found_episodes'])}); none in "
+            f"{len(search['unreachable_episodes'])} (episodes {_episodes(search['unreachable_episodes'])}), "
+            "which count as unreachable.",
+        ]
     physics = {name: m["physics"] for name, m in summary["methods"].items() if "physics" in m}
     if physics:
         lines += ["", "Measured by MuJoCo (its own kinematics and collision detection):", ""]

@@ -154,7 +154,7 @@ class CompiledController:
             ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot, external)
             lowest = o.function.lowest
             goal = (0.0, 0.0) if lowest is None else (lowest, 1.0)
-            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, *goal, *nd, 0.0)
+            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, *goal, *nd, o.tolerance)
         self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 8))
         ext_constraints: dict[int, object] = {}
         ext_rows: dict[int, int] = {}

@@ -12,7 +12,8 @@ Encodings (built by :mod:`softprio.fast.encode`):
   task_f[i] = (k_p, k_d, λ, distance, d_x, d_y, d_z, R*₀₀ … R*₂₂ row-major, λ_max, ε) — TASK_F columns
 - fun_i[j] = (type, frame slot, object index, axis);
   fun_f[j] = (weight or gain, form (0 norm, 1 half-squared), bound, equality flag, n_x, n_y, n_z, inflation);
-  for objectives the bound and equality slots hold the lowest value g* and a goal flag (1: g* exists)
+  for objectives the bound and equality slots hold the lowest value g* and a goal flag (1: g* exists),
+  and the inflation slot the Huber tolerance τ (Objective.tolerance; 0 = unshaped)
 - slide_idx: the tasks with a sliding column, then DESCENT (−1) for the objectives' descent column
 """
 
@@ -590,13 +591,23 @@ def tick_kernel(
         obj_out[j, 0] = value
         obj_out[j, 1] = err
         w = obj_f[j, 0]
+        excess = value - obj_f[j, 2]
+        tau = obj_f[j, 7]
+        slope = 1.0
+        if obj_f[j, 3] != 0.0 and tau > 0.0:  # Huber shaping (Objective.shaped)
+            if excess < tau:
+                slope = max(excess, 0.0) / tau
+                excess = 0.5 * excess * excess / tau
+            else:
+                excess -= 0.5 * tau
+        ws = w * slope
         for c in range(nv):
-            total[c] += w * grad[c]
+            total[c] += ws * grad[c]
         if obj_f[j, 3] != 0.0:
-            goal_error += w * (value - obj_f[j, 2])
-            goal_rate += w * rate
+            goal_error += w * excess
+            goal_rate += ws * rate
             for c in range(nv):
-                goal[c] += w * grad[c]
+                goal[c] += ws * grad[c]
     for c in range(nv):
         goal_rate += goal[c] * v[c]
     n = nt

@@ -69,16 +69,46 @@ class GlobalFunction(ABC):
 
 @dataclass
 class Objective(LiveParameters):
-    """An objective term ε·g of eq. 10 (``weight`` is ε; live, :mod:`softprio.params`)."""
+    """An objective term ε·g of eq. 10 (``weight`` is ε; live, :mod:`softprio.params`).
 
-    _non_negative = ("weight",)
+    ``tolerance`` τ ≥ 0 (units of g) shapes the term like a Huber loss in its excess
+    e = g − g* over the lowest value: e²/(2τ) below τ, e − τ/2 above. Its slope, and so its
+    pull in the weight QP, fades linearly to 0 over the last τ instead of staying full up to
+    the goal: at a constraint boundary a term already within τ stops trading the other
+    objectives away for its last bit of error. 0 (the default, the paper) leaves g as it is;
+    a function without a lowest value (no goal) ignores τ.
+    """
+
+    _non_negative = ("weight", "tolerance")
 
     function: GlobalFunction
     weight: float = 1.0
+    tolerance: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.weight) and self.weight >= 0):
-            raise ValueError(f"objective {self.function.name!r}: weight must be finite and ≥ 0, got {self.weight}")
+        for name in ("weight", "tolerance"):
+            x = getattr(self, name)
+            if not (np.isfinite(x) and x >= 0):
+                raise ValueError(f"objective {self.function.name!r}: {name} must be finite and ≥ 0, got {x}")
+
+    def shaped(self, value: float) -> tuple[float, float]:
+        """(slope, excess): the factor on ∂g/∂q and ∂g/∂t, and the shaped excess over g*
+        (g − g* when unshaped); (1, g) for a function without a lowest value."""
+        lowest, tau = self.function.lowest, self.tolerance
+        if lowest is None:
+            return 1.0, value
+        excess = value - lowest
+        if tau <= 0.0:
+            return 1.0, excess
+        if excess < tau:
+            return max(excess, 0.0) / tau, 0.5 * excess * excess / tau
+        return 1.0, excess - 0.5 * tau
+
+    def cost(self, value: float) -> float:
+        """ε times the shaped g (g itself when unshaped), as a forecast scores a state."""
+        if self.tolerance <= 0.0 or self.function.lowest is None:
+            return self.weight * value
+        return self.weight * (self.function.lowest + self.shaped(value)[1])
 
 
 @dataclass

@@ -156,4 +156,3 @@ def wrapped_joints(robot) -> np.ndarray:
     wrap = np.zeros(robot.nv, dtype=bool)
     wrap[robot.continuous] = True
     return wrap
-

@@ -244,7 +244,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
     for task in tasks:  # variable damping of every damped-least-squares inverse
         task.damping_max = scenario.control.singular_damping
         task.singular_threshold = scenario.control.singular_threshold
-    objectives = [Objective(build_function(o), o.weight) for o in scenario.objectives]
+    objectives = [Objective(build_function(o), o.weight, o.tolerance) for o in scenario.objectives]
     constraints: list[Constraint] = []
     for i, c in enumerate(scenario.constraints):
         if isinstance(c, s.ConstraintCollisionClearance | s.ConstraintSelfCollision):

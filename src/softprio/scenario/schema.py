@@ -281,12 +281,24 @@ class SegmentClearanceSpec(Strict):
     radius: float = Field(0.0, ge=0, description="capsule radius of the link [m]")
 
 
-class ObjectiveTargetDistance(TargetDistanceSpec):
+class ObjectiveTerm(Strict):
+    """The weight and shaping of an objective term (softprio.objectives.Objective)."""
+
     weight: float = Field(1.0, ge=0, description="ε")
+    tolerance: float = Field(
+        0.0,
+        ge=0,
+        description="τ, in g's units ([m] for target_distance): Huber shaping, the term's pull fades "
+        "linearly over its last τ of error (0 = unshaped, the paper)",
+    )
 
 
-class ObjectiveAxisAlignment(AxisAlignmentSpec):
-    weight: float = Field(1.0, ge=0, description="ε")
+class ObjectiveTargetDistance(TargetDistanceSpec, ObjectiveTerm):
+    pass
+
+
+class ObjectiveAxisAlignment(AxisAlignmentSpec, ObjectiveTerm):
+    pass
 
 
 class PoseDistanceSpec(Strict):
@@ -302,12 +314,12 @@ class PoseDistanceSpec(Strict):
     form: Literal["norm", "half_squared"] = "norm"
 
 
-class ObjectivePoseDistance(PoseDistanceSpec):
-    weight: float = Field(1.0, ge=0, description="ε")
+class ObjectivePoseDistance(PoseDistanceSpec, ObjectiveTerm):
+    pass
 
 
-class ObjectiveGazeAlignment(GazeAlignmentSpec):
-    weight: float = Field(1.0, ge=0, description="ε")
+class ObjectiveGazeAlignment(GazeAlignmentSpec, ObjectiveTerm):
+    pass
 
 
 ObjectiveSpec = Annotated[

@@ -2,7 +2,8 @@ name: panda-placements
 description: >-
   panda-static with the obstacle anywhere within 3 cm of the straight hand path (from the start TCP
   (0.307, 0, 0.487) m to the goal (0.35, 0.45, 0.25) m, between 35 % and 80 % of the way): the hand must
-  go around it. Scenes whose goal lies inside a safety distance are counted as unreachable.
+  go around it. Scenes whose goal lies inside a safety distance, or where no method reached the goal and a
+  posture search found no collision-free posture within the success tolerances, count as unreachable.
 base: panda-static
 episodes: 50
 seed: 0
@@ -11,11 +12,11 @@ vary:
     {type: near_segment, start: [0.307, 0.0, 0.487], end: [0.35, 0.45, 0.25], s_low: 0.35, s_high: 0.8, radius: 0.03}
 methods:
   fixed: {set: [tuner.method=fixed]}
-  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [objectives.0.form=half_squared, safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-faithful: {set: [objectives.0.form=norm, objectives.0.tolerance=0.0, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [objectives.0.form=half_squared, objectives.0.tolerance=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
   # Ablations: the earlier half-squared position objective; no descent column.
-  qp-improved-half-squared: {set: [objectives.0.form=half_squared]}
+  qp-improved-half-squared: {set: [objectives.0.form=half_squared, objectives.0.tolerance=0.0]}
   qp-improved-no-descent: {set: [safety.slide_descent=false]}
   # Peer: strict priorities (every row hard, then the tasks in order), a lexicographic DAQP cascade.
   # (Pink cannot run this scene: it has no counterpart of the repulsion tasks.)

@@ -29,7 +29,10 @@ objectives:
   # norm, not half_squared: with ½e² the pull fades as e², so at a boundary 6 cm of position
   # error cost less (½·0.06² = 0.0018) than the tilt that removes it (0.3 · 0.02 = 0.006) and the
   # weighted optimum stopped short (53 % of panda-placements reached; 81 % with the norm).
-  - {type: target_distance, frame: panda_hand_tcp, target: goal, form: norm, weight: 1.0}
+  # tolerance (Huber shaping): the norm's full pull otherwise holds up to the goal, so at a boundary
+  # the hand kept tilting for its last millimetres (0.5 mm short, 11.5 degrees off vertical); with
+  # the pull fading over the last 3 mm, 43 of panda-placements' 50 scenes are reached instead of 40.
+  - {type: target_distance, frame: panda_hand_tcp, target: goal, form: norm, weight: 1.0, tolerance: 0.003}
   - {type: axis_alignment, frame: panda_hand_tcp, axis: z, direction: [0.0, 0.0, 1.0], weight: 0.3}
 constraints:
   - {type: clearance, frame: panda_hand_tcp, obstacle: ball, safety_distance: 0.1}
