@@ -101,7 +101,7 @@ def test_a_campaign_counts_a_scene_unreachable_only_when_no_method_reached_it_an
     spec_path.write_text(
         "name: reach\nbase: panda-static\nepisodes: 4\nseed: 1\nduration: 0.2\n"
         f"vary:\n  world.obstacles.ball.motion.position: {{type: choice, values: [{BLOCKED}, {FREE}]}}\n"
-        "methods:\n  fixed: {set: [tuner.method=fixed]}\n  slow: {set: [tuner.method=fixed, tasks.0.kp=5.0]}\n"
+        "methods:\n  fixed: {set: [tuner.method=fixed]}\n  slow: {set: [tuner.method=fixed, tasks.0.kp=5.0, objectives.0.form=half_squared]}\n"
     )
     spec = load_campaign(str(spec_path))
     out = run_campaign(spec, tmp_path / "out", workers=0, progress=False)
@@ -122,7 +122,9 @@ def test_a_campaign_counts_a_scene_unreachable_only_when_no_method_reached_it_an
     searches = {
         p.name: p.stat().st_mtime_ns for p in (out / "reachability").glob("*.json") if p.name != "verdicts.json"
     }
-    assert len(searches) == 4  # one per scene, shared by the two methods (their tasks differ, not the scene)
+    assert (
+        len(searches) == 4
+    )  # one per scene, shared by the two methods (they pursue the goals differently; the scenes are the same)
     check_reachability(spec, out)  # kept: nothing is searched again
     assert {p.name: p.stat().st_mtime_ns for p in (out / "reachability").glob("*.json")
             if p.name != "verdicts.json"} == searches  # fmt: skip

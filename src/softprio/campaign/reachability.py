@@ -25,10 +25,18 @@ from softprio.scenario import Scenario, load_scenario
 VERDICTS = "reachability/verdicts.json"
 
 
+#: Fields of objectives and constraints that change how a controller pursues them, not where
+#: the goals and the safety distances are: left out of :func:`scene_key`.
+_PURSUIT = ("weight", "tolerance", "form", "gain", "inflation", "activation", "separation_time")
+
+
 def scene_key(scenario: Scenario) -> str:
-    """A digest of what decides whether the scenario's goals can be reached."""
+    """A digest of what decides whether the scenario's goals can be reached: robot, start,
+    world, seed, duration, the objectives' frames and targets and the constraints' bounds."""
     dump = scenario.model_dump(mode="json")
-    fields = {k: dump[k] for k in ("robot", "start", "world", "seed", "objectives", "constraints")}
+    fields = {k: dump[k] for k in ("robot", "start", "world", "seed")}
+    for part in ("objectives", "constraints"):
+        fields[part] = [{k: v for k, v in item.items() if k not in _PURSUIT} for item in dump[part]]
     fields["duration"] = dump["control"]["duration"]
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:16]
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from softprio.runs.reachability import RANDOM_STARTS
 from softprio.runs.recorder import atomic_write_text, strict_json
 
 Z95 = 1.959963984540054
@@ -185,10 +184,14 @@ def _posture_searches(out: Path) -> dict:
     """The scenes that got a posture search (no method succeeded there), and their verdicts."""
     records = [json.loads(p.read_text()) for p in sorted((out / "reachability").glob("*.json"))
                if p.name != "verdicts.json"]  # fmt: skip
+    unreachable = [r for r in records if not r["found"] and not r["skipped"]]
+    found = [r for r in records if r["found"]]
     return {
         "searched": len(records),
-        "unreachable_episodes": sorted({int(r["episode"]) for r in records if not r["found"] and not r["skipped"]}),
-        "found_episodes": sorted({int(r["episode"]) for r in records if r["found"]}),
+        "found": [{"episode": r["episode"], "method": r["method"]} for r in found],
+        "unreachable": [{"episode": r["episode"], "method": r["method"]} for r in unreachable],
+        "unreachable_episodes": sorted({int(r["episode"]) for r in unreachable}),
+        "found_episodes": sorted({int(r["episode"]) for r in found}),
     }
 
 
@@ -264,14 +267,17 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
         )
     search = summary.get("posture_search", {})
     if search.get("searched"):
+        from softprio.runs.reachability import RANDOM_STARTS
+
         lines += [
             "",
-            f"Goal reachability for the whole robot: {search['searched']} scenes where no method succeeded got a "
-            f"posture search (SLSQP from the start and {RANDOM_STARTS} seeded random postures, with the success "
-            "tolerances and every constraint; `softprio.campaign.reachability`). A posture was found in "
-            f"{len(search['found_episodes'])} (episodes {_episodes(search['found_episodes'])}); none in "
-            f"{len(search['unreachable_episodes'])} (episodes {_episodes(search['unreachable_episodes'])}), "
-            "which count as unreachable.",
+            f"Goal reachability for the whole robot: {search['searched']} scenes got a posture search, those where "
+            "no method with the same robot, world, goals and constraints succeeded (a method with other constraints, "
+            f"such as capsules, has scenes of its own); SLSQP from the start and {RANDOM_STARTS} seeded random "
+            "postures, with the success tolerances and every constraint (`softprio.campaign.reachability`). A "
+            f"posture was found in {len(search['found'])} (episodes {_episodes(search['found_episodes'])}); none in "
+            f"{len(search['unreachable'])} (episodes {_episodes(search['unreachable_episodes'])}): those count as "
+            "unreachable.",
         ]
     physics = {name: m["physics"] for name, m in summary["methods"].items() if "physics" in m}
     if physics:
