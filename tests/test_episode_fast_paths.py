@@ -40,9 +40,31 @@ def run(request):
 
 def test_margins_between_ticks_match_the_state_by_state_reference(run) -> None:
     result, ep = run
+    reference = margins_between_ticks_reference(ep, result.arrays)
+    every = margins_between_ticks(ep, result.arrays, every=True)
+    np.testing.assert_allclose(every, reference, rtol=0, atol=1e-12)
+    # From the bound: exact wherever evaluated, the same column minima, far fewer states.
     fast = margins_between_ticks(ep, result.arrays)
-    np.testing.assert_allclose(fast, margins_between_ticks_reference(ep, result.arrays), rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(fast, result.arrays["margin_between_ticks"])
+    evaluated = ~np.isnan(fast)
+    assert (evaluated.all(axis=1) == evaluated.any(axis=1)).all()  # a state has all its columns or none
+    np.testing.assert_array_equal(fast[evaluated], every[evaluated])
+    np.testing.assert_array_equal(np.nanmin(fast, axis=0), every.min(axis=0))
+    np.testing.assert_array_equal(fast, result.arrays["margin_between_ticks"], strict=False)
+    if ep.scenario.name == "paper-static-improved":  # one point far from the ball most of the time
+        assert evaluated[:, 0].sum() < 0.3 * len(fast)
+
+
+def test_halfway_bound_holds_at_every_state(run) -> None:
+    """m(t + Δt/2) ≥ m(t) − Σρ|Δθ| − ‖Δp_obstacle‖ (the bound that decides which halfway
+    states are evaluated), on every recorded tick against the exact halfway margins."""
+    result, ep = run
+    from softprio.runs.runner import _halfway_lower_bounds, _midpoints
+
+    low = _halfway_lower_bounds(ep, result.arrays, *_midpoints(ep, result.arrays))
+    assert low is not None
+    every = margins_between_ticks(ep, result.arrays, every=True)
+    assert (every >= low - 1e-12).all()
+    assert (every - low).min() < 1e-3  # and it is tight somewhere (sub-millimetre)
 
 
 def test_recorded_obstacles_and_targets_are_the_world_at_each_tick(run) -> None:
@@ -124,3 +146,38 @@ def test_compiled_plant_step_is_the_numpy_integrator(level: str) -> None:
     np.testing.assert_array_equal(plant.v, v)
     with pytest.raises(ValueError, match="command has shape"):
         plant.step(np.zeros(5))
+
+
+def test_a_static_world_shares_one_read_only_scene_and_the_compiled_tick_sees_changes() -> None:
+    from softprio.fast import compile_controller
+    from softprio.sim.world import Obstacle
+
+    ep = build_episode(load_scenario("paper-static-improved", ["control.duration=0.1"]))
+    world = ep.world
+    first = world.shared_scene(0.0)
+    assert first is world.shared_scene(3.0) and first.read_only
+    np.testing.assert_array_equal(first.obstacles["ball"][0], world.scene(0.0).obstacles["ball"][0])
+    with pytest.raises(ValueError, match="read-only"):
+        first.obstacles["ball"][0][0] = 1.0
+    with pytest.raises(TypeError):
+        first.obstacles["ball"] = (np.zeros(3), np.zeros(3))
+    assert not world.scene(0.0).read_only  # World.scene stays a new, mutable scene
+    fast = compile_controller(ep.controller, first)
+    q, v = ep.plant.q.copy(), ep.plant.v.copy()
+    before = fast.tick(q, v, first).constraint_margins.copy()
+    np.testing.assert_array_equal(fast.tick(q, v, world.shared_scene(0.1)).constraint_margins, before)
+    # Replacing a motion gives a new shared scene, and the tick reads it (no stale buffer).
+    moved = np.asarray(world.obstacles["ball"].motion.position) + np.array([0.0, 0.0, 0.05])
+    world.obstacles["ball"] = Obstacle(StaticMotion(moved), world.obstacles["ball"].radius)
+    second = world.shared_scene(0.2)
+    assert second is not first
+    np.testing.assert_array_equal(second.obstacles["ball"][0], moved)
+    after = fast.tick(q, v, second).constraint_margins
+    reference = fast.reference.tick(q, v, world.scene(0.2)).constraint_margins
+    np.testing.assert_allclose(after, reference, rtol=0, atol=1e-12)
+    assert np.abs(after - before).max() > 1e-3
+    # A moving world: a new read-only scene per call, at its own time.
+    world.obstacles["ball"] = Obstacle(LinearMotion(moved, [0.0, 0.1, 0.0]), world.obstacles["ball"].radius)
+    a, b = world.shared_scene(0.0), world.shared_scene(1.0)
+    assert a is not b and a.read_only
+    np.testing.assert_allclose(b.obstacles["ball"][0] - a.obstacles["ball"][0], [0.0, 0.1, 0.0], atol=1e-15)

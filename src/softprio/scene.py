@@ -20,6 +20,24 @@ class Scene:
 
     targets: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     obstacles: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: True for a scene made by :meth:`frozen`: read-only mappings and arrays, so a consumer
+    #: may take the same object for the same content (a static world hands one to every tick).
+    read_only: bool = field(default=False, compare=False)
+
+    def frozen(self) -> Scene:
+        """A read-only copy: mappings and arrays that raise on any change."""
+        from types import MappingProxyType
+
+        def freeze(group: dict) -> MappingProxyType:
+            out = {}
+            for name, (p, v) in group.items():
+                p, v = np.array(p, dtype=float), np.array(v, dtype=float)
+                p.setflags(write=False)
+                v.setflags(write=False)
+                out[name] = (p, v)
+            return MappingProxyType(out)
+
+        return Scene(freeze(self.targets), freeze(self.obstacles), read_only=True)  # type: ignore[arg-type]
 
     def is_finite(self) -> bool:
         """True when every position and velocity is finite."""

@@ -219,6 +219,8 @@ class CompiledController:
         # Per buffer, (is target, name, position row, velocity row) views: writing through a
         # prepared view is ~3x cheaper than a 2-D slice assignment.
         self._slots = {id(buf[0]): self._scene_slots(buf) for buf in (self._fresh, self._valid)}
+        #: Per scene buffer, the read-only scene it holds (None: load the next scene into it).
+        self._holds: dict[int, Scene | None] = {}
         self.G, self.cgrad = np.zeros((m, nv)), np.zeros((nc, nv))
         self.alpha = np.ones(nt)
         self._have_scene = False
@@ -285,6 +287,7 @@ class CompiledController:
         for buffers, copies in ((fresh, saved[0]), (valid, saved[1])):
             for b, c in zip(buffers, copies, strict=True):
                 b[:] = c
+        self._holds.clear()
         self.alpha, self.reference.alpha = saved[2], saved[3]
         self._have_scene, self.scene_fallbacks, self.status_counts, self._external_scene = state
         if first:
@@ -377,14 +380,21 @@ class CompiledController:
         self.robot.stamp += 1
 
     def _load_scene(self, scene: Scene) -> None:
+        key = id(self._fresh[0])
+        holds = self._holds
+        if scene.read_only and holds.get(key) is scene:  # a read-only scene loaded before: same content
+            return
+        holds[key] = None
         targets, obstacles = scene.targets, scene.obstacles
         try:
-            for is_target, name, pos, vel in self._slots[id(self._fresh[0])]:
+            for is_target, name, pos, vel in self._slots[key]:
                 p, v = targets[name] if is_target else obstacles[name]
                 pos[:] = p
                 vel[:] = v
         except KeyError as exc:
             raise MeasurementError(f"the measured scene lacks {exc.args[0]!r}") from exc
+        if scene.read_only:
+            holds[key] = scene
 
     def _run_kernel(self, q: np.ndarray, v: np.ndarray, scene: tuple[np.ndarray, np.ndarray]) -> int:
         return kernel.tick_packed(

@@ -40,14 +40,30 @@ def joint_reach(model: CollisionModel, geometries: list[int]) -> np.ndarray | No
         shape = g.geometry
         shape.computeLocalAABB()
         radius = float(np.linalg.norm(g.placement.act(np.asarray(shape.aabb_center)))) + float(shape.aabb_radius)
-        chain = list(pmodel.supports[g.parentJoint])[1:]  # root's child ... parent joint
-        for depth, j in enumerate(chain):
-            joint = pmodel.joints[j]
-            if joint.shortname() not in _REVOLUTE:
-                return None
-            below = sum(float(np.linalg.norm(pmodel.jointPlacements[i].translation)) for i in chain[depth + 1 :])
-            reach[joint.idx_v] = max(reach[joint.idx_v], below + radius)
+        if not _chain_reach(pmodel, g.parentJoint, radius, reach):
+            return None
     return reach
+
+
+def frame_reach(pmodel, frame_id: int) -> np.ndarray | None:
+    """ρ (nv,) [m/rad] of one frame's origin, as :func:`joint_reach` gives it for geometries."""
+    frame = pmodel.frames[frame_id]
+    reach = np.zeros(pmodel.nv)
+    radius = float(np.linalg.norm(frame.placement.translation))
+    return reach if _chain_reach(pmodel, frame.parentJoint, radius, reach) else None
+
+
+def _chain_reach(pmodel, parent: int, radius: float, reach: np.ndarray) -> bool:
+    """Raise ``reach`` to bound the distance from each joint of the chain up to ``parent`` to any
+    point within ``radius`` of ``parent``'s origin; False when a joint of it is not revolute."""
+    chain = list(pmodel.supports[parent])[1:]  # root's child ... parent joint
+    for depth, j in enumerate(chain):
+        joint = pmodel.joints[j]
+        if joint.shortname() not in _REVOLUTE:
+            return False
+        below = sum(float(np.linalg.norm(pmodel.jointPlacements[i].translation)) for i in chain[depth + 1 :])
+        reach[joint.idx_v] = max(reach[joint.idx_v], below + radius)
+    return True
 
 
 def _angle_steps(theta: np.ndarray, ref: np.ndarray, wrap: np.ndarray) -> np.ndarray:

@@ -82,7 +82,8 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
             "min_margin_m": float(true_m.min()) if true_m.size else None,
             "min_margin_measured_m": float(meas_m.min()) if meas_m.size else None,
             "time_in_violation_s": float(np.sum(true_m < -VIOLATION_TOLERANCE) * dt),
-            "min_margin_between_ticks_m": float(arrays["margin_between_ticks"][:, j].min())
+            # NaN where a halfway state provably cannot hold the minimum (runner.margins_between_ticks)
+            "min_margin_between_ticks_m": float(np.nanmin(arrays["margin_between_ticks"][:, j]))
             if "margin_between_ticks" in arrays and len(t)
             else None,
         }

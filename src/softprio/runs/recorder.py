@@ -71,6 +71,14 @@ class Recorder:
             "obstacles": z((ticks, n_obstacles, 3)),
             "targets": z((ticks, n_targets, 3)),
         }
+        #: The columns every tick writes, in record's order (fewer lookups on the hot path).
+        self._hot = tuple(self.data[name] for name in (
+            "t", "q", "v", "command", "alpha", "g_o", "objective_error_measured", "g_c", "margin", "status", "slack",
+            "solve_time", "tick_time", "scene_fallback",
+        ))  # fmt: skip
+        #: Whether the true objective errors / margins were never given (then they are the
+        #: controller's own, copied in by :meth:`arrays`); a run gives all of them or none.
+        self._own_truth = [True, True]
         self.infeasible_rows: dict[str, int] = {}
         #: Ticks whose tightened problem had no solution and gave up its speed-dependent room.
         self.loosened_ticks = 0
@@ -86,40 +94,48 @@ class Recorder:
         q: np.ndarray,
         v: np.ndarray,
         out: TickOutput,
-        margin_true: np.ndarray,
+        margin_true: np.ndarray | None,
         obstacles: np.ndarray | None = None,
         targets: np.ndarray | None = None,
         extra: dict[str, np.ndarray | float] | None = None,
         objective_error_true: np.ndarray | None = None,
     ) -> None:
-        """Store one tick (``extra`` must give every extra column; ``objective_error_true``
-        defaults to the controller's own errors, right when it saw the true scene; the true
+        """Store one tick (``extra`` must give every extra column; ``margin_true`` None and
+        ``objective_error_true`` None mean the controller's own margins and errors, right when it
+        saw the true scene and state: those columns are then filled once, by :meth:`arrays`; the true
         ``obstacles`` and ``targets`` positions (n, 3) may instead be set for all ticks at once
         afterwards with :meth:`set_trajectories`)."""
         k, d = self.n, self.data
-        d["t"][k] = t
-        d["q"][k] = q
-        d["v"][k] = v
-        d["command"][k] = out.command
-        d["alpha"][k] = out.alpha
-        d["g_o"][k] = out.objective_values
-        errors = out.objective_errors
-        d["objective_error_measured"][k] = errors
-        d["objective_error"][k] = errors if objective_error_true is None else objective_error_true
-        d["g_c"][k] = out.constraint_values
-        d["margin"][k] = out.constraint_margins
-        d["margin_true"][k] = margin_true
+        t_, q_, v_, command_, alpha_, g_o_, errors_, g_c_, margin_, status_, slack_, solve_, tick_, flag_ = self._hot
+        t_[k] = t
+        q_[k] = q
+        v_[k] = v
+        command_[k] = out.command
+        alpha_[k] = out.alpha
+        g_o_[k] = out.objective_values
+        errors_[k] = out.objective_errors
+        g_c_[k] = out.constraint_values
+        margin_[k] = out.constraint_margins
+        if k == 0:
+            self._own_truth = [objective_error_true is None, margin_true is None]
+        elif self._own_truth != [objective_error_true is None, margin_true is None]:
+            raise ValueError("record: give margin_true / objective_error_true at every tick or at none")
+        if objective_error_true is not None:
+            d["objective_error"][k] = objective_error_true
+        if margin_true is not None:
+            d["margin_true"][k] = margin_true
         result = out.result
-        d["status"][k] = STATUS_CODES[result.status]
+        status_[k] = STATUS_CODES[result.status]
         slack = result.slack
-        d["slack"][k] = slack if slack == slack and abs(slack) != np.inf else -1.0
-        d["solve_time"][k] = result.solve_time
-        d["tick_time"][k] = out.tick_time
-        d["scene_fallback"][k] = out.scene_fallback
+        slack_[k] = slack if slack == slack and abs(slack) != np.inf else -1.0
+        solve_[k] = result.solve_time
+        tick_[k] = out.tick_time
+        flag_[k] = out.scene_fallback
         if out.correction is not None:
             d["escape_norm"][k] = float(np.linalg.norm(out.correction))
-        for row in result.violated_rows:
-            self.infeasible_rows[row] = self.infeasible_rows.get(row, 0) + 1
+        if result.violated_rows:
+            for row in result.violated_rows:
+                self.infeasible_rows[row] = self.infeasible_rows.get(row, 0) + 1
         if result.loosened_rows:
             self.loosened_ticks += 1
         if obstacles is not None:
@@ -142,7 +158,12 @@ class Recorder:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded rows (trimmed to the ticks actually run)."""
-        return {k: v[: self.n] for k, v in self.data.items()}
+        n, d = self.n, self.data
+        for flag, (true, own) in zip(self._own_truth, (("objective_error", "objective_error_measured"),
+                                                         ("margin_true", "margin")), strict=True):  # fmt: skip
+            if flag:  # never given: the controller's own
+                d[true][:n] = d[own][:n]
+        return {k: v[:n] for k, v in d.items()}
 
 
 def current_umask() -> int:

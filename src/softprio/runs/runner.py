@@ -209,24 +209,96 @@ def _midpoints(ep: Episode, arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, 
     return q_mid, arrays["t"] + h
 
 
-def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray]) -> np.ndarray:
-    """The true margin of every constraint halfway through each control period (ticks, n_c).
+def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray], every: bool = False) -> np.ndarray:
+    """The true margin of every constraint halfway through each control period (ticks, n_c),
+    exact where a halfway state can hold a column's minimum, NaN where it provably cannot
+    (``every=True``: every halfway state evaluated).
 
     The kinematic plant integrates each command exactly (constant acceleration, or constant
     velocity, over Δt), so the state at t + Δt/2 is known in closed form; the obstacles are
     taken from the true world at that time. A command that moves fast can cross a safety
     sphere between two ticks while every tick looks safe: this is where it shows.
 
+    Which halfway states are evaluated: a clearance margin changes no faster than the points of
+    the robot part and the obstacle move, and a revolute joint turned by Δθ moves a point at
+    most ``ρ·abs(Δθ)`` (:func:`softprio.runs.mesh_check.joint_reach`,
+    :func:`~softprio.runs.mesh_check.frame_reach`). So ``m(t + Δt/2) ≥ m(t) − Σρ·abs(Δθ) −
+    ‖Δp_obstacle‖``, from the tick's recorded true margin. Per
+    column the halfway state with the lowest bound is evaluated, then every one whose bound is
+    below the smallest margin found: the column minima are exact (tested against
+    :func:`margins_between_ticks_reference`). Constraints without such a bound (other
+    functions, non-revolute joints) have every halfway state evaluated.
+
     Constraints whose values follow from frame positions (point and segment clearances,
-    :meth:`GlobalFunction.values_from_positions`) are evaluated for all ticks at once, the
-    others state by state; :func:`margins_between_ticks_reference` evaluates every one state by
-    state (the same margins to rounding, tested).
+    :meth:`GlobalFunction.values_from_positions`) are evaluated for all states at once, the
+    others state by state.
     """
     constraints = ep.controller.constraints
     out = np.zeros((len(arrays["t"]), len(constraints)))
     if not len(out) or not constraints:
         return out
     q_mid, t_mid = _midpoints(ep, arrays)
+    low = None if every else _halfway_lower_bounds(ep, arrays, q_mid, t_mid)
+    if low is None:
+        return _margins_halfway(ep, q_mid, t_mid)
+    first = np.unique(np.argmin(low, axis=0))
+    out[:] = np.nan
+    out[first] = _margins_halfway(ep, q_mid[first], t_mid[first])
+    best = np.nanmin(out, axis=0)
+    rest = np.flatnonzero((low < best).any(axis=1))
+    rest = rest[np.isnan(out[rest, 0])]
+    if len(rest):
+        out[rest] = _margins_halfway(ep, q_mid[rest], t_mid[rest])
+    return out
+
+
+def _halfway_lower_bounds(
+    ep: Episode, arrays: dict[str, np.ndarray], q_mid: np.ndarray, t_mid: np.ndarray
+) -> np.ndarray | None:
+    """(ticks, n_c) lower bounds of the halfway margins from the ticks' true margins (see
+    :func:`margins_between_ticks`); None when some constraint has no bound."""
+    from softprio.objectives import Clearance, CollisionClearance, SegmentClearance, SelfCollisionClearance
+    from softprio.runs.mesh_check import _angle_steps, frame_reach, joint_reach, wrapped_joints
+
+    robot = ep.robot
+    pmodel = robot.model
+    reaches, shifts = [], []
+    _, mid_obstacles = ep.world.trajectories(t_mid)
+    names = list(ep.world.obstacles)
+    for c in ep.controller.constraints:
+        fn = c.function
+        if isinstance(fn, Clearance):
+            reach = frame_reach(pmodel, robot.frame_id(fn.frame))
+        elif isinstance(fn, SegmentClearance):
+            a, b = frame_reach(pmodel, robot.frame_id(fn.frame_a)), frame_reach(pmodel, robot.frame_id(fn.frame_b))
+            reach = None if a is None or b is None else np.maximum(a, b)
+        elif isinstance(fn, CollisionClearance):
+            reach = joint_reach(fn._model, [fn._model.geometry.getGeometryId(fn.geometry)])
+        elif isinstance(fn, SelfCollisionClearance):
+            ids = [fn._model.geometry.getGeometryId(g) for g in (fn.first, fn.second)]
+            a, b = joint_reach(fn._model, ids[:1]), joint_reach(fn._model, ids[1:])
+            reach = None if a is None or b is None else a + b
+        else:
+            reach = None
+        if reach is None:
+            return None
+        reaches.append(reach)
+        obstacle = getattr(fn, "obstacle", None)
+        if obstacle is None:
+            shifts.append(np.zeros(len(t_mid)))
+        else:
+            at_ticks = arrays["obstacles"][:, names.index(obstacle)]
+            shifts.append(np.linalg.norm(mid_obstacles[obstacle] - at_ticks, axis=1))
+    theta = np.array([robot.joint_positions(x) for x in arrays["q"]]) if robot.continuous.size else arrays["q"]
+    theta_mid = np.array([robot.joint_positions(x) for x in q_mid]) if robot.continuous.size else q_mid
+    moved = _angle_steps(theta_mid, theta, wrapped_joints(robot)) @ np.array(reaches).T  # (ticks, n_c)
+    return arrays["margin_true"] - moved - np.array(shifts).T
+
+
+def _margins_halfway(ep: Episode, q_mid: np.ndarray, t_mid: np.ndarray) -> np.ndarray:
+    """The true margins (len(q_mid), n_c) at the given halfway configurations and times."""
+    constraints = ep.controller.constraints
+    out = np.zeros((len(q_mid), len(constraints)))
     _, obstacles = ep.world.trajectories(t_mid)
     fns = [c.function for c in constraints]
     rest = [j for j, fn in enumerate(fns) if type(fn).values_from_positions is GlobalFunction.values_from_positions]
@@ -340,11 +412,9 @@ def run_episode(
             q, v = (q_seen, v_seen) if exact_state else (plant.q.copy(), plant.v.copy())
             seen = sensor.measure(t)
             out = ctrl.tick(q_seen, v_seen, seen)
-            errors = None
-            if ideal_sensor and exact_state:
-                margins = out.constraint_margins
-            else:  # the controller saw a noisy/delayed scene or state: measure the truth separately
-                truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns world.scene(t)
+            margins = errors = None  # the controller's own (the recorder copies them once, at the end)
+            if not (ideal_sensor and exact_state):  # it saw a noisy/delayed scene or state: measure the truth
+                truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns the true scene
                 ep.robot.update(q, v)
                 margins = _true_margins(ep, truth)
                 errors = np.array([o.function.error(ep.robot, truth) for o in ep.controller.objectives])

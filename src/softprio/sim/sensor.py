@@ -63,9 +63,11 @@ class SceneSensor:
         self._samples.append((t, truth))
 
     def measure(self, t: float) -> Scene:
-        """The scene as the controller sees it at time t [s] (t non-decreasing)."""
+        """The scene as the controller sees it at time t [s] (t non-decreasing). An ideal
+        sensor returns the world's read-only shared scene (:meth:`World.shared_scene`: one object
+        for every t in a static world); copy() it to edit."""
         if self.ideal:
-            return self.world.scene(t)
+            return self.world.shared_scene(t)
         period = 0.0 if self.rate is None else 1.0 / self.rate
         while self._next_sample <= t + 1e-12:
             self._sample(self._next_sample)

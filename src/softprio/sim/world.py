@@ -24,13 +24,19 @@ class Motion(ABC):
 
 
 class StaticMotion(Motion):
-    """A point at rest."""
+    """A point at rest. Its position is read-only (a world hands the same arrays to every tick)."""
 
     def __init__(self, position: np.ndarray | list[float]) -> None:
-        self.position = np.asarray(position, dtype=float).reshape(3)
+        self._position = np.array(position, dtype=float).reshape(3)
+        self._position.setflags(write=False)
+
+    @property
+    def position(self) -> np.ndarray:
+        """The position [m] (read-only; make a new StaticMotion to move the point)."""
+        return self._position
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        return self.position.copy(), np.zeros(3)
+        return self._position.copy(), np.zeros(3)
 
     def positions(self, ts: np.ndarray) -> np.ndarray:
         return np.tile(self.position, (len(ts), 1))
@@ -163,8 +169,27 @@ class World:
         )
 
     def scene(self, t: float) -> Scene:
-        """The true scene at time t."""
+        """The true scene at time t (a new, mutable Scene)."""
         return Scene(
             {k: m.state(t) for k, m in self.targets.items()},
             {k: o.motion.state(t) for k, o in self.obstacles.items()},
         )
+
+    def shared_scene(self, t: float) -> Scene:
+        """The true scene at time t, read-only (:meth:`Scene.frozen`). Where every motion is
+        static it is the same object at every t, built once and rebuilt only when a motion is
+        replaced: a loop that reads the scene each tick allocates nothing (copy() it to edit)."""
+        static = self.__dict__.get("_static")
+        if static is not None:
+            targets, obstacles, motions, scene = static
+            if targets == tuple(self.targets.values()) and obstacles == tuple(self.obstacles.values()):
+                for o, m in zip(obstacles, motions):  # noqa: B905 - same length by the test above
+                    if o.motion is not m:
+                        break
+                else:
+                    return scene
+        scene = self.scene(t).frozen()
+        motions = tuple(o.motion for o in self.obstacles.values())
+        if all(type(m) is StaticMotion for m in (*self.targets.values(), *motions)):
+            self.__dict__["_static"] = (tuple(self.targets.values()), tuple(self.obstacles.values()), motions, scene)
+        return scene
