@@ -14,7 +14,7 @@ from softprio.controller import SoftPriorityController
 from softprio.errors import ScenarioError, SoftprioError
 from softprio.objectives import Clearance, Constraint, Objective, SegmentClearance, TargetDistance
 from softprio.robot import Robot
-from softprio.runs.runner import run_episode
+from softprio.runs.runner import mujoco_clearances, run_episode
 from softprio.scenario import build_episode, load_scenario
 from softprio.sim.mujoco_plant import MujocoPlant
 from softprio.sim.world import Obstacle, StaticMotion, World
@@ -162,6 +162,17 @@ def test_ur5_static_torque_meets_the_acceptance():
     # same mesh against coal's on softprio's, to 1e-6 m (MuJoCo's convergence tolerance).
     types = [c["type"] for c in result.meta["constraints"]]
     point = np.array([t == "clearance" for t in types])
+    # The run measured MuJoCo's clearances on the ticks that could hold a minimum; every tick here.
+    recorded = a["mujoco_margin"], a["mesh_clearance"]
+    ep = build_episode(load_scenario("ur5-static-torque"))
+    ep.controller.bind(ep.world.scene(0.0))
+    full = mujoco_clearances(ep, a, every=True)
+    for part, every in zip(recorded, full, strict=True):
+        measured = np.isfinite(part)
+        assert measured.any(axis=0).all() and measured.sum() < 0.5 * part.size
+        np.testing.assert_array_equal(part[measured], every[measured])
+        np.testing.assert_array_equal(np.nanmin(part, axis=0), every.min(axis=0))
+    a = {**a, "mujoco_margin": full[0], "mesh_clearance": full[1]}
     np.testing.assert_allclose(a["mujoco_margin"][:, point], a["margin_true"][:, point], atol=1e-9)
     # Beyond its activation margin a mesh row reports the broad phase's bound (smaller than the
     # true margin, never larger); within it, the exact distance.
@@ -172,6 +183,29 @@ def test_ur5_static_torque_meets_the_acceptance():
     np.testing.assert_allclose(a["mujoco_margin"][:, ~point][exact], a["margin_true"][:, ~point][exact], atol=1e-6)
     assert (a["margin_true"][:, ~point] <= a["mujoco_margin"][:, ~point] + 1e-6).all()
     assert s["mesh"]["min_margin_m"] >= -1e-3
+
+
+def test_replayed_clearances_are_those_measured_during_the_run():
+    """MujocoPlant.clearances_at on a recorded state gives what clearances() gave at that tick."""
+    sc = load_scenario("ur5-static-torque", ["tuner.method=fixed", "control.duration=0.6"])
+    ep = build_episode(sc)
+    ep.controller.bind(ep.world.scene(0.0))
+    plant, seen = ep.plant, []
+    for k in range(round(0.6 / sc.control.dt)):
+        t = k * sc.control.dt
+        out = ep.controller.tick(plant.q, plant.v, ep.sensor.measure(t))
+        c = plant.clearances()
+        seen.append((plant.q, t, np.concatenate([c.margin, c.mesh])))
+        plant.step(out.command)
+    q_end = plant.q
+    for q, t, expected in seen[::7]:
+        c = plant.clearances_at(q, t)
+        np.testing.assert_array_equal(np.concatenate([c.margin, c.mesh]), expected)
+    plant.end_replay()
+    np.testing.assert_array_equal(plant.q, q_end)
+    reach, obstacle = plant.clearance_columns()
+    assert reach.shape == (len(ep.controller.constraints) + len(ep.world.obstacles), 6) and (reach >= 0).all()
+    assert obstacle[-1] == 0 and reach[-1, 0] > 0.5  # every mesh, from the base joint: the whole arm
 
 
 def test_fixed_weights_hit_the_obstacle_on_mujoco():

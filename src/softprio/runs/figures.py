@@ -99,7 +99,7 @@ def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: P
 
 
 def plot_worst_margin_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: Path, title: str) -> None:
-    """Worst clearance margin over all constraints (b − g [m]; MuJoCo's, dashed, where measured)
+    """Worst clearance margin over all constraints (b − g [m]; MuJoCo's, dots, where measured)
     and worst position error over all target-distance objectives of several runs of one scene."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
     for label, arrays, meta in runs:
@@ -107,9 +107,12 @@ def plot_worst_margin_comparison(runs: list[tuple[str, dict[str, np.ndarray], di
         clear = [j for j, c in enumerate(meta["constraints"]) if c["type"] in CLEARANCE_KINDS]
         if clear:
             (line,) = top.plot(t, arrays["margin_true"][:, clear].min(axis=1), label=label, lw=1.2)
-            if "mujoco_margin" in arrays:
-                top.plot(t, arrays["mujoco_margin"][:, clear].min(axis=1), ls="--", lw=1.0, color=line.get_color(),
-                         label=f"{label}, MuJoCo")  # fmt: skip
+            if "mujoco_margin" in arrays:  # the ticks MuJoCo measured (those that could hold the minimum)
+                mj = arrays["mujoco_margin"][:, clear]
+                at = np.isfinite(mj).any(axis=1)
+                if at.any():
+                    top.plot(t[at], np.nanmin(mj[at], axis=1), ls="none", marker=".", ms=3, color=line.get_color(),
+                             label=f"{label}, MuJoCo")  # fmt: skip
         dist = [j for j, o in enumerate(meta["objectives"]) if o["type"] == "target_distance"]
         if dist:
             bottom.plot(t, arrays["objective_error"][:, dist].max(axis=1), label=label, lw=1.2)

@@ -95,14 +95,38 @@ def closest_approach(
     bound (an interval of at most 8 ticks has its candidates queried), until no interval can hold
     a closer tick. When a third of the ticks are candidates or queried (a closest approach that
     lasts, such as a link resting near a table's centre), every tick is queried instead."""
+
+    def distances(k: int) -> np.ndarray:
+        model.robot.update_placements(qs[k], frames=False)
+        return model.min_distances(groups, dict(zip(keys, centres[k], strict=True)))
+
+    return bounded_minima(distances, len(keys), theta, centres, np.broadcast_to(reach, (len(keys), len(reach))),
+                          wrap, stride)  # fmt: skip
+
+
+def bounded_minima(
+    measure,
+    columns: int,
+    theta: np.ndarray,
+    centres: np.ndarray,
+    reach: np.ndarray,
+    wrap: np.ndarray,
+    stride: int = 64,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The column minima over the ticks of distance-like quantities, exact, from the fewest
+    ticks a Lipschitz bound allows, and the (T, columns) values of the ticks measured (NaN
+    elsewhere). ``measure(k)`` gives tick k's values (columns,); column c changes between ticks
+    by at most ``reach[c] · |Δθ| + ‖Δcentres[:, c]‖`` (``reach`` (columns, nv) [m/rad], ``theta``
+    (T, nv) joint angles, ``centres`` (T, columns, 3) [m] the points each column is measured to;
+    zeros for none). The search is that of :func:`closest_approach`."""
     import heapq
 
-    n = len(qs)
-    out = np.full((n, len(keys)), np.nan)
+    n = len(theta)
+    keys = range(columns)
+    out = np.full((n, columns), np.nan)
 
     def query(k: int) -> None:
-        model.robot.update_placements(qs[k], frames=False)
-        out[k] = model.min_distances(groups, dict(zip(keys, centres[k], strict=True)))
+        out[k] = measure(k)
 
     def query_the_rest() -> tuple[np.ndarray, np.ndarray]:
         for k in np.flatnonzero(np.isnan(out[:, 0])).tolist():
@@ -114,9 +138,9 @@ def closest_approach(
         inner = slice(a + 1, b)
         low = np.full((b - a - 1, len(keys)), -np.inf)
         for end in (a, b):
-            moved = _angle_steps(theta[inner], theta[end], wrap) @ reach
-            shift = np.linalg.norm(centres[inner] - centres[end], axis=2)  # (m, n_obstacles)
-            low = np.maximum(low, out[end] - (moved[:, None] + shift))
+            moved = _angle_steps(theta[inner], theta[end], wrap) @ reach.T  # (m, columns)
+            shift = np.linalg.norm(centres[inner] - centres[end], axis=2)  # (m, columns)
+            low = np.maximum(low, out[end] - (moved + shift))
         return low
 
     ticks = np.unique(np.r_[np.arange(0, n, stride), n - 1])
@@ -129,8 +153,8 @@ def closest_approach(
     right = ticks[np.minimum(np.searchsorted(ticks, np.arange(n), side="left"), len(ticks) - 1)]
     low = np.full((n, len(keys)), -np.inf)
     for end in (left, right):
-        moved = _angle_steps(theta, theta[end], wrap) @ reach
-        low = np.maximum(low, out[end] - (moved[:, None] + np.linalg.norm(centres - centres[end], axis=2)))
+        moved = _angle_steps(theta, theta[end], wrap) @ reach.T
+        low = np.maximum(low, out[end] - (moved + np.linalg.norm(centres - centres[end], axis=2)))
     gap = np.min(low - best, axis=1)
     gap[ticks] = np.inf
     heap: list[tuple[float, int, int]] = []

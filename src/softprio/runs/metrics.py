@@ -186,15 +186,18 @@ def _torque_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
 
 
 def _physics_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
-    """What MuJoCo measured: clearances, contacts, applied torques."""
+    """What MuJoCo measured: clearances (at the ticks measured: runner.mujoco_clearances; NaN
+    at the others, which provably hold no column minimum), contacts, applied torques."""
     mj, true_m = arrays["mujoco_margin"], arrays["margin_true"]
     per_con = {}
     for j, c in enumerate(meta["constraints"]):
         col = mj[:, j]
-        if len(col) and np.isfinite(col).all():
+        measured = np.isfinite(col)
+        if measured.any():
             per_con[c["name"]] = {
-                "min_margin_m": float(col.min()),
-                "max_abs_difference_to_controller_m": float(np.abs(col - true_m[:, j]).max()),
+                "min_margin_m": float(col[measured].min()),
+                "max_abs_difference_to_controller_m": float(np.abs(col[measured] - true_m[measured, j]).max()),
+                "ticks_measured": int(measured.sum()),
             }
     mesh = arrays["mesh_clearance"]
     applied, command = arrays["applied_torque"], arrays["command"]
@@ -204,7 +207,7 @@ def _physics_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         "constraints": per_con,
         "min_margin_m": min((c["min_margin_m"] for c in per_con.values()), default=None),
         "min_mesh_clearance_m": {
-            name: float(mesh[:, k].min()) if len(mesh) and np.isfinite(mesh[:, k]).all() else None
+            name: float(np.nanmin(mesh[:, k])) if np.isfinite(mesh[:, k]).any() else None
             for k, name in enumerate(meta["obstacles"])
         },
         "contact_ticks": int(np.sum(arrays["contacts"] > 0)),

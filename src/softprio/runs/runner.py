@@ -252,6 +252,47 @@ def margins_between_ticks(ep: Episode, arrays: dict[str, np.ndarray], every: boo
     return out
 
 
+def mujoco_clearances(ep: Episode, arrays: dict[str, np.ndarray], every: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """What MuJoCo measures on a MuJoCo run's recorded states (:meth:`MujocoPlant.clearances_at`):
+    the constraints' margins (ticks, n_c) and the robot meshes' distances to each obstacle (ticks,
+    n_obstacles) [m]. Exact where measured; NaN at the ticks a Lipschitz bound in the joint angles
+    and the obstacles' motion (:meth:`MujocoPlant.clearance_columns`,
+    :func:`softprio.runs.mesh_check.bounded_minima`) proves unable to hold a column's minimum, so
+    the column minima equal those of measuring every tick (``every=True``, tested)."""
+    from softprio.runs.mesh_check import bounded_minima, wrapped_joints
+
+    plant = ep.plant
+    q, t = arrays["q"], arrays["t"]
+    n_con, n_obs = len(ep.controller.constraints), len(ep.world.obstacles)
+
+    def measure(k: int) -> np.ndarray:
+        c = plant.clearances_at(q[k], float(t[k]))
+        return np.concatenate([c.margin, c.mesh])
+
+    out = np.full((len(t), n_con + n_obs), np.nan)
+    columns = None if every or not len(t) else plant.clearance_columns()
+    try:
+        if columns is None:
+            for k in range(len(t)):
+                out[k] = measure(k)
+        else:
+            reach, obstacle = columns
+            first = measure(0)
+            live = np.flatnonzero(np.isfinite(first))  # the columns MuJoCo measures
+            if live.size:
+                centres = np.zeros((len(t), live.size, 3))
+                moving = obstacle[live] >= 0
+                centres[:, moving] = arrays["obstacles"][:, obstacle[live][moving]]
+                theta = q if not ep.robot.continuous.size else np.array([ep.robot.joint_positions(x) for x in q])
+                stride = max(2, round(0.064 / ep.controller.dt))
+                _, values = bounded_minima(lambda k: measure(k)[live], live.size, theta, centres, reach[live],
+                                           wrapped_joints(ep.robot), stride)  # fmt: skip
+                out[:, live] = values
+    finally:
+        plant.end_replay()
+    return out[:, :n_con], out[:, n_con:]
+
+
 def _halfway_lower_bounds(
     ep: Episode, arrays: dict[str, np.ndarray], q_mid: np.ndarray, t_mid: np.ndarray
 ) -> np.ndarray | None:
@@ -389,7 +430,7 @@ def run_episode(
     if ep.controller.level == "torque":
         extra["acceleration"] = (nv,)
     if physics:
-        extra |= {"mujoco_margin": (n_con,), "mesh_clearance": (n_obs,), "contacts": (), "applied_torque": (nv,)}
+        extra |= {"contacts": (), "applied_torque": (nv,)}
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     ideal_sensor = sensor.ideal
     rec = Recorder(
@@ -403,6 +444,7 @@ def run_episode(
         extra,
         nq=ep.robot.nq,
     )
+    shared = world.shared_scene
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
     with warnings.catch_warnings():  # the summary reports every relaxed or fallback tick
         warnings.simplefilter("ignore", SoftprioWarning)
@@ -410,7 +452,7 @@ def run_episode(
             t = k * dt
             q_seen, v_seen = plant.measure()  # copies
             q, v = (q_seen, v_seen) if exact_state else (plant.q.copy(), plant.v.copy())
-            seen = sensor.measure(t)
+            seen = shared(t) if ideal_sensor else sensor.measure(t)  # an ideal sensor's own answer
             out = ctrl.tick(q_seen, v_seen, seen)
             margins = errors = None  # the controller's own (the recorder copies them once, at the end)
             if not (ideal_sensor and exact_state):  # it saw a noisy/delayed scene or state: measure the truth
@@ -423,9 +465,6 @@ def run_episode(
                 values = {}
                 if "acceleration" in extra:
                     values["acceleration"] = out.acceleration
-                if physics:
-                    seen_by_mujoco = plant.clearances()
-                    values |= {"mujoco_margin": seen_by_mujoco.margin, "mesh_clearance": seen_by_mujoco.mesh}
             plant.step(out.command)
             if physics:
                 values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
@@ -437,6 +476,8 @@ def run_episode(
     targets, obstacles = world.trajectories(np.arange(rec.n) * dt)
     rec.set_trajectories(_stack(obstacles, rec.n), _stack(targets, rec.n))
     arrays, meta = rec.arrays(), _meta(ep)
+    if physics:  # MuJoCo's own clearances, replayed on the recorded states (not timed with the ticks)
+        arrays["mujoco_margin"], arrays["mesh_clearance"] = mujoco_clearances(ep, arrays, every=not checks)
     if not checks:
         return RunResult(arrays, meta, {})
     if not physics:

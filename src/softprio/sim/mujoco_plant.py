@@ -210,6 +210,7 @@ class MujocoPlant:
         self.data = mujoco.MjData(self.model)
         m = self.model
         jids = [m.joint(n).id for n in robot.joint_names]
+        self._jids = jids
         self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
         self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
         self._act = np.array([m.actuator(n).id for n in robot.joint_names])
@@ -464,8 +465,109 @@ class MujocoPlant:
             self.data.mocap_pos[mid] = motion.state(t)[0]
 
     def _obstacle_contacts(self) -> int:
-        d, obstacles = self.data, self._obstacle_geoms
-        return sum(1 for i in range(d.ncon) if d.contact.geom1[i] in obstacles or d.contact.geom2[i] in obstacles)
+        d = self.data
+        if d.ncon == 0:
+            return 0
+        contact, obstacles = d.contact, self._obstacle_geom_ids
+        g1, g2 = contact.geom1, contact.geom2  # one array view each (an access builds one)
+        return int(np.count_nonzero((g1[:, None] == obstacles).any(axis=1) | (g2[:, None] == obstacles).any(axis=1)))
+
+    @property
+    def _obstacle_geom_ids(self) -> np.ndarray:
+        ids = self.__dict__.get("_obstacle_ids")
+        if ids is None:
+            ids = self.__dict__["_obstacle_ids"] = np.array([g for g in self._obstacle_geoms if g >= 0] or [-2])
+        return ids
+
+    # ------------------------------------------------------------------ replayed clearances
+    def clearance_columns(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """For :meth:`clearances_at`'s columns (the constraints' margins, then the obstacles'
+        mesh distances): ρ (columns, nv) [m/rad], each joint's bound on how far the column's robot
+        geoms and sites move per radian (MuJoCo's own body offsets, joint anchors and geom
+        bounding spheres, valid in every configuration), and the obstacle each column is measured
+        to (−1: none, such as a self-collision pair); None when a joint that moves them is not a
+        hinge. Columns MuJoCo does not measure get ρ = 0 (their values are NaN)."""
+        m = self.model
+        index = {j: i for i, j in enumerate(self._jids)}
+
+        def point_reach(body: int, radius: float) -> np.ndarray | None:
+            reach, below = np.zeros(self.robot.nv), 0.0
+            while body > 0:
+                for j in np.flatnonzero(m.jnt_bodyid == body).tolist():
+                    if j not in index or m.jnt_type[j] != self._mj.mjtJoint.mjJNT_HINGE:
+                        return None
+                    i = index[j]
+                    reach[i] = max(reach[i], float(np.linalg.norm(m.jnt_pos[j])) + below + radius)
+                below += float(np.linalg.norm(m.body_pos[body]))
+                body = int(m.body_parentid[body])
+            return reach
+
+        def geoms_reach(geoms) -> np.ndarray | None:
+            out = np.zeros(self.robot.nv)
+            for g in geoms:
+                r = point_reach(int(m.geom_bodyid[g]), float(np.linalg.norm(m.geom_pos[g]) + m.geom_rbound[g]))
+                if r is None:
+                    return None
+                out = np.maximum(out, r)
+            return out
+
+        def site_reach(frame: str) -> np.ndarray | None:
+            sid = self._site_ids[frame]
+            return point_reach(int(m.site_bodyid[sid]), float(np.linalg.norm(m.site_pos[sid])))
+
+        from softprio.objectives import Clearance, SegmentClearance, SelfCollisionClearance
+
+        rows, obstacles = [], []
+        for j, c in enumerate(self.constraints):
+            fn = c.function
+            if self._probes[j] is not None:
+                reach = geoms_reach([self._probes[j][0]])
+            elif isinstance(fn, SegmentClearance):
+                a, b = site_reach(fn.frame_a), site_reach(fn.frame_b)
+                reach = None if a is None or b is None else np.maximum(a, b)
+            elif isinstance(fn, Clearance):
+                reach = site_reach(fn.frame)
+            elif self._collision_probes[j] is not None:
+                geoms, targets, _ = self._collision_probes[j]
+                reach = geoms_reach(geoms)
+                if reach is not None and isinstance(fn, SelfCollisionClearance):
+                    other = geoms_reach(targets)
+                    reach = None if other is None else reach + other
+            else:
+                reach = np.zeros(self.robot.nv)
+            if reach is None:
+                return None
+            rows.append(reach)
+            name = getattr(fn, "obstacle", None)
+            obstacles.append(self.obstacle_names.index(name) if name in self.obstacle_names else -1)
+        mesh = geoms_reach(self._robot_geoms)
+        if mesh is None:
+            return None
+        for k in range(len(self.obstacle_names)):
+            rows.append(mesh)
+            obstacles.append(k)
+        return np.array(rows).reshape(-1, self.robot.nv), np.array(obstacles, dtype=np.int64)
+
+    def clearances_at(self, q: np.ndarray, t: float) -> Clearances:
+        """:meth:`clearances` with the robot at joint positions ``q`` [rad] and the obstacles
+        where the world has them at ``t`` [s]: MuJoCo's kinematics only (no time passes). For
+        checking a run afterwards; call :meth:`end_replay` when done to restore the state."""
+        d = self.data
+        if "_replay" not in self.__dict__:
+            self.__dict__["_replay"] = (d.qpos.copy(), d.mocap_pos.copy(), self.time)
+        d.qpos[self._qadr] = q
+        for name, mid in zip(self.obstacle_names, self._mocap, strict=True):
+            d.mocap_pos[mid] = self.world.obstacles[name].motion.state(t)[0]
+        self.time = t
+        self._mj.mj_kinematics(self.model, d)
+        return self.clearances()
+
+    def end_replay(self) -> None:
+        """Restore the state :meth:`clearances_at` found."""
+        saved = self.__dict__.pop("_replay", None)
+        if saved is not None:
+            self.data.qpos[:], self.data.mocap_pos[:], self.time = saved
+            self._mj.mj_kinematics(self.model, self.data)
 
     # ------------------------------------------------------------------ stepping
     def step(self, command: np.ndarray) -> None:
