@@ -145,9 +145,9 @@ def _episode_table(seconds: float) -> Table:
     table.notes.append(
         f"Target episode / tick ≤ {EPISODE_TARGET_RATIO}: {'met' if ratio <= EPISODE_TARGET_RATIO else 'NOT met'}; "
         "the loop adds the kinematic plant, the sensor model and the recorder to the tick; the post-run checks are "
-        "the margins halfway between ticks (batched) and the mesh closest approach (exact, from the ticks a Lipschitz "
-        "bound cannot rule out; softprio.runs.mesh_check). Medians of 3 interleaved rounds (episode, loop alone, "
-        "tick alone on the episode's recorded states)."
+        "the margins halfway between ticks and the mesh closest approach, each exact from the states a Lipschitz "
+        "bound cannot rule out (softprio.runs.runner.margins_between_ticks, softprio.runs.mesh_check). Medians of "
+        "3 interleaved rounds (episode, loop alone, tick alone on the episode's recorded states)."
     )
     return table
 
@@ -223,8 +223,9 @@ def _mujoco_table(quick: bool) -> Table:
     table.add(per_tick, loop, alone, step, budget, ratio)
     table.notes.append(
         f"Target episode / (tick + physics) ≤ {MUJOCO_TARGET_RATIO}: "
-        f"{'met' if ratio <= MUJOCO_TARGET_RATIO else 'NOT met'}; the episode adds the plant's obstacle "
-        "mocap updates and contact count per substep, MuJoCo's clearance queries (every constraint and mesh, each "
-        "tick), the recorder and the post-run mesh check. Medians of 3 interleaved rounds."
+        f"{'met' if ratio <= MUJOCO_TARGET_RATIO else 'NOT met'}; the episode adds the plant's contact count "
+        "per substep, the recorder and the post-run checks: MuJoCo's clearances replayed on the recorded states "
+        "where a Lipschitz bound cannot rule a tick out (softprio.runs.runner.mujoco_clearances) and the mesh "
+        "closest approach. Medians of 3 interleaved rounds."
     )
     return table

@@ -406,7 +406,8 @@ def run_episode(
 ) -> RunResult:
     """Simulate the scenario for its duration (with ``tuner`` instead of the scenario's, if
     given); raises on a bad start or bad input. ``checks=False`` skips the post-run checks
-    (margins halfway between ticks, mesh distances to obstacle centres, goal reachability) and
+    (margins halfway between ticks, mesh distances to obstacle centres, MuJoCo's clearances, goal
+    reachability) and
     the summary (left empty): for fitness evaluations that read only the recorded arrays."""
     ep = build_episode(scenario)
     if tuner is not None:
@@ -476,10 +477,10 @@ def run_episode(
     targets, obstacles = world.trajectories(np.arange(rec.n) * dt)
     rec.set_trajectories(_stack(obstacles, rec.n), _stack(targets, rec.n))
     arrays, meta = rec.arrays(), _meta(ep)
-    if physics:  # MuJoCo's own clearances, replayed on the recorded states (not timed with the ticks)
-        arrays["mujoco_margin"], arrays["mesh_clearance"] = mujoco_clearances(ep, arrays, every=not checks)
     if not checks:
         return RunResult(arrays, meta, {})
+    if physics:  # MuJoCo's own clearances, replayed on the recorded states
+        arrays["mujoco_margin"], arrays["mesh_clearance"] = mujoco_clearances(ep, arrays)
     if not physics:
         arrays["margin_between_ticks"] = margins_between_ticks(ep, arrays)
     mesh = closest_mesh_distances(ep, arrays)
