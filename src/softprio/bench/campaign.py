@@ -117,6 +117,8 @@ def _scaling_table(quick: bool) -> Table:
 
 #: Target of the speed issue: an episode's cost per tick against the compiled tick alone.
 EPISODE_TARGET_RATIO = 1.5
+#: Interleaved rounds of the episode tables (medians over them).
+ROUNDS = 5
 
 
 def _episode_table(seconds: float) -> Table:
@@ -137,7 +139,7 @@ def _episode_table(seconds: float) -> Table:
     per_tick, loop, alone, _ = _interleaved(scenario, fast, states)
     table = Table(
         f"Episode cost per tick, paper-static-improved, {seconds:.0f} s at 1 kHz, one process",
-        ["episode wall s (median of 3)", "per tick µs", "loop alone per tick µs", "post-run checks per tick µs",
+        [f"episode wall s (median of {ROUNDS})", "per tick µs", "loop alone per tick µs", "post-run checks per tick µs",
          "compiled tick alone µs", "episode / tick"],
     )  # fmt: skip
     ratio = per_tick / alone
@@ -147,7 +149,7 @@ def _episode_table(seconds: float) -> Table:
         "the loop adds the kinematic plant, the sensor model and the recorder to the tick; the post-run checks are "
         "the margins halfway between ticks and the mesh closest approach, each exact from the states a Lipschitz "
         "bound cannot rule out (softprio.runs.runner.margins_between_ticks, softprio.runs.mesh_check). Medians of "
-        "3 interleaved rounds (episode, loop alone, tick alone on the episode's recorded states)."
+        f"{ROUNDS} interleaved rounds (episode, loop alone, tick alone on the episode's recorded states)."
     )
     return table
 
@@ -167,7 +169,7 @@ def _interleaved(scenario, fast, states, extra=None) -> tuple[float, float, floa
     from softprio.runs import run_episode
 
     walls, loops, alones, extras = [], [], [], []
-    for _ in range(3):
+    for _ in range(ROUNDS):
         t0 = time.perf_counter()
         result = run_episode(scenario)
         walls.append(time.perf_counter() - t0)
@@ -192,7 +194,9 @@ def _mujoco_table(quick: bool) -> Table:
     from softprio.runs import run_episode
     from softprio.scenario import load_scenario
 
-    overrides = [f"control.duration={0.2 if quick else 2.0}"]
+    # The whole episode (its 8 s): the post-run checks' share depends on how long the arm stays
+    # near the obstacle, so a cut-short episode would misstate it.
+    overrides = ["control.duration=0.2"] if quick else []
     scenario = load_scenario("ur5-static-torque", overrides)
     run_episode(scenario)  # warm
     states, ep = recorded_states("ur5-static-torque", overrides)
@@ -226,6 +230,7 @@ def _mujoco_table(quick: bool) -> Table:
         f"{'met' if ratio <= MUJOCO_TARGET_RATIO else 'NOT met'}; the episode adds the plant's contact count "
         "per substep, the recorder and the post-run checks: MuJoCo's clearances replayed on the recorded states "
         "where a Lipschitz bound cannot rule a tick out (softprio.runs.runner.mujoco_clearances) and the mesh "
-        "closest approach. Medians of 3 interleaved rounds."
+        f"closest approach. The scene's whole {scenario.control.duration:g} s episode; medians of {ROUNDS} "
+        "interleaved rounds."
     )
     return table
