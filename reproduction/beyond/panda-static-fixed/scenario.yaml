@@ -148,19 +148,21 @@ tasks:
   name: damping
   kd: 10.0
 objectives:
-- type: target_distance
+- weight: 1.0
+  tolerance: 0.003
+  type: target_distance
   frame: panda_hand_tcp
   target: goal
   form: norm
-  weight: 1.0
-- type: axis_alignment
+- weight: 0.3
+  tolerance: 0.0
+  type: axis_alignment
   frame: panda_hand_tcp
   axis: z
   direction:
   - 0.0
   - 0.0
   - 1.0
-  weight: 0.3
 constraints:
 - kind: inequality
   gain: 4.0

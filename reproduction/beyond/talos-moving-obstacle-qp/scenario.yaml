@@ -251,21 +251,24 @@ tasks:
   name: damping
   kd: 10.0
 objectives:
-- type: target_distance
+- weight: 1.0
+  tolerance: 0.0
+  type: target_distance
   frame: gripper_left_base_link
   target: left_goal
   form: half_squared
-  weight: 1.0
-- type: target_distance
+- weight: 1.0
+  tolerance: 0.0
+  type: target_distance
   frame: gripper_right_base_link
   target: right_goal
   form: half_squared
-  weight: 1.0
-- type: gaze_alignment
+- weight: 0.05
+  tolerance: 0.0
+  type: gaze_alignment
   frame: rgbd_optical_frame
   axis: z
   target: left_goal
-  weight: 0.05
 constraints:
 - kind: inequality
   gain: 4.0

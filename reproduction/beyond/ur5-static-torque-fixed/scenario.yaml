@@ -109,19 +109,21 @@ tasks:
   name: damping
   kd: 10.0
 objectives:
-- type: target_distance
+- weight: 1.0
+  tolerance: 0.0
+  type: target_distance
   frame: tool0
   target: goal
   form: half_squared
-  weight: 1.0
-- type: axis_alignment
+- weight: 0.39
+  tolerance: 0.0
+  type: axis_alignment
   frame: tool0
   axis: x
   direction:
   - 0.0
   - -1.0
   - 0.0
-  weight: 0.39
 constraints:
 - kind: inequality
   gain: 4.0

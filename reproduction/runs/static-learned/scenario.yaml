@@ -106,19 +106,21 @@ tasks:
   - false
   - false
 objectives:
-- type: target_distance
+- weight: 1.0
+  tolerance: 0.0
+  type: target_distance
   frame: tool0
   target: goal
   form: norm
-  weight: 1.0
-- type: axis_alignment
+- weight: 0.39
+  tolerance: 0.0
+  type: axis_alignment
   frame: tool0
   axis: x
   direction:
   - 0.0
   - -1.0
   - 0.0
-  weight: 0.39
 constraints:
 - kind: inequality
   gain: 4.0
@@ -146,7 +148,7 @@ tuner:
   bo_init_points: 5
   bo_retune_rate: 10.0
   bo_horizon: 0.15
-  weights_file: /tmp/repro/out/learned/weights.json
+  weights_file: reproduction/learned/weights.json
 safety:
   escape: false
   escape_metric: inertia
