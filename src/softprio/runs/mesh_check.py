@@ -88,13 +88,7 @@ def closest_approach(
     its centre, exact; and the (T, n_obstacles) distances of the ticks that were queried (NaN
     elsewhere). ``theta`` (T, nv) joint angles, ``qs`` (T, nq) configurations, ``centres``
     (T, n_obstacles, 3) the obstacles' true centres, ``reach`` from :func:`joint_reach`, ``wrap``
-    the continuous joints (bool, nv).
-
-    Every ``stride``-th tick is queried; then, best first, each interval between two queried
-    ticks whose interior bound is below an obstacle's best distance is split at its lowest
-    bound (an interval of at most 8 ticks has its candidates queried), until no interval can hold
-    a closer tick. When a third of the ticks are candidates or queried (a closest approach that
-    lasts, such as a link resting near a table's centre), every tick is queried instead."""
+    the continuous joints (bool, nv). The search is :func:`bounded_minima`'s."""
 
     def distances(k: int) -> np.ndarray:
         model.robot.update_placements(qs[k], frames=False)
@@ -118,11 +112,16 @@ def bounded_minima(
     elsewhere). ``measure(k)`` gives tick k's values (columns,); column c changes between ticks
     by at most ``reach[c] · |Δθ| + ‖Δcentres[:, c]‖`` (``reach`` (columns, nv) [m/rad], ``theta``
     (T, nv) joint angles, ``centres`` (T, columns, 3) [m] the points each column is measured to;
-    zeros for none). The search is that of :func:`closest_approach`."""
+    zeros for none).
+
+    Every ``stride``-th tick is queried; then, best first, each interval between two queried
+    ticks whose interior bound is below a column's best value is split at its lowest bound (an
+    interval of at most 8 ticks has its candidates queried), until no interval can hold a lower
+    tick. When a third of the ticks are candidates or queried (a minimum that lasts, such as a
+    link resting near a table's centre), every tick is queried instead."""
     import heapq
 
     n = len(theta)
-    keys = range(columns)
     out = np.full((n, columns), np.nan)
 
     def query(k: int) -> None:
@@ -136,7 +135,7 @@ def bounded_minima(
     def interior_bound(a: int, b: int) -> np.ndarray:
         """(b − a − 1, n_obstacles): the bounds of the ticks strictly between a and b."""
         inner = slice(a + 1, b)
-        low = np.full((b - a - 1, len(keys)), -np.inf)
+        low = np.full((b - a - 1, columns), -np.inf)
         for end in (a, b):
             moved = _angle_steps(theta[inner], theta[end], wrap) @ reach.T  # (m, columns)
             shift = np.linalg.norm(centres[inner] - centres[end], axis=2)  # (m, columns)
@@ -151,7 +150,7 @@ def bounded_minima(
     # intervals with a bound below the best distance go on the heap.
     left = ticks[np.searchsorted(ticks, np.arange(n), side="right") - 1]
     right = ticks[np.minimum(np.searchsorted(ticks, np.arange(n), side="left"), len(ticks) - 1)]
-    low = np.full((n, len(keys)), -np.inf)
+    low = np.full((n, columns), -np.inf)
     for end in (left, right):
         moved = _angle_steps(theta, theta[end], wrap) @ reach.T
         low = np.maximum(low, out[end] - (moved + np.linalg.norm(centres - centres[end], axis=2)))
