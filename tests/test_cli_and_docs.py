@@ -77,6 +77,7 @@ def test_run_writes_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
         (["run", "paper-static", "--set", "robot.name=ur55", "--quiet"], "unknown robot 'ur55'"),
         (["run", "paper-static", "--set", "tasks.1.frame=tool9", "--quiet"], "no frame 'tool9'"),
         (["show", "paper-static", "--set", "control.dt=fast"], "field 'control.dt'"),
+        (["run", "paper-static", "--reachability", "0", "0.02", "--quiet"], "--reachability needs two tolerances"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:
@@ -84,6 +85,20 @@ def test_bad_input_is_one_line_and_exit_2(argv: list[str], needle: str, capsys: 
     err = capsys.readouterr().err
     assert needle in err
     assert err.count("\n") == 1 and err.startswith("softprio: error:")
+
+
+def test_run_reports_the_goal_posture_search(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A ball beside and above the Panda's goal: the goal point is clear, no posture is."""
+    argv = ["run", "panda-static", "--set", "world.obstacles.ball.motion.position=[0.35, 0.54, 0.31]",
+            "--duration", "0.05", "--quiet", "--no-figures", "--reachability", "0.005", "0.02"]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path / "blocked")]) == 0
+    search = json.loads((tmp_path / "blocked" / "summary.json").read_text())["goal"]["posture_search"]
+    assert search["found"] is False and search["starts"] == 16 and len(search["q"]) == 7
+    assert "goal posture search (16 starts): none found" in capsys.readouterr().out
+    argv[3] = "world.obstacles.ball.motion.position=[0.6, 0.0, 0.3]"
+    assert main([*argv, "--out", str(tmp_path / "free")]) == 0
+    search = json.loads((tmp_path / "free" / "summary.json").read_text())["goal"]["posture_search"]
+    assert search["found"] is True and search["position_m"] <= 0.005 and search["margin_m"] >= -1e-3
 
 
 def test_console_script_runs() -> None:

@@ -56,9 +56,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
-    result = run_episode(scenario, progress=not args.quiet)
     out = Path(args.out) if args.out else Path("runs") / safe_name(f"{scenario.name}-{scenario.tuner.method}")
     writable_folder(out)  # before the simulation, not after it
+    if args.reachability is not None and not all(x > 0 for x in args.reachability):
+        raise SoftprioError(f"--reachability needs two tolerances > 0 (m, alignment), got {args.reachability}")
+    result = run_episode(scenario, progress=not args.quiet)
+    if args.reachability is not None:
+        result.summary["goal"]["posture_search"] = _posture_search(scenario, *args.reachability)
     write_run(result, scenario, out, figures=not args.no_figures)
     if args.view:
         from softprio.view import write_replay
@@ -73,6 +77,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         print(strict_json(result.summary))
     return 0
+
+
+def _posture_search(scenario, position_m: float, alignment: float) -> dict:
+    """softprio.runs.reachability.posture_search on the scenario's world at its end, as a dict."""
+    from dataclasses import asdict
+
+    from softprio.runs.reachability import posture_search
+    from softprio.scenario import build_episode
+
+    ep = build_episode(scenario)
+    ep.controller.bind(ep.world.scene(0.0))
+    found = posture_search(ep, ep.world.scene(scenario.control.duration), position_m, alignment, 1e-3)
+    verdict = "skipped: " + found.skipped if found.skipped else ("found" if found.found else "none found")
+    print(f"goal posture search ({found.starts} starts): {verdict}; best {found.position_m * 1000:.1f} mm, "
+          f"alignment {found.alignment:.4f}, worst margin {found.margin_m * 1000:+.1f} mm")  # fmt: skip
+    return asdict(found)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -189,6 +209,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="also print summary.json")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--view", action="store_true", help="also write view.html, a 3-D replay of the run")
+    run.add_argument(
+        "--reachability",
+        nargs=2,
+        type=float,
+        metavar=("POSITION_M", "ALIGNMENT"),
+        help="also search a posture that meets these goal tolerances (e.g. 0.005 0.02) clear of every constraint "
+        "in the scene at the run's end (summary goal.posture_search)",
+    )
     run.set_defaults(func=_cmd_run)
 
     from softprio.bench.runner import SUITES
