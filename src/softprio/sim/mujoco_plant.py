@@ -214,6 +214,9 @@ class MujocoPlant:
         self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
         self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
         self._act = np.array([m.actuator(n).id for n in robot.joint_names])
+        # The same, as slices where they are runs, for the per-tick reads and writes (a slice
+        # selects a view: ~5x cheaper than an index array).
+        self._qsel, self._vsel, self._asel = (_run_or_array(a) for a in (self._qadr, self._vadr, self._act))
         m.dof_damping[self._vadr] = robot.joint_damping
         self._mocap = [m.body_mocapid[m.body(f"obstacle/{n}").id] for n in self.obstacle_names]
         self._obstacle_geoms = [m.geom(f"obstacle/{n}").id if self._solid[n] else -1 for n in self.obstacle_names]
@@ -425,12 +428,12 @@ class MujocoPlant:
     @property
     def q(self) -> np.ndarray:
         """True joint positions [rad] (Pinocchio order)."""
-        return self.data.qpos[self._qadr].copy()
+        return self.data.qpos[self._qsel].copy()
 
     @property
     def v(self) -> np.ndarray:
         """True joint velocities [rad/s] (Pinocchio order)."""
-        return self.data.qvel[self._vadr].copy()
+        return self.data.qvel[self._vsel].copy()
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the joint state and update MuJoCo's kinematics (no time passes)."""
@@ -555,7 +558,7 @@ class MujocoPlant:
         d = self.data
         if "_replay" not in self.__dict__:
             self.__dict__["_replay"] = (d.qpos.copy(), d.mocap_pos.copy(), self.time)
-        d.qpos[self._qadr] = q
+        d.qpos[self._qsel] = q
         for name, mid in zip(self.obstacle_names, self._mocap, strict=True):
             d.mocap_pos[mid] = self.world.obstacles[name].motion.state(t)[0]
         self.time = t
@@ -576,14 +579,14 @@ class MujocoPlant:
         if command.shape != (self.robot.nv,) or not np.isfinite(command).all():
             raise SoftprioError(f"MuJoCo plant: torque command must be {self.robot.nv} finite values, got {command}")
         mj, m, d = self._mj, self.model, self.data
-        d.ctrl[self._act] = command
+        d.ctrl[self._asel] = command
         self.period_contacts = 0
         for _ in range(self.substeps):
             self._move_obstacles(self.time)
             mj.mj_step(m, d)
             self.time += self.timestep
             self.period_contacts = max(self.period_contacts, self._obstacle_contacts())
-        self.applied_torque = d.actuator_force[self._act].copy()
+        self.applied_torque = d.actuator_force[self._asel].copy()
         self._move_obstacles(self.time)
         mj.mj_kinematics(m, d)
 
@@ -617,3 +620,12 @@ class MujocoPlant:
             if g_obs >= 0:
                 mesh[k] = min(mj.mj_geomDistance(m, d, g, g_obs, 1.0, fromto) for g in self._robot_geoms)
         return Clearances(margin, mesh)
+
+
+def _run_or_array(indices: np.ndarray) -> slice | np.ndarray:
+    """``indices`` as a slice when they are consecutive and increasing, else as an index array:
+    both select the same entries."""
+    arr = np.asarray(indices, dtype=np.int64)
+    if arr.size and np.array_equal(arr, np.arange(arr[0], arr[0] + arr.size)):
+        return slice(int(arr[0]), int(arr[0]) + arr.size)
+    return arr
