@@ -294,3 +294,19 @@ def test_learned_method_trains_once_on_the_nominal_scene_and_replays(tmp_path: P
     assert "`learned` on its own training scene" in overview
     with pytest.raises(FileNotFoundError, match="no campaign summaries"):
         write_overview(tmp_path / "out" / "learned")
+
+
+def test_the_local_cluster_runs_its_workers_without_the_profiler() -> None:
+    import dask
+    from dask.distributed import Client
+
+    from softprio.cluster import local_cluster
+
+    cluster = local_cluster(1)
+    try:
+        with Client(cluster) as client:
+            flags = client.run(lambda: dask.config.get("distributed.worker.profile.enabled"))
+        assert list(flags.values()) == [False]
+    finally:
+        cluster.close()
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # this process is left as it was

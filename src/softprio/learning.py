@@ -103,9 +103,11 @@ def learn(
     LocalCluster of that many processes."""
     client = cluster = None
     if workers > 0:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
 
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None, silence_logs=40)
+        from softprio.cluster import local_cluster
+
+        cluster = local_cluster(workers)
         client = Client(cluster)
     try:
         return _learn(scenario, parameterisation, basis, population, generations, seed, progress, client, restarts)

@@ -31,7 +31,9 @@ def warm_worker() -> int:
 def run(quick: bool) -> list[Table]:
     """Episodes per second of the same campaign on a LocalCluster of 1 and of 2 worker processes,
     the cluster's start-up (processes, imports, Numba cache load) timed apart."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
+
+    from softprio.cluster import local_cluster
 
     seconds, episodes = (1.0, 2) if quick else (10.0, 16)
     spec = CampaignSpec.model_validate({
@@ -48,9 +50,7 @@ def run(quick: bool) -> list[Table]:
     rate = 0.0
     for workers in (1, 2):
         t0 = time.perf_counter()
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-        )
+        cluster = local_cluster(workers)
         client = Client(cluster)
         client.run(warm_worker)
         startup = time.perf_counter() - t0
@@ -79,7 +79,9 @@ def _scaling_table(quick: bool) -> Table:
     """Many short episodes on a LocalCluster of 2 workers: the wall time end to end, the
     cluster's start-up timed apart, and Dask's overhead per task against the same episodes run
     in this process (each task builds its scene and controller, runs, and writes its file)."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
+
+    from softprio.cluster import local_cluster
 
     n, n_local = (40, 10) if quick else (1000, 40)
     spec = CampaignSpec.model_validate({
@@ -89,7 +91,7 @@ def _scaling_table(quick: bool) -> Table:
         "methods": {"qp": {"set": []}},
     })  # fmt: skip
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
+    cluster = local_cluster(2)
     client = Client(cluster)
     client.close()
     cluster.close()

@@ -300,13 +300,13 @@ def run_campaign(
                 on_result(row, None)
         bar.close()
         return out
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
+
+    from softprio.cluster import local_cluster
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-        )
+        cluster = local_cluster(workers)
         client = Client(cluster)
     else:
         client = Client(scheduler)
