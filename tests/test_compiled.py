@@ -34,6 +34,10 @@ CASES = {
             "constraints.0.inflation=0.01",
             "constraints.0.frame=wrist_2_joint",
             "objectives.0.form=norm",
+            # Its stall recovery would start at 2.7 s, from states 1e-16 apart on the two paths:
+            # SLSQP's witnesses then differ by 1e-9 (a manifold of solutions). The recovery's
+            # kernel term is checked on identical states (IDENTICAL["stall-recovery"]).
+            "safety.recover=false",
         ],
     ),
     "repulsion+fixed-Q": ("paper-static", [REPULSION, "tuner.q_rule=fixed", "tuner.smoothing=0.05"]),
@@ -174,7 +178,11 @@ def test_compiled_log3_and_jlog3_match_pinocchio(rng: np.random.Generator) -> No
 
 
 POSE = "tasks.0={type: pose, name: pose, frame: tool0, target: goal, rpy: [-1.4, 0.2, -2.5], kp: 25, kd: 10}"
+#: static-placements-whole-arm's episode 49: a constrained local minimum left by the stall
+#: recovery at 5.1 s (softprio.recovery), driving to its witness until about 7.4 s.
+RECOVERY = ["world.obstacles.ball.motion.position=[0.6096688895339062, -0.3945513550777403, 0.2408890753713901]"]
 IDENTICAL = {
+    "stall-recovery": ("paper-static-whole-arm", [*RECOVERY, "control.duration=8.0"]),
     "orientation-acceleration": ("paper-static", [ORIENT]),
     "orientation-velocity": ("paper-static", [ORIENT, "control.level=velocity"]),
     "pose-acceleration": ("paper-static", [POSE]),
@@ -212,6 +220,11 @@ def test_compiled_matches_reference_on_identical_states(case: str) -> None:
         # (see test_compiled_matches_reference); the command itself still agrees to 1e-9.
         np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-6 if a.result.status == "relaxed" else 1e-9)
         np.testing.assert_allclose(b.command, a.command, atol=1e-9)
+        assert a.recovering == b.recovering
+    if case == "stall-recovery":  # the case tests the recovery's objective: it must have driven
+        assert arrays["recovering"].sum() > 50
+        witnesses = [[(e.t_s, e.distance_rad, e.outcome) for e in c.recovery.events] for c in (fast, ref)]
+        assert witnesses[0] == witnesses[1] and witnesses[0][0][2] == "reached"
 
 
 def test_a_built_controller_is_ready_and_untouched_by_its_warm_up() -> None:

@@ -38,6 +38,12 @@ def _headline(summary: dict) -> str:
     qp = summary["qp"]
     if qp["relaxed_ticks"] or qp["fallback_ticks"]:
         parts.append(f"relaxed {qp['relaxed_ticks']}, fallback {qp['fallback_ticks']} ticks")
+    recovery = summary.get("recovery") or {}
+    if recovery.get("searches"):
+        parts.append(
+            f"stall recovery: {recovery['searches']} searches, {recovery['reached']} reached, "
+            f"{recovery['time_s']:.2f} s driven"
+        )
     parts.append(f"tick median {summary['timing_us']['tick']['median']:.0f} µs")
     return "; ".join(parts)
 

@@ -31,6 +31,7 @@ import numpy as np
 from softprio.errors import MeasurementError, SoftprioError, SoftprioWarning
 from softprio.limits import LimitSettings, joint_limit_rows
 from softprio.objectives.base import Constraint, Objective
+from softprio.recovery import StallRecovery
 from softprio.robot import Robot
 from softprio.safety import (
     DESCENT,
@@ -67,6 +68,8 @@ class TickOutput:
             was used instead.
         tick_time: wall time of the tick [s].
         correction: the escape correction δ added to U α (nv,) [rad/s², rad/s], or None.
+        recovering: True when the stall recovery's term w ‖q − q_g‖ was in this tick's
+            objective (:mod:`softprio.recovery`).
     """
 
     command: np.ndarray
@@ -80,6 +83,7 @@ class TickOutput:
     tick_time: float
     acceleration: np.ndarray | None = None
     correction: np.ndarray | None = None
+    recovering: bool = False
 
 
 def note_status(counts: dict[str, int], status: str, who: str) -> None:
@@ -207,6 +211,12 @@ class SoftPriorityController:
             sliding_task_indices(tasks, self.safety.slide_tasks, self.safety.slide_descent) if self.safety.slide else []
         )
         self._circulation = circulation_vector(self.safety, robot.nv)
+        #: The stall recovery (``safety.recover`` with a tuner that solves rows), else None.
+        self.recovery = (
+            StallRecovery(robot, tasks, objectives, constraints, dt, self.safety)
+            if self.safety.recover and getattr(tuner, "supports_safety", False)
+            else None
+        )
         self.alpha = np.ones(self.n_weights)
         self.columns = np.zeros((robot.nv, self.n_weights))
         self._last_scene: Scene | None = None
@@ -293,6 +303,14 @@ class SoftPriorityController:
                 goal_grad += w * ev.gradient
                 goal_error += objective.weight * excess
                 goal_rate += w * ev.rate
+        if self.recovery is not None and self.recovery.active:  # + w ‖q − q_g‖, constant in time
+            weight, q_goal = self.recovery.goal[0], self.recovery.goal[1:]
+            offset = q - q_goal
+            norm = float(np.linalg.norm(offset))
+            direction = offset / norm if norm > 1e-12 else np.zeros(nv)
+            grad += weight * direction
+            goal_grad += weight * direction
+            goal_error += weight * norm
 
         n_c = len(self.constraints)
         scale = dt if self.motion_level == "acceleration" else 1.0
@@ -441,7 +459,11 @@ class SoftPriorityController:
                 f"non-finite command from task columns {self.task_names}; inputs were finite, "
                 "so this is a bug: please report it with the run's scenario"
             )
-        return TickOutput(
+        out = TickOutput(
             command, alpha.copy(), result, obj_values, obj_errors, con_values, margins, fallback,
             time.perf_counter() - start, acceleration, result.correction,
         )  # fmt: skip
+        if self.recovery is not None:  # after the tick's time: a search runs between ticks
+            out.recovering = self.recovery.active
+            self.recovery.observe(self.robot.joint_positions(q), obj_errors, scene)
+        return out

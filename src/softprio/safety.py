@@ -51,7 +51,10 @@ a box image of the task columns. Two things go wrong at constraint boundaries:
   (:class:`DescentTerm`): ∇fᵀP_K(−∇f) = −‖P_K(−∇f)‖² < 0 at every boundary point that is not
   stationary for f.
 
-Both are off in the paper-faithful scenarios and on in the improved ones.
+Both are off in the paper-faithful scenarios and on in the improved ones. When neither lets the
+objectives decrease (a constrained local minimum, or a limit cycle along a boundary), the
+stall recovery of :mod:`softprio.recovery` (``recover``) moves the robot to a posture that
+meets the goals.
 """
 
 from __future__ import annotations
@@ -100,6 +103,11 @@ class SafetySettings:
             steepest descent −∇f of the weighted objectives projected onto the tangent cone.
         slide_circulation: κ, the ratio ‖N u‖ / ‖u‖ below which the circulation rule blends in.
         circulation_direction: the joint-space direction c (nv,), None = the first joint.
+        recover: stall recovery (:mod:`softprio.recovery`): after ``recover_after`` [s] of
+            stall, search a posture that meets the goals with every constraint kept and drive
+            to it in joint space, the constraints still enforced; then the objectives resume.
+        recover_after: stalled time [s] (beyond the stall window) before a search.
+        recover_searches: most searches per controller (per episode).
     """
 
     escape: bool = False
@@ -110,8 +118,15 @@ class SafetySettings:
     slide_descent: bool = True
     slide_circulation: float = 0.2
     circulation_direction: tuple[float, ...] | None = None
+    recover: bool = False
+    recover_after: float = 0.5
+    recover_searches: int = 3
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.recover_after) and self.recover_after >= 0):
+            raise ValueError(f"recover_after must be finite and ≥ 0 s, got {self.recover_after}")
+        if self.recover_searches < 1:
+            raise ValueError(f"recover_searches must be ≥ 1, got {self.recover_searches}")
         if self.escape_metric not in ("inertia", "identity"):
             raise ValueError(f"escape_metric must be 'inertia' or 'identity', got {self.escape_metric!r}")
         if not (np.isfinite(self.slide_activation) and self.slide_activation > 0):

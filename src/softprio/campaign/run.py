@@ -76,6 +76,7 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
     ticks = max(summary["ticks"], 1)
     physics = summary.get("physics", {})
     qp, stall = summary["qp"], summary["stall"]
+    recovery = summary.get("recovery") or {}
     return {
         "reachable": summary["goal"]["reachable"],
         "escape_ticks": qp["escape_ticks"],
@@ -84,6 +85,10 @@ def metrics(summary: dict, spec: CampaignSpec) -> dict:
         "infeasible_rows": ", ".join(f"{k} ({v})" for k, v in qp["infeasible_rows"].items()),
         "stall_time_s": stall["time_s"],
         "stalled_at_end": stall["at_end"],
+        "recovery_searches": recovery.get("searches", 0),
+        "recovery_reached": recovery.get("reached", 0),
+        "recovery_time_s": recovery.get("time_s", 0.0),
+        "recovery_max_search_s": recovery.get("max_search_s", 0.0),
         "mujoco_min_margin_m": np.nan if physics.get("min_margin_m") is None else physics["min_margin_m"],
         "contact_ticks": physics.get("contact_ticks", 0),
         "min_margin_m": worst,

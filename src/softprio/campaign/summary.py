@@ -111,6 +111,7 @@ def summarize_campaign(out: Path) -> dict:
             "episodes_with_escape": int((ok["escape_ticks"] > 0).sum()) if "escape_ticks" in ok else 0,
             "stall_time_median_s": float(ok["stall_time_s"].median()) if n and "stall_time_s" in ok else float("nan"),
             "stalled_at_end": int(ok["stalled_at_end"].sum()) if "stalled_at_end" in ok else 0,
+            "recovery": _recovery(ok),
             "violation_rate": viol / n if n else float("nan"),
             "violation_ci95": wilson(viol, n),
             "worst_margin_m": float(ok["min_margin_m"].min()) if n else float("nan"),
@@ -201,6 +202,21 @@ def _episodes(numbers: list[int]) -> str:
 
 def _pct(x: float) -> str:
     return "—" if x != x else f"{100 * x:.0f} %"
+
+
+def _recovery(ok) -> dict:
+    """The stall recovery's counts over a method's completed episodes (zeros without its columns)."""
+    if "recovery_searches" not in ok or not len(ok):
+        return {"episodes": 0, "searches": 0, "reached": 0, "successes": 0, "max_search_s": 0.0, "median_search_s": 0.0}
+    searched = ok[ok["recovery_searches"] > 0]
+    return {
+        "episodes": len(searched),
+        "searches": int(ok["recovery_searches"].sum()),
+        "reached": int((ok["recovery_reached"] > 0).sum()),
+        "successes": int(searched["success"].sum()),
+        "max_search_s": float(ok["recovery_max_search_s"].max()),
+        "median_search_s": float(searched["recovery_max_search_s"].median()) if len(searched) else 0.0,
+    }
 
 
 def _interval_s(median: float, ci: tuple[float, float]) -> str:
@@ -295,6 +311,17 @@ def _report(summary: dict, spec: dict, out: Path) -> None:
             f"- `{name}`: {j['episodes_beyond']}/{summary['methods'][name]['completed']} episodes, worst "
             f"{j['worst_excursion'] * 1000:.1f} mrad (or mm) beyond a limit"
             for name, j in beyond.items()
+        ]
+    recovered = {name: m["recovery"] for name, m in summary["methods"].items() if m.get("recovery", {}).get("episodes")}
+    if recovered:
+        lines += ["", "Stall recovery (`softprio.recovery`: a posture search on a stall, then a joint-space drive):",
+                  ""]  # fmt: skip
+        lines += [
+            f"- `{name}`: {r['episodes']}/{summary['methods'][name]['completed']} episodes searched "
+            f"({r['searches']} searches); the witness was reached in {r['reached']} "
+            f"(of those episodes {r['successes']} succeed); longest search {r['max_search_s']:.2f} s (per "
+            f"episode, median {r['median_search_s']:.2f} s)"
+            for name, r in recovered.items()
         ]
     infeasible = {name: m["infeasible_episodes"] for name, m in summary["methods"].items() if m["infeasible_episodes"]}
     if infeasible:

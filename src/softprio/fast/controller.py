@@ -117,6 +117,10 @@ class CompiledController:
         ns = self.slide_idx.size
         nt = n_tasks + ns
         self.escape = ctrl.escape
+        #: The reference's stall recovery (shared: one state, whichever path ticks), and the
+        #: (w, q_g) the kernel reads each tick.
+        self.recovery = ctrl.recovery
+        self._rec = ctrl.recovery.goal if ctrl.recovery is not None else np.zeros(1 + nv)
         self.task_i = np.zeros((n_tasks, 4), dtype=np.int64)
         self.task_f = np.zeros((n_tasks, kernel.TASK_F))
         self.post_ref = np.zeros((n_tasks, nv))
@@ -277,12 +281,15 @@ class CompiledController:
             print("softprio: compiling the control tick, once per installation ('softprio compile' does it ahead)...",
                   file=sys.stderr, flush=True)  # fmt: skip
         start = time.perf_counter()
+        recovery, self.recovery = self.recovery, None  # the throwaway tick is not observed
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
                 self.tick(pin.neutral(self._model), np.zeros(self.robot.nv), scene)
             except SoftprioError:  # e.g. a first scene that is not finite: the real tick will say so
                 pass
+            finally:
+                self.recovery = recovery
         self._fresh, self._valid = fresh, valid
         for buffers, copies in ((fresh, saved[0]), (valid, saved[1])):
             for b, c in zip(buffers, copies, strict=True):
@@ -398,8 +405,9 @@ class CompiledController:
 
     def _run_kernel(self, q: np.ndarray, v: np.ndarray, scene: tuple[np.ndarray, np.ndarray]) -> int:
         return kernel.tick_packed(
-            q, v, self._jw, self._djw, scene[0], scene[1], self.ext, self.alpha, self._ci, self._cf, self._work
-        )
+            q, v, self._jw, self._djw, scene[0], scene[1], self.ext, self._rec, self.alpha, self._ci, self._cf,
+            self._work,
+        )  # fmt: skip
 
     def _collision_batches(self) -> list[tuple]:
         """Collision-clearance constraints grouped per collision model, to be evaluated in one
@@ -549,10 +557,14 @@ class CompiledController:
         if not self.status_counts:
             warn_if_start_violates(self.row_names[: con.shape[1]], con[1], [c.kind for c in self.reference.constraints])
         note_status(self.status_counts, result.status, "CompiledController")
-        return TickOutput(
+        out = TickOutput(
             command, result.alpha.copy(), result, obj[0], obj[1], con[0], con[1], fallback,
             time.perf_counter() - start, acceleration, result.correction,
         )  # fmt: skip
+        if self.recovery is not None:  # as the reference's tick: after its time, between ticks
+            out.recovering = self.recovery.active
+            self.recovery.observe(qk, obj[1], scene)
+        return out
 
     def _joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Joint positions (nv) of q for the kernel, and the posture references of the

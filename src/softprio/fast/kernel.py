@@ -563,7 +563,7 @@ OK, BAD_STATE, BAD_SCENE = 0, 1, 2
 
 @njit(cache=True)
 def tick_kernel(
-    level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs, ext,
+    level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs, ext, rec,
     task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
     lim_flags, q_min, q_max, v_max, a_max, q_rule, q_fixed, smoothing, relative, alpha_prev,
     slide_idx, activation, kappa, circ,
@@ -571,7 +571,8 @@ def tick_kernel(
 ):  # fmt: skip
     """Fill U (task columns, then sliding columns), the QP (H, f, A, bl, bu in DAQP's layout:
     n simple bounds first), the rows in joint space G (A = G U) and the per-function outputs
-    obj_out[j] = (value, error), con_out[j] = (value, margin).
+    obj_out[j] = (value, error), con_out[j] = (value, margin). ``rec`` = (w, q_g) of the stall
+    recovery (softprio.recovery): w > 0 adds w ‖q − q_g‖ to the objectives.
     Returns OK, or BAD_STATE / BAD_SCENE (then nothing is written) for non-finite input."""
     nv, nt = U.shape
     n_tasks = task_i.shape[0]
@@ -608,6 +609,16 @@ def tick_kernel(
             goal_rate += ws * rate
             for c in range(nv):
                 goal[c] += ws * grad[c]
+    if rec[0] > 0.0:
+        norm = 0.0
+        for c in range(nv):
+            norm += (q[c] - rec[1 + c]) ** 2
+        norm = np.sqrt(norm)
+        inv = rec[0] / norm if norm > 1e-12 else 0.0
+        for c in range(nv):
+            total[c] += inv * (q[c] - rec[1 + c])
+            goal[c] += inv * (q[c] - rec[1 + c])
+        goal_error += rec[0] * norm
     for c in range(nv):
         goal_rate += goal[c] * v[c]
     n = nt
@@ -762,7 +773,7 @@ def int_header(level, q_rule, nt, nv, no, nc, nf, m, ns):
 
 
 @njit(cache=True)
-def tick_packed(q, v, jw, djw, tgt, obs, ext, alpha_prev, ci, cf, work):
+def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     """:func:`tick_kernel` on the packed arrays (see the block offsets above)."""
     level, q_rule, nt, nv, no, nc, nf, m, ns = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8]
     n_tasks = nt - ns
@@ -800,7 +811,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, alpha_prev, ci, cf, work):
     cgrad = work[ow[16] : ow[17]].reshape((nc, nv))
     read_placements(placements, frame_h)
     return tick_kernel(
-        level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs, ext,
+        level, dt, q, v, jw, djw, frame_h, support, pos, rot, jac, vel, drift, tgt, obs, ext, rec,
         task_i, task_f, post_ref, post_mask, obj_i, obj_f, con_i, con_f,
         lim_flags, lim[0], lim[1], lim[2], lim[3], q_rule, q_fixed, smoothing, relative, alpha_prev,
         slide_idx, activation, kappa, circ,

@@ -1,10 +1,11 @@
-"""Beyond the paper: escape authority and sliding columns, before and after.
+"""Beyond the paper: escape authority, sliding columns and stall recovery, before and after.
 
-Two episodes from the campaigns run with the improved settings before (``safety.escape`` and
-``safety.slide`` off) and now (on): one where a circling ball sweeps through the wrist (escape
-authority), one where the arm deadlocked on a capsule's boundary (sliding columns). The figure
-shows ‖δ‖, the stall indicator, the worst clearance margin and the position error over time;
-the table comes from the runs' summaries.
+Three episodes from the campaigns, run with the improved settings before (``safety.escape``,
+``safety.slide`` and ``safety.recover`` off), now without the stall recovery, and now: one where
+a circling ball sweeps through the wrist (escape authority), one where the arm deadlocked on a
+boundary (sliding columns), one where it rested in a constrained local minimum (stall
+recovery). The figure shows ‖δ‖, the stall indicator and the recovery's ticks, the worst
+clearance margin and the position error over time; the table comes from the runs' summaries.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from softprio.runs.metrics import stall_mask
 from softprio.runs.runner import RunResult, run_episode, write_run
 from softprio.scenario import load_scenario
 
-#: (key, title, scenario, overrides): episodes 2 of whole-arm-moving (camera off) and 17 of
-#: static-placements-whole-arm, with their drawn obstacles written out.
+#: (key, title, scenario, overrides): episodes 2 of whole-arm-moving (camera off), 17 and 49 of
+#: static-placements-whole-arm, with their drawn obstacles written out ({position}: drawn here).
 EPISODES = [
     (
         "escape",
@@ -35,24 +36,34 @@ EPISODES = [
         "paper-static-whole-arm",
         ["world.obstacles.ball.motion.position={position}", "control.duration=8"],
     ),
+    (
+        "recovery",
+        "static ball beside the goal: a constrained local minimum (static-placements-whole-arm, episode 49)",
+        "paper-static-whole-arm",
+        ["world.obstacles.ball.motion.position={position}", "control.duration=8"],
+    ),
 ]
+#: The campaign episode whose drawn obstacle each {position} episode uses.
+DRAWN = {"deadlock": 17, "recovery": 49}
 #: "before" = the improved settings as they were (the campaigns' qp-improved-before).
 VARIANTS = {
     "before": [
         "safety.escape=false",
         "safety.slide=false",
+        "safety.recover=false",
         "control.singular_damping=0.0",
         "tuner.smoothing_rule=absolute",
         "tuner.smoothing=0.1",
     ],
+    "now, no recovery": ["safety.recover=false"],
     "now": [],
 }
 
 
-def _deadlock_position() -> list[float]:
+def _drawn_position(episode: int) -> list[float]:
     from softprio.campaign.spec import episode_overrides, load_campaign
 
-    _, overrides = episode_overrides(load_campaign("static-placements-whole-arm"), 17, "qp-improved")
+    _, overrides = episode_overrides(load_campaign("static-placements-whole-arm"), episode, "qp-improved")
     draw = next(o for o in overrides if o.startswith("world.obstacles.ball.motion.position="))
     return [round(x, 4) for x in json.loads(draw.split("=", 1)[1])]
 
@@ -70,11 +81,14 @@ def _plot(runs: dict[str, RunResult], path: Path, title: str) -> None:
         a, t = r.arrays, r.arrays["t"]
         pos = [j for j, o in enumerate(r.meta["objectives"]) if o["type"] == "target_distance"]
         axes[0].plot(t, a["escape_norm"], label=name)
-        axes[1].step(t, stall_mask(a, r.meta).astype(float), where="post", label=name)
+        line = axes[1].step(t, stall_mask(a, r.meta).astype(float), where="post", label=f"{name}: stalled")[0]
+        if a["recovering"].any():
+            axes[1].step(t, 0.5 * a["recovering"], where="post", ls=":", color=line.get_color(),
+                         label=f"{name}: recovering (0.5)")  # fmt: skip
         axes[2].plot(t, a["margin_true"].min(axis=1) * 1000, label=name)
         axes[3].plot(t, a["objective_error"][:, pos].max(axis=1), label=name)
     axes[0].set_ylabel("‖δ‖ [rad/s²]")
-    axes[1].set_ylabel("stalled")
+    axes[1].set_ylabel("stalled / recovering")
     axes[2].set_ylabel("worst margin [mm]")
     axes[2].axhline(0.0, color="k", ls="--", lw=1)
     axes[3].set_ylabel("‖p − p*‖ [m]")
@@ -95,41 +109,45 @@ def _row(key: str, variant: str, r: RunResult) -> str:
     return (
         f"| {key} | {variant} | {s['min_margin_m'] * 1000:+.1f} mm | {pos * 1000:.1f} mm | {ttc} | "
         f"{qp['escape_ticks']} | {qp['max_escape_norm']:.2f} | {qp['relaxed_ticks']} | "
-        f"{s['stall']['time_s']:.2f} s | {'yes' if s['stall']['at_end'] else 'no'} |"
+        f"{s['stall']['time_s']:.2f} s | {'yes' if s['stall']['at_end'] else 'no'} | "
+        f"{s['recovery']['searches']} / {s['recovery']['reached']} |"
     )
 
 
 def run_safety(out: Path, quick: bool = False) -> list[str]:
     """Run both episodes before and now into ``out/safety``; the report's lines."""
     rows, figures = [], []
-    position = _deadlock_position()
     for key, title, scenario, overrides in EPISODES:
         runs: dict[str, RunResult] = {}
+        position = _drawn_position(DRAWN[key]) if key in DRAWN else None
         for variant, extra in VARIANTS.items():
             ov = [o.replace("{position}", str(position)) for o in overrides] + extra
             if quick:
                 ov.append("control.duration=4")
             sc = load_scenario(scenario, ov)
             runs[variant] = run_episode(sc)
-            write_run(runs[variant], sc, out / "safety" / f"{key}-{variant}", figures=False)
+            folder = f"{key}-{variant.replace(', ', '-').replace(' ', '-')}"
+            write_run(runs[variant], sc, out / "safety" / folder, figures=False)
             rows.append(_row(key, variant, runs[variant]))
         _plot(runs, out / "safety" / f"{key}.png", title)
         figures.append((key, title))
     lines = [
-        "## Beyond the paper: escape authority and sliding columns",
+        "## Beyond the paper: escape authority, sliding columns and stall recovery",
         "",
         "`paper-static-whole-arm` (tool point and every collision mesh of the arm 0.1 m from the ball) with the "
-        "improved settings before (`safety.escape=false`, `safety.slide=false`, absolute α smoothing 0.1) and now "
-        "(both on, relative smoothing: the scenario's defaults). "
+        "improved settings before (`safety.escape=false`, `safety.slide=false`, `safety.recover=false`, absolute α "
+        "smoothing 0.1), now without the stall recovery (`safety.recover=false`) and now (all on, relative "
+        "smoothing: the scenario's defaults). "
         "Escape authority commands U α + δ, δ the least-inertia-norm joint correction that satisfies every row, on "
         "ticks where no α ∈ [0, 1] mixture can; sliding columns offer each goal task's column, and the objectives' "
-        "steepest descent, projected onto the tangent cone of the active clearances (see `softprio.safety`). "
-        "Stalled: not converged and no position "
-        "error fell by more than 2 mm over the last second.",
+        "steepest descent, projected onto the tangent cone of the active clearances (see `softprio.safety`); on a "
+        "stall the recovery searches a posture that meets the goals with every constraint kept and drives to it in "
+        "joint space, every row still enforced (`softprio.recovery`). Stalled: not converged and no position "
+        "error fell by more than 2 mm over the last second. Recovery: searches / recoveries that reached their goal.",
         "",
         "| episode | variant | worst margin | final position error | converged at | escape ticks | max ‖δ‖ | "
-        "relaxed ticks | time stalled | stalled at the end |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "relaxed ticks | time stalled | stalled at the end | recovery |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
         *rows,
         "",
     ]

@@ -4,39 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from softprio import stall
 from softprio.runs.recorder import STATUS_CODES
+from softprio.stall import ALIGNMENT_TOLERANCE, POSITION_TOLERANCE
 
 #: A constraint counts as violated when its true margin is below this [m].
 VIOLATION_TOLERANCE = 1e-4
-#: Convergence thresholds: position error [m], axis alignment error g + 1.
-POSITION_TOLERANCE = 5e-3
-ALIGNMENT_TOLERANCE = 0.02
-#: Stall detection: a tick is stalled when the objectives are not converged and, over the
-#: preceding STALL_WINDOW [s], no position error fell by more than STALL_POSITION [m] and no
-#: alignment error by more than STALL_ALIGNMENT (the arm rests, or creeps, short of the goal).
-STALL_WINDOW = 1.0
-STALL_POSITION = 2e-3
-STALL_ALIGNMENT = 0.01
 
 
 def stall_mask(arrays: dict[str, np.ndarray], meta: dict) -> np.ndarray:
-    """Per tick, True where the run is stalled (see STALL_WINDOW); the first window is never
-    stalled (there is no history to judge by)."""
-    err = arrays["objective_error"]
-    n = len(err)
-    if n == 0 or not meta["objectives"]:
-        return np.zeros(n, dtype=bool)
-    w = max(1, round(STALL_WINDOW / meta["dt"]))
-    tol = np.array([POSITION_TOLERANCE if o["type"] == "target_distance" else ALIGNMENT_TOLERANCE
-                    for o in meta["objectives"]])  # fmt: skip
-    progress = np.array([STALL_POSITION if o["type"] == "target_distance" else STALL_ALIGNMENT
-                         for o in meta["objectives"]])  # fmt: skip
-    unconverged = np.any(err > tol, axis=1)
-    stalled = np.zeros(n, dtype=bool)
-    if n > w:
-        fell = err[:-w] - err[w:]  # decrease over the window ending at each tick ≥ w
-        stalled[w:] = unconverged[w:] & np.all(fell <= progress, axis=1)
-    return stalled
+    """Per tick, True where the run is stalled (the rule of :mod:`softprio.stall`)."""
+    kinds = [o["type"] for o in meta["objectives"]]
+    return stall.stall_mask(arrays["objective_error"], kinds, meta["dt"])
 
 
 def _stall_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
@@ -52,6 +31,14 @@ def _stall_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         "longest_s": float(longest * dt),
         "at_end": bool(stalled[-1]) if stalled.size else False,
     }
+
+
+def _recovery_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
+    """The stall recovery's searches and outcomes (softprio.recovery); zeros when it is off."""
+    out = meta.get("recovery") or {"searches": 0, "found": 0, "reached": 0, "max_search_s": 0.0, "events": []}
+    ticks = int(arrays["recovering"].sum()) if "recovering" in arrays else 0
+    return {**{k: v for k, v in out.items() if k != "time_s"}, "enabled": meta.get("recovery") is not None,
+            "ticks": ticks, "time_s": ticks * meta["dt"]}  # fmt: skip
 
 
 def _quantiles_us(x: np.ndarray) -> dict[str, float]:
@@ -145,6 +132,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
         },
         "safety": meta.get("safety", {"escape": False, "slide": False, "sliding_columns": 0}),
         "stall": _stall_metrics(arrays, meta),
+        "recovery": _recovery_metrics(arrays, meta),
         "goal": meta.get("goal", {"reachable": True, "reasons": []}),
         "scene_fallback_ticks": int(arrays["scene_fallback"].sum()),
         "timing_us": {

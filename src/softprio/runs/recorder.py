@@ -26,7 +26,8 @@ class Recorder:
     the measured scene), ``margin_true`` (b − g from the true scene), ``status``
     (:data:`STATUS_CODES`), ``slack``, ``solve_time`` [s], ``tick_time`` [s],
     ``scene_fallback`` (bool), ``obstacles`` and ``targets`` (true positions [m]),
-    ``escape_norm`` (‖δ‖ of the escape correction, 0 when none [rad/s², rad/s]).
+    ``escape_norm`` (‖δ‖ of the escape correction, 0 when none [rad/s², rad/s]),
+    ``recovering`` (bool: the stall recovery drove the tick, softprio.recovery).
     ``infeasible_rows`` counts, per row name, the ticks on which that row needed slack;
     ``loosened_ticks`` the ticks that gave up a speed-dependent separation (TuningResult.loosened_rows).
 
@@ -68,6 +69,7 @@ class Recorder:
             "tick_time": z(ticks),
             "scene_fallback": z(ticks, dtype=bool),
             "escape_norm": z(ticks),
+            "recovering": z(ticks, dtype=bool),
             "obstacles": z((ticks, n_obstacles, 3)),
             "targets": z((ticks, n_targets, 3)),
         }
@@ -133,6 +135,8 @@ class Recorder:
         flag_[k] = out.scene_fallback
         if out.correction is not None:
             d["escape_norm"][k] = float(np.linalg.norm(out.correction))
+        if out.recovering:
+            d["recovering"][k] = True
         if result.violated_rows:
             for row in result.violated_rows:
                 self.infeasible_rows[row] = self.infeasible_rows.get(row, 0) + 1

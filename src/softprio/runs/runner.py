@@ -41,7 +41,13 @@ def _meta(ep: Episode) -> dict:
         "robot": ep.robot.name,
         "joints": ep.robot.joint_names,
         "tasks": ctrl.weight_names,
-        "safety": {"escape": ctrl.escape, "slide": bool(ctrl.sliding), "sliding_columns": len(ctrl.sliding)},
+        "safety": {
+            "escape": ctrl.escape,
+            "slide": bool(ctrl.sliding),
+            "sliding_columns": len(ctrl.sliding),
+            "recover": ctrl.recovery is not None,
+        },
+        "recovery": ctrl.recovery.summary() if ctrl.recovery is not None else None,
         "objectives": [{"name": o.function.name, "type": o.function.kind, "weight": o.weight} for o in ctrl.objectives],
         "constraints": [
             {

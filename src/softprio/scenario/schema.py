@@ -482,7 +482,8 @@ class TunerSpec(Strict):
 
 
 class SafetySpec(Strict):
-    """Escape authority and sliding columns (softprio.safety); off = the paper as printed."""
+    """Escape authority, sliding columns (softprio.safety) and stall recovery (softprio.recovery);
+    off = the paper as printed."""
 
     escape: bool = Field(False, description="command U·alpha + delta (least norm) where the alpha-QP is infeasible")
     escape_metric: Literal["inertia", "identity"] = Field("inertia", description="norm of delta: M(q) or identity")
@@ -496,6 +497,11 @@ class SafetySpec(Strict):
     )
     slide_circulation: float = Field(0.2, ge=0, lt=1, description="kappa: symmetric-case circulation threshold")
     circulation_direction: list[float] | None = Field(None, description="joint-space direction; null = first joint")
+    recover: bool = Field(
+        False, description="stall recovery: drive to a searched posture that meets the goals (softprio.recovery)"
+    )
+    recover_after: float = Field(0.5, ge=0, description="stalled time before a posture search [s]")
+    recover_searches: int = Field(3, ge=1, description="most posture searches per episode")
 
 
 class Scenario(Strict):

@@ -12,9 +12,11 @@ vary:
     {type: near_segment, start: [0.307, 0.0, 0.487], end: [0.35, 0.45, 0.25], s_low: 0.35, s_high: 0.8, radius: 0.03}
 methods:
   fixed: {set: [tuner.method=fixed]}
-  qp-faithful: {set: [objectives.0.form=norm, objectives.0.tolerance=0.0, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [objectives.0.form=half_squared, objectives.0.tolerance=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-faithful: {set: [objectives.0.form=norm, objectives.0.tolerance=0.0, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.7.kd=0.0, safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [objectives.0.form=half_squared, objectives.0.tolerance=0.0, safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
+  # Before the stall recovery (softprio.recovery): escape authority and sliding columns only.
+  qp-improved-no-recover: {set: [safety.escape=true, safety.slide=true, safety.recover=false]}
   # Ablations: the earlier half-squared position objective; no descent column.
   qp-improved-half-squared: {set: [objectives.0.form=half_squared, objectives.0.tolerance=0.0]}
   qp-improved-no-descent: {set: [safety.slide_descent=false]}

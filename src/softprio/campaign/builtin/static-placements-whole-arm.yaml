@@ -11,9 +11,11 @@ vary:
     {type: near_segment, start: [0.601, 0.011, 0.567], end: [0.6, -0.5, 0.11], s_low: 0.3, s_high: 0.75, radius: 0.03}
 methods:
   fixed: {set: [tuner.method=fixed]}
-  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
+  # Before the stall recovery (softprio.recovery): escape authority and sliding columns only.
+  qp-improved-no-recover: {set: [safety.escape=true, safety.slide=true, safety.recover=false]}
   # Ablation: escape and sliding on, the earlier absolute smoothing.
   qp-improved-absolute-smoothing: {set: [tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   # The same controller protecting hand-placed capsules instead of the meshes (margins are

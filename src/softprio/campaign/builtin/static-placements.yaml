@@ -8,7 +8,7 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [tuner.method=qp]}
-  qp-improved-before: {scenario: paper-static-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-before: {scenario: paper-static-improved, set: [safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {scenario: paper-static-improved}
   # Peers on the improved scene's tasks, rows and limits (softprio.peers).
   pink: {scenario: paper-static-improved, set: [tuner.method=pink]}

@@ -7,8 +7,8 @@ vary:
   world.obstacles.ball.motion.position: {type: uniform, low: [0.535, -0.24, 0.385], high: [0.615, -0.16, 0.465]}
 methods:
   fixed: {set: [tuner.method=fixed]}
-  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [tuner.method=qp]}
   # Peer: strict priorities at torque level (every row hard, the effort limits among them, then the
   # tasks in order), a lexicographic DAQP cascade. (Pink and mink are velocity IKs: no torque level.)

@@ -25,8 +25,8 @@ vary:
       - {rate: 30.0, noise_std: 0.002, latency: 0.03, estimator: linear_fit}
 methods:
   fixed: {set: [tuner.method=fixed]}
-  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
+  qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0]}
+  qp-improved-before: {set: [safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
   qp-improved: {set: [safety.escape=true, safety.slide=true, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
   # Peers with the improved QP's inflations (softprio.peers; Pink's barriers and mink's limits
   # have no obstacle-velocity term).
