@@ -305,3 +305,23 @@ def test_a_pose_task_reaches_its_se3_target_and_follows_a_new_rotation() -> None
     placement = robot.data.oMf[robot.frame_id("tool0")]
     assert np.linalg.norm(pin.log3(placement.rotation @ task.target_rotation.T)) < 1e-2
     assert np.linalg.norm(placement.translation - goal) < 2e-3 and fast.refreshes == 1
+
+
+def test_compiled_cone_projection_is_the_reference_enumeration(rng: np.random.Generator) -> None:
+    """The kernel's active-set cone projection (Lawson-Hanson) against the reference's
+    enumeration of every active subset: random cones of 1 to MAX_ACTIVE rows in 3 to 7 joints,
+    more rows than joints, nearly dependent rows (two links on one obstacle), and points inside,
+    outside and on the cone's faces."""
+    from softprio.fast import kernel
+    from softprio.safety import MAX_ACTIVE, cone_projection
+
+    for trial in range(1500):
+        k, nv = int(rng.integers(1, MAX_ACTIVE + 1)), int(rng.integers(3, 8))
+        Gc = rng.normal(size=(k, nv)) * rng.uniform(0.01, 2.0)
+        if trial % 3 == 0 and k > 1:
+            Gc[1] = Gc[0] * (1 + 1e-7)
+        x = rng.normal(size=nv) if trial % 2 else Gc.T @ rng.uniform(-1.0, 1.0, size=k)
+        got = np.zeros(nv)
+        kernel._cone_projection(Gc, x, got)
+        want = cone_projection(Gc, x)
+        assert np.abs(got - want).max() <= 1e-9 * (1.0 + np.abs(want).max()), (trial, k, nv)

@@ -4,6 +4,8 @@ posture checked independently, and a run without a stall is untouched."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -114,3 +116,15 @@ def test_recovery_settings_are_checked_by_name() -> None:
         load_scenario("paper-static-improved", ["safety.recover_after=-1.0"])
     with pytest.raises(ScenarioError, match="recover_searches"):
         load_scenario("paper-static-improved", ["safety.recover_searches=0"])
+
+
+def test_the_cli_reports_the_recovery(tmp_path, capsys) -> None:
+    from softprio.cli import main
+
+    args = ["run", "paper-static-whole-arm", "--out", str(tmp_path), "--quiet", "--no-figures"]
+    assert main([*args, "--set", LOCAL_MINIMUM[0]]) == 0
+    headline = capsys.readouterr().out
+    assert "stall recovery: 1 searches, 1 reached" in headline
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["recovery"]["events"][0]["outcome"] == "reached"
+    assert np.load(tmp_path / "run.npz")["recovering"].sum() == summary["recovery"]["ticks"]

@@ -32,9 +32,11 @@ a box image of the task columns. Two things go wrong at constraint boundaries:
   and the column slides along the boundary. φ = clip(1 − m_min / activation, 0, 1) fades it in
   as the closest active constraint is approached (m_min its enforced margin). The QP weights it
   like any column (names ``<task>~slide``), so the objectives keep decreasing along the
-  boundary instead of stopping. λ* is found exactly by enumerating the active subsets (there
-  are at most a handful of active constraints); the projection is Euclidean in joint space,
-  which needs no mass matrix on kinematic plants.
+  boundary instead of stopping. λ* (with a damping ε, unique) is found exactly: here by
+  enumerating the active subsets (the readable definition), in the compiled tick by Lawson and
+  Hanson's active set (the same point to 1e-11, in µs where the enumeration takes 0.5 ms at 8
+  active rows); the projection is Euclidean in joint space, which needs no mass matrix on
+  kinematic plants.
 
   The exactly symmetric case (the goal straight behind the obstacle) makes the projection
   vanish, and a saddle of the objective on the boundary is not a minimum the QP can leave by
@@ -199,8 +201,8 @@ def circulation_vector(settings: SafetySettings, nv: int) -> np.ndarray:
     return c / np.linalg.norm(c)
 
 
-#: Largest number of active constraints whose subsets are enumerated for the cone projection;
-#: beyond it the closest ones are used (2^k subsets, each a k×k solve).
+#: Largest number of active constraints in the cone projection; beyond it the closest ones are
+#: used (the reference enumerates 2^k subsets, each a k×k solve).
 MAX_ACTIVE = 8
 
 

@@ -453,45 +453,103 @@ def _block(A, G, bl, bu, row, n, U, scale, lo, up):
 
 
 @njit(cache=True)
+def _solve_passive(Q, b, passive, z):
+    """z = the solution of Q_PP z_P = b_P on the passive set P (z = 0 elsewhere), by Cholesky:
+    Q = G Gᵀ + εI is positive definite, so every principal submatrix is."""
+    k = Q.shape[0]
+    idx = np.empty(k, dtype=np.int64)
+    m = 0
+    for j in range(k):
+        z[j] = 0.0
+        if passive[j]:
+            idx[m] = j
+            m += 1
+    L = np.zeros((m, m))
+    for a in range(m):
+        for c in range(a + 1):
+            acc = Q[idx[a], idx[c]]
+            for e in range(c):
+                acc -= L[a, e] * L[c, e]
+            L[a, c] = np.sqrt(acc) if a == c else acc / L[c, c]
+    y = np.empty(m)
+    for a in range(m):
+        acc = b[idx[a]]
+        for e in range(a):
+            acc -= L[a, e] * y[e]
+        y[a] = acc / L[a, a]
+    for a in range(m - 1, -1, -1):
+        acc = y[a]
+        for e in range(a + 1, m):
+            acc -= L[e, a] * z[idx[e]]
+        z[idx[a]] = acc / L[a, a]
+
+
+@njit(cache=True)
 def _cone_projection(Gc, x, out):
-    """out = the point of {d : G_c d ≤ 0} closest to x, as :func:`softprio.safety.cone_projection`."""
+    """out = the point of {d : G_c d ≤ 0} closest to x, as :func:`softprio.safety.cone_projection`
+    defines it: d = x − G_cᵀλ* with λ* the unique minimiser of ½‖x − G_cᵀλ‖² + ½ε‖λ‖² over λ ≥ 0
+    (ε = PROJECTION_DAMPING). The reference enumerates the 2^k active subsets for the KKT point
+    (≈ 0.5 ms at k = 8 here); this finds the same point by Lawson and Hanson's active set
+    (a few Cholesky solves of at most k × k), stopping at the same tolerance."""
     k, nv = Gc.shape
     scale = PROJECTION_TOLERANCE * (1.0 + np.sqrt(np.sum(Gc * Gc)) * np.sqrt(np.sum(x * x)))
-    d = np.empty(nv)
-    for mask in range(1 << k):
-        size = 0
-        for j in range(k):
-            if mask >> j & 1:
-                size += 1
-        idx = np.empty(size, dtype=np.int64)
-        size = 0
-        for j in range(k):
-            if mask >> j & 1:
-                idx[size] = j
-                size += 1
-        d[:] = x
-        if size > 0:
-            GS = np.empty((size, nv))
-            for a in range(size):
-                GS[a] = Gc[idx[a]]
-            gram = GS @ GS.T + PROJECTION_DAMPING * np.eye(size)
-            lam = np.linalg.solve(gram, GS @ x)
-            if np.any(lam < 0.0):
-                continue
-            d = x - GS.T @ lam
-        ok = True
-        for j in range(k):
-            if not (mask >> j & 1):  # rows in S hold with equality by construction
-                s = 0.0
-                for c in range(nv):
-                    s += Gc[j, c] * d[c]
-                if s > scale:
-                    ok = False
-                    break
-        if ok:
-            out[:] = d
-            return
-    out[:] = 0.0
+    Q = np.empty((k, k))
+    b = np.empty(k)
+    for a in range(k):
+        acc = 0.0
+        for c in range(nv):
+            acc += Gc[a, c] * x[c]
+        b[a] = acc
+        for e in range(a + 1):
+            acc = 0.0
+            for c in range(nv):
+                acc += Gc[a, c] * Gc[e, c]
+            Q[a, e] = acc
+            Q[e, a] = acc
+        Q[a, a] += PROJECTION_DAMPING
+    lam = np.zeros(k)
+    z = np.zeros(k)
+    w = np.empty(k)
+    passive = np.zeros(k, dtype=np.bool_)
+    for _ in range(30 * k + 30):  # each outer step adds a row; the bound guards against cycling
+        # w = b − Qλ: for rows at λ_j = 0, G_j d; the KKT point has w_j ≤ tolerance there.
+        best, j_best = scale, -1
+        for a in range(k):
+            acc = b[a]
+            for e in range(k):
+                acc -= Q[a, e] * lam[e]
+            w[a] = acc
+            if not passive[a] and acc > best:
+                best, j_best = acc, a
+        if j_best < 0:
+            break
+        passive[j_best] = True
+        for _inner in range(k + 1):
+            _solve_passive(Q, b, passive, z)
+            step, leaving = 1.0, -1
+            for a in range(k):
+                if passive[a] and z[a] <= 0.0:
+                    ratio = lam[a] / (lam[a] - z[a]) if lam[a] - z[a] > 0.0 else 0.0
+                    if leaving < 0 or ratio < step:
+                        step, leaving = ratio, a
+            if leaving < 0:
+                for a in range(k):
+                    lam[a] = z[a]
+                break
+            for a in range(k):
+                lam[a] += step * (z[a] - lam[a])
+            # The row that limited the step leaves (exactly: rounding must not keep it at +1e-17).
+            passive[leaving] = False
+            lam[leaving] = 0.0
+            for a in range(k):
+                if passive[a] and lam[a] <= 0.0:
+                    passive[a] = False
+                    lam[a] = 0.0
+    for c in range(nv):
+        acc = x[c]
+        for a in range(k):
+            acc -= Gc[a, c] * lam[a]
+        out[c] = acc
 
 
 @njit(cache=True)
