@@ -144,6 +144,8 @@ class StallRecovery:
         self._distances = np.zeros(self.monitor.window)
         self._driven = 0
         self._holding = False
+        #: Stalled ticks before a search (recover_after).
+        self._after = round(settings.recover_after / self.dt)
 
     @property
     def active(self) -> bool:
@@ -154,12 +156,12 @@ class StallRecovery:
         """After a tick: its joint positions q (nv) [rad], the objectives' errors and the
         measured scene. May start or end a recovery for the next tick."""
         self._ticks += 1
-        if self.active:
+        if self.goal[0] > 0.0:
             self._follow(q, errors)
             return
-        stalled = self.monitor.update(errors)
-        after = round(self.settings.recover_after / self.dt)
-        if not stalled or self.monitor.stalled_ticks <= after or len(self.events) >= self.settings.recover_searches:
+        if not self.monitor.update(errors) or self.monitor.stalled_ticks <= self._after:
+            return
+        if len(self.events) >= self.settings.recover_searches:
             return
         if not scene.is_finite():
             return  # judge again on the next valid scene

@@ -71,8 +71,8 @@ class StallMonitor:
         return bool(np.all(errors <= self.tolerance))
 
     def update(self, errors: np.ndarray) -> bool:
-        """Record this tick's errors (n_o,); True when this tick is stalled."""
-        stalled = _update(self._ring, self._seen, np.asarray(errors, dtype=float), self.tolerance, self.progress)
+        """Record this tick's errors (n_o,) [float64]; True when this tick is stalled."""
+        stalled = _update(self._ring, self._seen, errors, self.tolerance, self.progress)
         self._seen += 1
         self.stalled_ticks = self.stalled_ticks + 1 if stalled else 0
         return stalled
