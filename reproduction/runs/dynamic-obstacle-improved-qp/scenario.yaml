@@ -158,3 +158,6 @@ safety:
   slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null
+  recover: false
+  recover_after: 0.5
+  recover_searches: 3

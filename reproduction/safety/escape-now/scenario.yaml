@@ -179,3 +179,6 @@ safety:
   slide_descent: true
   slide_circulation: 0.2
   circulation_direction: null
+  recover: true
+  recover_after: 0.5
+  recover_searches: 3

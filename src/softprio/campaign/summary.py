@@ -208,6 +208,7 @@ def _recovery(ok) -> dict:
     """The stall recovery's counts over a method's completed episodes (zeros without its columns)."""
     if "recovery_searches" not in ok or not len(ok):
         return {"episodes": 0, "searches": 0, "reached": 0, "successes": 0, "max_search_s": 0.0, "median_search_s": 0.0}
+    ok = ok.fillna({c: 0 for c in ("recovery_searches", "recovery_reached", "recovery_max_search_s")})  # older rows
     searched = ok[ok["recovery_searches"] > 0]
     return {
         "episodes": len(searched),

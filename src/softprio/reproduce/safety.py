@@ -38,7 +38,7 @@ EPISODES = [
     ),
     (
         "recovery",
-        "static ball beside the goal: a constrained local minimum (static-placements-whole-arm, episode 49)",
+        "constrained local minimum (static-placements-whole-arm, episode 49)",
         "paper-static-whole-arm",
         ["world.obstacles.ball.motion.position={position}", "control.duration=8"],
     ),
