@@ -145,6 +145,7 @@ TORQUE_TARGET_RATIO = 1.3
 BEFORE = [
     "safety.escape=false",
     "safety.slide=false",
+    "safety.recover=false",
     "control.singular_damping=0.0",
     "tuner.smoothing_rule=absolute",
     "tuner.smoothing=0.1",
@@ -153,11 +154,12 @@ SAFETY_TARGET_RATIO = 1.5
 
 
 def _safety_table(quick: bool) -> Table:
-    """The compiled tick with escape authority, sliding columns and relative smoothing on, against
+    """The compiled tick with escape authority, sliding columns, the stall recovery's per-tick
+    watch and relative smoothing on, against
     the same scene's earlier settings, alternating on the states of one episode (run with both on,
     so that constraints are active and sliding columns are non-zero)."""
     table = Table(
-        "Escape authority and sliding columns: compiled tick, on vs off (improved-before), same states",
+        "Escape authority, sliding columns and stall recovery: compiled tick, on vs off (improved-before), same states",
         ["scene", "settings", "median µs", "p95 µs", "p99 µs", "ticks", "on / off"],
     )
     for name, dur in (("paper-static-improved", "8.0"), ("ur5-static-torque", "4.0")):
@@ -178,7 +180,8 @@ def _safety_table(quick: bool) -> Table:
             f"{'met' if ratio <= SAFETY_TARGET_RATIO else 'NOT met'})."
         )
     table.notes.append(
-        "'on' = the scene as shipped (safety.escape, safety.slide, relative smoothing); 'off' = "
+        "'on' = the scene as shipped (safety.escape, safety.slide, safety.recover, relative smoothing; no stall in "
+        "these episodes, so the recovery costs its per-tick stall watch only); 'off' = "
         + ", ".join(BEFORE)
         + ". Escape ticks solve a second QP in Python (rare; in the p99, not the median)."
     )
