@@ -296,17 +296,17 @@ def test_learned_method_trains_once_on_the_nominal_scene_and_replays(tmp_path: P
         write_overview(tmp_path / "out" / "learned")
 
 
-def test_the_local_cluster_runs_its_workers_without_the_profiler() -> None:
+def test_the_local_cluster_runs_its_workers_with_its_quiet_settings() -> None:
     import dask
     from dask.distributed import Client
 
-    from softprio.cluster import local_cluster
+    from softprio.cluster import WORKER_CONFIG, local_cluster
 
     cluster = local_cluster(1)
     try:
         with Client(cluster) as client:
-            flags = client.run(lambda: dask.config.get("distributed.worker.profile.enabled"))
-        assert list(flags.values()) == [False]
+            seen = client.run(lambda: {k: dask.config.get(k) for k in WORKER_CONFIG})
+        assert list(seen.values()) == [WORKER_CONFIG]
     finally:
         cluster.close()
     assert dask.config.get("distributed.worker.profile.enabled") is True  # this process is left as it was
