@@ -275,3 +275,19 @@ def test_missing_extra_is_one_line(capsys, tmp_path, monkeypatch) -> None:
     monkeypatch.setattr(builtins, "__import__", no_dask)
     _one_line_error(capsys, ["campaign", "static-placements", "--episodes", "1", "--workers", "2", "--out",
                              str(tmp_path / "c"), "--quiet"], "softprio[campaign]")  # fmt: skip
+
+
+def test_a_kept_parse_is_never_shared() -> None:
+    """load_yaml keeps the parse of a text (campaign episodes read the same file again), but
+    every call gets its own objects: a caller's edit cannot reach the next caller."""
+    from softprio.errors import ScenarioError
+    from softprio.yamlio import load_yaml
+
+    text = "a: {b: [1, 2]}\nc: x\n"
+    first = load_yaml(text, "t")
+    first["a"]["b"].append(3)
+    assert load_yaml(text, "t") == {"a": {"b": [1, 2]}, "c": "x"}
+    with pytest.raises(ScenarioError, match="duplicate key"):
+        load_yaml("a: 1\na: 2\n", "t")
+    with pytest.raises(ScenarioError, match="duplicate key"):  # an error is raised again, not remembered
+        load_yaml("a: 1\na: 2\n", "t")

@@ -7,6 +7,8 @@ enough to exhaust Python's recursion limit. Scenario files need none of these, s
 
 from __future__ import annotations
 
+import copy
+import functools
 from typing import Any
 
 import yaml
@@ -55,14 +57,22 @@ _StrictLoader.add_constructor("tag:yaml.org,2002:map", _StrictLoader.construct_m
 def load_yaml(text: str, source: str) -> Any:
     """The YAML document in ``text``; a :class:`ScenarioError` naming ``source`` and the line
     for malformed YAML, duplicate keys, aliases, nesting deeper than MAX_DEPTH or more than
-    MAX_BYTES of text."""
+    MAX_BYTES of text. Each call returns its own copy: the parse of a text is kept (the pure-
+    Python loader takes about 20 ms for a scenario file, which every campaign episode read
+    again), never the objects handed out."""
     if len(text.encode()) > MAX_BYTES:
         raise ScenarioError(f"{source}: larger than {MAX_BYTES // 1000} kB; a scenario file is a few kB")
     try:
-        return yaml.load(text, Loader=_StrictLoader)
+        return copy.deepcopy(_parse(text))
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{source}: not valid YAML: {exc}".replace("\n", " ")) from exc
     except RecursionError:
         raise ScenarioError(f"{source}: nested too deeply") from None
+
+
+@functools.lru_cache(maxsize=256)
+def _parse(text: str) -> Any:
+    """The document in ``text`` (an error is raised, not kept: lru_cache stores returns only)."""
+    return yaml.load(text, Loader=_StrictLoader)
