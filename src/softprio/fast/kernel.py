@@ -40,6 +40,32 @@ EXT_HEAD = 3
 BIG = 1e30
 
 
+@njit(cache=True)
+def _cholesky_solve(g, rhs, m, y):
+    """y[:m] = G⁻¹ rhs[:m] for the symmetric positive definite leading m×m block G of g, given by
+    its lower triangle: Cholesky G = L Lᵀ (L written over g's lower triangle), then two
+    triangular solves."""
+    for a in range(m):
+        for b in range(a + 1):
+            s = g[a, b]
+            for c in range(b):
+                s -= g[a, c] * g[b, c]
+            if a == b:
+                g[a, a] = np.sqrt(s)
+            else:
+                g[a, b] = s / g[b, b]
+    for a in range(m):
+        s = rhs[a]
+        for c in range(a):
+            s -= g[a, c] * y[c]
+        y[a] = s / g[a, a]
+    for a in range(m - 1, -1, -1):
+        s = y[a]
+        for c in range(a + 1, m):
+            s -= g[c, a] * y[c]
+        y[a] = s / g[a, a]
+
+
 @njit(cache=True, fastmath=False)
 def _dls_column(jac, m, rhs, damping, damping_max, threshold, out):
     """out = −Jᵀ (J Jᵀ + λ² I)⁻¹ rhs for an m×nv J (m ≤ 6), by Cholesky; λ as
@@ -64,27 +90,8 @@ def _dls_column(jac, m, rhs, damping, damping_max, threshold, out):
             lam2 += damping_max * damping_max * (1.0 - sigma2 / (threshold * threshold))
     for a in range(m):
         g[a, a] += lam2
-    # Cholesky g = L Lᵀ (lower, in place), then two triangular solves.
-    for a in range(m):
-        for b in range(a + 1):
-            s = g[a, b]
-            for c in range(b):
-                s -= g[a, c] * g[b, c]
-            if a == b:
-                g[a, a] = np.sqrt(s)
-            else:
-                g[a, b] = s / g[b, b]
     y = np.zeros(6)
-    for a in range(m):
-        s = rhs[a]
-        for c in range(a):
-            s -= g[a, c] * y[c]
-        y[a] = s / g[a, a]
-    for a in range(m - 1, -1, -1):
-        s = y[a]
-        for c in range(a + 1, m):
-            s -= g[c, a] * y[c]
-        y[a] = s / g[a, a]
+    _cholesky_solve(g, rhs, m, y)
     for c in range(nv):
         s = 0.0
         for a in range(m):
@@ -464,24 +471,16 @@ def _solve_passive(Q, b, passive, z):
         if passive[j]:
             idx[m] = j
             m += 1
-    L = np.zeros((m, m))
+    G = np.empty((m, m))
+    rhs = np.empty(m)
     for a in range(m):
+        rhs[a] = b[idx[a]]
         for c in range(a + 1):
-            acc = Q[idx[a], idx[c]]
-            for e in range(c):
-                acc -= L[a, e] * L[c, e]
-            L[a, c] = np.sqrt(acc) if a == c else acc / L[c, c]
+            G[a, c] = Q[idx[a], idx[c]]
     y = np.empty(m)
+    _cholesky_solve(G, rhs, m, y)
     for a in range(m):
-        acc = b[idx[a]]
-        for e in range(a):
-            acc -= L[a, e] * y[e]
-        y[a] = acc / L[a, a]
-    for a in range(m - 1, -1, -1):
-        acc = y[a]
-        for e in range(a + 1, m):
-            acc -= L[e, a] * z[idx[e]]
-        z[idx[a]] = acc / L[a, a]
+        z[idx[a]] = y[a]
 
 
 @njit(cache=True)
