@@ -50,11 +50,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from softprio.posture_search import PostureSearch, search_posture
 from softprio.stall import ALIGNMENT_TOLERANCE, POSITION_TOLERANCE, StallMonitor
+
+if TYPE_CHECKING:
+    from softprio.objectives.base import Constraint, Objective
+    from softprio.robot import Robot
+    from softprio.safety import SafetySettings
+    from softprio.scene import Scene
+    from softprio.tasks.base import Task
 
 #: The witness must meet the goals to this fraction of the success tolerances (at a boundary
 #: the goals trade against each other: 0.5 found no witness in scenes that have one).
@@ -105,7 +113,14 @@ class RecoveryEvent:
     held_s: float = 0.0
 
 
-def find_witness(robot, objectives: list, constraints: list, scene, q: np.ndarray, seed: int = 0) -> PostureSearch:
+def find_witness(
+    robot: Robot,
+    objectives: list[Objective],
+    constraints: list[Constraint],
+    scene: Scene,
+    q: np.ndarray,
+    seed: int = 0,
+) -> PostureSearch:
     """The recovery's posture search from joint positions q (nv) [rad] in ``scene``: the goals
     to GOAL_FRACTION of the success tolerances, every inequality constraint CLEARANCE to spare,
     LIMIT_MARGIN inside the joint limits, nearest first (ANCHOR)."""
@@ -120,7 +135,15 @@ class StallRecovery:
     """The recovery state of one controller (see the module docstring). ``goal`` = (w, q_g)
     (1 + nv,), read by both tick implementations: w = 0 while not recovering."""
 
-    def __init__(self, robot, tasks: list, objectives: list, constraints: list, dt: float, settings) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        tasks: list[Task],
+        objectives: list[Objective],
+        constraints: list[Constraint],
+        dt: float,
+        settings: SafetySettings,
+    ) -> None:
         from softprio.tasks import PostureTask
 
         if robot.nq != robot.nv:
@@ -152,7 +175,7 @@ class StallRecovery:
         """True while the recovery term w ‖q − q_g‖ is in the objective (driving or holding)."""
         return self.goal[0] > 0.0
 
-    def observe(self, q: np.ndarray, errors: np.ndarray, scene) -> None:
+    def observe(self, q: np.ndarray, errors: np.ndarray, scene: Scene) -> None:
         """After a tick: its joint positions q (nv) [rad], the objectives' errors and the
         measured scene. May start or end a recovery for the next tick."""
         self._ticks += 1
@@ -167,7 +190,7 @@ class StallRecovery:
             return  # judge again on the next valid scene
         self._search(np.asarray(q, dtype=float), scene)
 
-    def _search(self, q: np.ndarray, scene) -> None:
+    def _search(self, q: np.ndarray, scene: Scene) -> None:
         start = time.perf_counter()
         res = find_witness(self.robot, self.objectives, self.constraints, scene, q, seed=len(self.events))
         event = RecoveryEvent(self._ticks * self.dt, res.found, time.perf_counter() - start, res.starts)
