@@ -161,7 +161,7 @@ def test_batched_rows_equal_the_functions_one_by_one() -> None:
     ep = build_episode(load_scenario("ur5-cell"))
     scene = ep.world.scene(1.0)
     fast = compile_controller(ep.controller, scene)
-    ((model, rows, pairs, used, slot, floors, separation, _, _),) = fast._batches
+    ((model, rows, pairs, used, slot, floors, separation, *_),) = fast._batches
     assert separation.any()  # the forearm's rows
     rows = np.arange(len(fast.external))[rows]
     assert len(rows) == len(fast.external) > 30
@@ -290,7 +290,17 @@ def test_a_failed_deep_penetration_query_is_replaced_and_counted(ur5: Robot, mon
         gdata.distanceResults[k].min_distance = -1.7976931348623157e308
         return gdata.distanceResults[k]
 
+    real_batch = geometry.pin.computeDistances
+
+    def failing_batch(geom, gdata):  # the batch query (CollisionModel._compute_pairs), likewise
+        found = real_batch(geom, gdata)
+        for k, active in enumerate(gdata.activeCollisionPairs):
+            if active:
+                gdata.distanceResults[k].min_distance = -1.7976931348623157e308
+        return found
+
     monkeypatch.setattr(geometry.pin, "computeDistance", failing)
+    monkeypatch.setattr(geometry.pin, "computeDistances", failing_batch)
     model = ur5.collision
     before = model.deep_penetrations
     ev = fn.evaluate(ur5, scene)

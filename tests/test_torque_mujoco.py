@@ -295,3 +295,67 @@ def test_the_cell_on_mujoco_keeps_every_mesh_out_and_fixed_weights_collide():
     assert qp["objectives"]["distance_tool0_goal"]["final_error"] < 5e-3
     fixed = run_episode(load_scenario("ur5-cell-torque", ["tuner.method=fixed"])).summary
     assert fixed["physics"]["contact_ticks"] > 0 and fixed["physics"]["min_margin_m"] < -0.05
+
+
+def _two_plants(world_factory):
+    robot = _robot(0.2)
+    return [MujocoPlant(robot, Q0, np.zeros(6), 0.004, world_factory(), [], timestep=0.001) for _ in range(2)]
+
+
+def test_the_compiled_period_is_the_python_loop_bit_for_bit():
+    """The compiled step (softprio.sim.mujoco_native) against the bindings' loop, substep by
+    substep: a ball swept through the forearm while the arm is pushed, so that contacts and the
+    moving mocap body are exercised; states, clock, contacts and applied torques agree exactly."""
+    from softprio.sim.world import LinearMotion
+
+    robot = _robot()
+    robot.update(Q0, np.zeros(6))
+    k = robot.track("wrist_1_joint")
+    robot.update(Q0, np.zeros(6))
+    start = robot.position[k] + [0.0, -0.3, 0.06]
+
+    def world():
+        return World({}, {"ball": Obstacle(LinearMotion(start, np.array([0.0, 1.0, 0.0])), 0.05)})
+
+    compiled, reference = _two_plants(world)
+    assert compiled.stepping == "compiled"
+    rng = np.random.default_rng(3)
+    contacts = 0
+    for _ in range(150):
+        tau = rng.uniform(-20.0, 20.0, 6)
+        compiled.step(tau)
+        reference.step_reference(tau)
+        for name in ("qpos", "qvel", "xpos", "mocap_pos", "actuator_force"):
+            np.testing.assert_array_equal(getattr(compiled.data, name), getattr(reference.data, name), err_msg=name)
+        assert compiled.time == reference.time
+        assert compiled.period_contacts == reference.period_contacts
+        np.testing.assert_array_equal(compiled.applied_torque, reference.applied_torque)
+        contacts += compiled.period_contacts
+    assert contacts > 0  # the sweep did touch the arm
+
+
+def test_the_compiled_period_refuses_a_non_finite_torque_without_stepping():
+    compiled, _ = _two_plants(lambda: World({}, {}))
+    before = compiled.data.qpos.copy(), compiled.time
+    with pytest.raises(SoftprioError, match="finite"):
+        compiled.step(np.array([0.0, 0.0, np.inf, 0.0, 0.0, 0.0]))
+    np.testing.assert_array_equal(compiled.data.qpos, before[0])
+    assert compiled.time == before[1]
+
+
+def test_the_plant_says_how_it_steps_and_falls_back_when_the_check_fails(monkeypatch):
+    """Without MuJoCo's C addresses (or when the self-test disagrees) the plant steps through
+    the bindings and says why, in `stepping` and in the run's meta."""
+    from softprio.sim import mujoco_native
+
+    functions, how = mujoco_native.load()
+    assert how == "compiled"
+    monkeypatch.setattr(mujoco_native, "load", lambda: (None, "python (test: no compiled step)"))
+    plant = _two_plants(lambda: World({}, {}))[0]
+    assert plant.stepping == "python (test: no compiled step)"
+    plant.step(np.zeros(6))
+    assert plant.time == pytest.approx(0.004)
+    monkeypatch.setattr(mujoco_native, "step_period", lambda *args: 0)  # a "compiled step" that does nothing
+    assert "differs" in mujoco_native._self_test(mujoco, functions)
+    result = run_episode(load_scenario("ur5-static-torque", ["control.duration=0.01"]), checks=True)
+    assert result.meta["plant"]["stepping"] == "python (test: no compiled step)"

@@ -226,8 +226,25 @@ class CollisionModel:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", DeprecationWarning)
                     req.enable_cached_gjk_guess = False
+            # Every pair inactive: a batch query (:meth:`_compute_pairs`) switches on the ones it needs.
+            for k in range(len(self.geometry.collisionPairs)):
+                self._gdata.deactivateCollisionPair(k)
+            self._active = np.zeros(len(self.geometry.collisionPairs), dtype=bool)
             self._bounds_init(objects, self._gdata)
         return self._gdata
+
+    def _compute_pairs(self, indices: np.ndarray) -> None:
+        """Distance results of the model's collision pairs ``indices`` (Pinocchio's pair
+        indices) in one call into Pinocchio: the pairs' active flags are set to exactly these
+        (switching only those that change) and ``computeDistances`` runs over the active ones."""
+        gd = self._gdata
+        for k in _switch_active(indices, self._active).tolist():
+            if k >= 0:
+                gd.activateCollisionPair(k)
+            else:
+                gd.deactivateCollisionPair(-1 - k)
+        if indices.size:
+            pin.computeDistances(self.geometry, gd)
 
     def update(self, obstacles: dict[str, np.ndarray]) -> None:
         """Geometry placements from the joint placements in ``data`` (once per kinematics pass,
@@ -244,6 +261,12 @@ class CollisionModel:
     def obstacle_indices(self, names: list[str]) -> np.ndarray:
         """The geometry indices of registered obstacles, for :meth:`set_obstacle_centres`."""
         return np.array([self._obstacles[n] for n in names], dtype=np.int64)
+
+    def obstacle_centres(self) -> np.ndarray:
+        """The (n_geometries, 3) buffer whose obstacle rows hold the measured centres [m] the
+        next query places the obstacles at (written by the compiled tick in place)."""
+        self._ensure()
+        return self._bound_centres
 
     def set_obstacle_centres(self, indices: np.ndarray, centres: np.ndarray) -> None:
         """Measured centres [m] (k, 3) of the obstacles at ``indices`` (one array write; the
@@ -391,9 +414,9 @@ class CollisionModel:
         ``out``: the four result arrays to fill (e.g. views into the compiled tick's buffer),
         instead of new ones.
 
-        Why batched: a Python call per pair with its own reads costs ≈ 11 µs; here each queried
-        pair costs one coal query from Python (≈ 1 µs) and its result is read in place by
-        Numba with the gradient (:func:`_results_to_rows`)."""
+        Why batched: a Python call per pair with its own reads costs ≈ 11 µs; here the queried
+        pairs are computed in one call into Pinocchio (:meth:`_compute_pairs`) and their
+        results are read in place by Numba with the gradients (:func:`_results_to_rows`)."""
         gd = self._ensure()
         n = len(pairs)
         if out is None:
@@ -410,14 +433,13 @@ class CollisionModel:
             near = np.arange(n)
         else:
             near = _broad_phase(pairs, *self._bound_data(), separation, velocities, floors, value, tightening)
-        geometry, queries = self.geometry, self._index_array[pairs[near]].tolist()
+        geometry, queries = self.geometry, self._index_array[pairs[near]]
         if self._inplace:
-            for k in queries:
-                pin.computeDistance(geometry, gd, k)
+            self._compute_pairs(queries)
             addr = self._result_addr[pairs]
         else:  # the same numbers, copied through the Python API
             addr = self._scratch.ctypes.data + RESULT_BYTES * np.arange(n, dtype=np.int64)
-            for i, k in zip(near.tolist(), queries, strict=True):
+            for i, k in zip(near.tolist(), queries.tolist(), strict=True):
                 r = pin.computeDistance(geometry, gd, k)
                 self._scratch[i] = (r.min_distance, *r.normal, *r.getNearestPoint1(), *r.getNearestPoint2())
         J = self.data.J
@@ -436,6 +458,23 @@ class CollisionModel:
 #: Doubles of one distance result read in place: min_distance, normal (3), nearest points (2 × 3).
 RESULT_SIZE = 10
 RESULT_BYTES = 8 * RESULT_SIZE
+
+
+@njit(cache=True)
+def _switch_active(indices, active):
+    """Make ``active`` (bool per pair) true exactly at ``indices``; returns the switches, k for
+    a pair k switched on, −1 − k for one switched off."""
+    want = np.zeros(active.size, dtype=np.bool_)
+    for k in indices:
+        want[k] = True
+    out = np.empty(active.size, dtype=np.int64)
+    n = 0
+    for k in range(active.size):
+        if want[k] != active[k]:
+            out[n] = k if want[k] else -1 - k
+            n += 1
+            active[k] = want[k]
+    return out[:n]
 
 
 @njit(cache=True)

@@ -36,6 +36,7 @@ from softprio.fast import daqp_native, kernel, warmup
 from softprio.limits import joint_limit_rows
 from softprio.objectives import AxisAlignment, Clearance, GazeAlignment, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
+from softprio.objectives.collision_clearance import FAR
 from softprio.scene import Scene
 from softprio.tasks import (
     AxisAlignmentTask,
@@ -435,7 +436,14 @@ class CompiledController:
             model = items[0][1]._model
             # Where each measured obstacle sits in the tick's loaded scene buffer, and in the model.
             slots = np.array([self.obstacles.index(n) for n in used], dtype=np.int64)
-            out.append((model, rows, pairs, used, slot, floors, separation, slots, model.obstacle_indices(used)))
+            # Per-tick buffers (measured obstacles, each row's obstacle velocity) and, for rows in
+            # one run, the views of ext that evaluate_pairs writes in place: made once.
+            buffers = np.zeros((len(used) + 1, 6)), np.zeros((len(pairs), 3))
+            views = None
+            if isinstance(rows, slice):
+                views = (self.ext[rows, 0], self.ext[rows, kernel.EXT_HEAD :], self.ext[rows, 1], self._ext_tight[rows])
+            out.append((model, rows, pairs, used, slot, floors, separation, slots, model.obstacle_indices(used),
+                        buffers, views))  # fmt: skip
         batched = {r for _, rows, *_ in out for r in np.arange(len(self.external))[rows].tolist()}
         #: External rows outside every batch (user functions), evaluated one by one.
         self._unbatched = [r for r in range(len(self.external)) if r not in batched]
@@ -445,31 +453,30 @@ class CompiledController:
         """Fill the ext rows of every collision batch; returns the rows left to the
         per-function path (a batch with an obstacle beyond FAR, which that path handles).
         ``loaded``: ``scene`` is the one in the tick's scene buffer (read from there)."""
-        from softprio.objectives.collision_clearance import FAR
-
         left: list[int] = []
         ext = self.ext
-        for model, rows, pairs, used, slot, floors, separation, slots, indices in self._batches:
-            measured = np.zeros((len(used) + 1, 6))
-            if loaded:
-                measured[:-1] = self._fresh[1][slots]
+        for model, rows, pairs, used, slot, floors, separation, slots, indices, buffers, views in self._batches:
+            measured, velocities = buffers
+            if loaded:  # one compiled call: gather, check, hand the centres to the model
+                reach = kernel.gather_obstacles(self._fresh[1], slots, slot, measured, velocities,
+                                                model.obstacle_centres(), indices, FAR)  # fmt: skip
             else:
                 for k, name in enumerate(used):
                     p, v = scene.obstacles[name]
                     measured[k, :3], measured[k, 3:] = p, v
-            if not np.abs(measured[:, :3]).max() <= FAR:
+                reach = np.abs(measured[:, :3]).max()
+                velocities[:] = measured[slot, 3:]
+                if reach <= FAR:
+                    model.set_obstacle_centres(indices, measured[:-1, :3])
+            if not reach <= FAR:
                 left += np.arange(len(self.external))[rows].tolist()
                 continue
-            model.set_obstacle_centres(indices, measured[:-1, :3])
             centres: dict[str, np.ndarray] = {}  # set just above
             # Rows below their floor come back with zero gradient and rate (evaluate_pairs).
-            if isinstance(rows, slice):  # written in place through views of ext
-                value, _, _, tight = model.evaluate_pairs(
-                    pairs, centres, measured[slot, 3:], floors, separation,
-                    out=(ext[rows, 0], ext[rows, kernel.EXT_HEAD :], ext[rows, 1], self._ext_tight[rows]),
-                )  # fmt: skip
+            if views is not None:  # written in place through views of ext
+                value, _, _, tight = model.evaluate_pairs(pairs, centres, velocities, floors, separation, out=views)
             else:
-                value, grad, rate, tight = model.evaluate_pairs(pairs, centres, measured[slot, 3:], floors, separation)
+                value, grad, rate, tight = model.evaluate_pairs(pairs, centres, velocities, floors, separation)
                 ext[rows, 0], ext[rows, 1], ext[rows, kernel.EXT_HEAD :] = value, rate, grad
                 self._ext_tight[rows] = tight
             ext[rows, 2] = value + tight >= floors
@@ -479,7 +486,10 @@ class CompiledController:
         """Rows of ``ext`` for the Python-evaluated functions, in the scene the reference
         would use (the last finite one when this one is not); ``loaded``: ``scene`` was just
         loaded into the tick's scene buffer."""
-        if scene.is_finite():
+        # The loaded buffers hold the whole scene when it names exactly the controller's points
+        # (a compiled check instead of Scene.is_finite's ≈ 10 µs).
+        whole = loaded and len(scene.targets) == len(self.targets) and len(scene.obstacles) == len(self.obstacles)
+        if kernel.all_finite(*self._fresh, *self._fresh) if whole else scene.is_finite():
             self._external_scene = scene
         elif self._external_scene is None:
             return  # the kernel reports the bad first scene

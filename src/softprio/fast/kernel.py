@@ -160,6 +160,35 @@ def all_finite(a, b, c, d):
 
 
 @njit(cache=True)
+def gather_obstacles(buffer, rows, slot, measured, velocities, centres, indices, far):
+    """A collision batch's obstacles from the loaded scene buffer: measured[k] = buffer[rows[k]]
+    (measured's last row, a body at rest for self-collision pairs, is kept), each pair's
+    obstacle velocity velocities[i] = measured[slot[i], 3:], and the positions written to
+    ``centres[indices[k]]`` (the collision model's obstacle centres). Returns the largest
+    absolute position entry, NaN if any is NaN; velocities and centres are written only when it
+    is at most ``far`` [m]."""
+    for k in range(rows.size):
+        for c in range(6):
+            measured[k, c] = buffer[rows[k], c]
+    reach = 0.0
+    for k in range(measured.shape[0]):
+        for c in range(3):
+            x = abs(measured[k, c])
+            if x != x:
+                return np.nan
+            reach = max(reach, x)
+    if reach > far:
+        return reach
+    for i in range(slot.size):
+        for c in range(3):
+            velocities[i, c] = measured[slot[i], 3 + c]
+    for k in range(indices.size):
+        for c in range(3):
+            centres[indices[k], c] = measured[k, c]
+    return reach
+
+
+@njit(cache=True)
 def log3(R, w):
     """w = log₃(R) (rotation vector [rad]), as Pinocchio's ``log3``; returns θ = ‖w‖."""
     c = min(max(0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0), -1.0), 1.0)

@@ -495,6 +495,8 @@ def run_episode(
     meta["centre_safety_distance"] = centre_safety_distances(ep)
     meta["implementation"] = implementation
     meta["plant"] = scenario.plant.model_dump() if physics else {"type": "kinematic"}
+    if physics:  # how MuJoCo's substeps ran: compiled, or the bindings' loop and why
+        meta["plant"]["stepping"] = plant.stepping
     meta["torque_limits"] = ep.robot.limits.tau_max.tolist()
     meta["infeasible_rows"] = dict(sorted(rec.infeasible_rows.items()))
     meta["loosened_ticks"] = rec.loosened_ticks

@@ -34,6 +34,7 @@ from softprio.errors import SoftprioError
 from softprio.objectives import Clearance, Constraint, SegmentClearance
 from softprio.objectives.segment_clearance import closest_on_segment
 from softprio.robot import Robot
+from softprio.sim import mujoco_native
 from softprio.sim.world import World
 
 #: Robot geoms collide with obstacles (contype 1 & conaffinity 1) but not with each other.
@@ -200,6 +201,11 @@ class MujocoPlant:
                     name=f"obstacle/{name}", type=kind, size=size, quat=quat,
                     contype=_OBSTACLE_CONTYPE, conaffinity=_OBSTACLE_CONAFFINITY, rgba=[0.9, 0.2, 0.2, 0.6],
                 )  # fmt: skip
+        for name in self.obstacle_names:  # counts the robot's contacts with it (obstacles never touch)
+            if self._solid[name]:
+                spec.add_sensor(name=f"softprio/contacts/{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                                objtype=mujoco.mjtObj.mjOBJ_GEOM, objname=f"obstacle/{name}",
+                                intprm=[1, 0, 1])  # data "found" (the count), no reduction, one slot  # fmt: skip
         self._sites: dict[str, str] = {}
         for frame in self._protected_frames():
             self._add_site(spec, frame)
@@ -208,6 +214,8 @@ class MujocoPlant:
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
+        # The data's state arrays, kept: each attribute access builds a new view (≈ 0.3 µs).
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
         m = self.model
         jids = [m.joint(n).id for n in robot.joint_names]
         self._jids = jids
@@ -229,6 +237,14 @@ class MujocoPlant:
             for names in self._probe_names
         ]
         self._site_ids = {frame: m.site(site).id for frame, site in self._sites.items()}
+        self._contact_adr = np.array(
+            [m.sensor_adr[m.sensor(f"softprio/contacts/{n}").id] for n in self.obstacle_names if self._solid[n]],
+            dtype=np.int64,
+        )
+        self._native, reason = mujoco_native.load()
+        #: How :meth:`step` runs the substeps: "compiled" (one call, :mod:`softprio.sim.mujoco_native`)
+        #: or "python (why not compiled)" (the bindings' ``mj_step`` in a Python loop).
+        self.stepping = reason
         self._rng = np.random.default_rng(seed)
         self.q_noise_std, self.v_noise_std = float(q_noise_std), float(v_noise_std)
         self.time = 0.0
@@ -428,12 +444,12 @@ class MujocoPlant:
     @property
     def q(self) -> np.ndarray:
         """True joint positions [rad] (Pinocchio order)."""
-        return self.data.qpos[self._qsel].copy()
+        return self._qpos[self._qsel].copy()
 
     @property
     def v(self) -> np.ndarray:
         """True joint velocities [rad/s] (Pinocchio order)."""
-        return self.data.qvel[self._vsel].copy()
+        return self._qvel[self._vsel].copy()
 
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the joint state and update MuJoCo's kinematics (no time passes)."""
@@ -574,10 +590,56 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------ stepping
     def step(self, command: np.ndarray) -> None:
-        """Apply joint torques ``command`` [N·m] for one control period."""
+        """Apply joint torques ``command`` [N·m] for one control period (compiled when
+        :attr:`stepping` says so; :meth:`step_reference` otherwise, with the same results bit
+        for bit)."""
+        if self._native is None:
+            self.step_reference(command)
+            return
+        command = np.asarray(command, dtype=float)
+        if command.shape != (self.robot.nv,):
+            self._bad_command(command)
+        fast = self.__dict__.get("_fast")
+        if fast is None:
+            fast = self.__dict__["_fast"] = self._fast_buffers()
+        positions, applied = fast[4], fast[8]
+        moving = self.__dict__["_moving"]
+        if moving:  # the moving obstacles at each substep's start and at the period's end
+            t = self.time
+            for k in range(self.substeps + 1):
+                for i, (motion, _) in enumerate(moving):
+                    positions[k, i] = motion.state(t)[0]
+                t += self.timestep  # accumulated as the reference's clock, for the same t
+        most = mujoco_native.step_period(
+            self._native, self.model._address, self.data._address, self.substeps, command, *fast
+        )
+        if most < 0:
+            self._bad_command(command)
+        self.period_contacts = most
+        for _ in range(self.substeps):  # the reference's additions: both clocks agree bit for bit
+            self.time += self.timestep
+        self.applied_torque = applied.copy()
+
+    def _fast_buffers(self) -> tuple:
+        """Arguments of the compiled period after the command, in its order: the data's arrays
+        (views, valid for the data's life), the per-substep positions of the moving obstacles
+        (filled before each period) and the applied torques (written by it)."""
+        d = self.data
+        mocap_ids = np.array([mid for _, mid in self.__dict__["_moving"]], dtype=np.int64)
+        positions = np.zeros((self.substeps + 1, mocap_ids.size, 3))
+        actuators = np.asarray(self._act, dtype=np.int64)
+        return (d.ctrl, actuators, d.mocap_pos, mocap_ids, positions, d.sensordata, self._contact_adr,
+                d.actuator_force, np.zeros(self.robot.nv))  # fmt: skip
+
+    def _bad_command(self, command: np.ndarray) -> None:
+        raise SoftprioError(f"MuJoCo plant: torque command must be {self.robot.nv} finite values, got {command}")
+
+    def step_reference(self, command: np.ndarray) -> None:
+        """:meth:`step` through the Python bindings, substep by substep (the definition the
+        compiled period is checked against)."""
         command = np.asarray(command, dtype=float)
         if command.shape != (self.robot.nv,) or not np.isfinite(command).all():
-            raise SoftprioError(f"MuJoCo plant: torque command must be {self.robot.nv} finite values, got {command}")
+            self._bad_command(command)
         mj, m, d = self._mj, self.model, self.data
         d.ctrl[self._asel] = command
         self.period_contacts = 0
