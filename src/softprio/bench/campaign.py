@@ -138,7 +138,7 @@ def _episode_table(seconds: float) -> Table:
     run_episode(scenario)  # warm
     states, ep = recorded_states("paper-static-improved", overrides)
     fast = compile_controller(ep.controller, states[0][2])
-    per_tick, loop, alone, _ = _interleaved(scenario, fast, states)
+    per_tick, loop, alone, _, _ = _interleaved(scenario, fast, states)
     table = Table(
         f"Episode cost per tick, paper-static-improved, {seconds:.0f} s at 1 kHz, one process",
         [f"episode wall s (median of {ROUNDS})", "per tick µs", "loop alone per tick µs", "post-run checks per tick µs",
@@ -161,28 +161,34 @@ def _episode_table(seconds: float) -> Table:
 MUJOCO_TARGET_RATIO = 1.2
 
 
-def _interleaved(scenario, fast, states, extra=None) -> tuple[float, float, float, float]:
-    """Three interleaved rounds of: the episode, its loop alone (no post-run checks), the
-    compiled tick alone on the episode's recorded states, and ``extra()`` (a median [µs]) if given.
-    Returns the medians: episode and loop per tick [µs], tick alone [µs], extra (NaN without)."""
+def _interleaved(scenario, fast, states, extra=None) -> tuple[float, float, float, float, dict]:
+    """Interleaved rounds of: the episode, its loop alone (no post-run checks), the compiled
+    tick alone on the episode's recorded states, and ``extra()`` (a median [µs]) if given.
+    Returns the medians: episode and loop per tick [µs], tick alone [µs], extra (NaN without),
+    and the episode's own per-tick means [µs] of its recorded ``tick_time`` and (MuJoCo)
+    ``physics_time``, medians over the rounds."""
     import numpy as np
 
     from softprio.bench.common import alternate, stats_us
     from softprio.runs import run_episode
 
-    walls, loops, alones, extras = [], [], [], []
+    walls, loops, alones, extras, inside = [], [], [], [], {"tick_time": [], "physics_time": []}
     for _ in range(ROUNDS):
         t0 = time.perf_counter()
         result = run_episode(scenario)
         walls.append(time.perf_counter() - t0)
+        for name, values in inside.items():
+            if name in result.arrays:
+                values.append(float(np.mean(result.arrays[name])) * 1e6)
         t0 = time.perf_counter()
         run_episode(scenario, checks=False)
         loops.append(time.perf_counter() - t0)
         alones.append(stats_us(alternate({"tick": lambda i: fast.tick(*states[i])}, len(states))["tick"])["median_us"])
         extras.append(extra() if extra is not None else float("nan"))
     ticks = len(result.arrays["t"])
+    own = {name: float(np.median(values)) if values else float("nan") for name, values in inside.items()}
     return (float(np.median(walls)) / ticks * 1e6, float(np.median(loops)) / ticks * 1e6, float(np.median(alones)),
-            float(np.median(extras)))  # fmt: skip
+            float(np.median(extras)), own)  # fmt: skip
 
 
 def _mujoco_table(quick: bool) -> Table:
@@ -217,22 +223,29 @@ def _mujoco_table(quick: bool) -> Table:
             steps.append(time.perf_counter() - t0)
         return float(np.median(steps)) * 1e6
 
-    per_tick, loop, alone, step = _interleaved(scenario, fast, states, physics)
+    per_tick, loop, alone, step, own = _interleaved(scenario, fast, states, physics)
     budget = alone + step
+    inside = own["tick_time"] + own["physics_time"]
     table = Table(
         f"MuJoCo episode cost per tick, ur5-static-torque (torque level, {plant.substeps} substeps of "
         f"{plant.timestep * 1000:g} ms per {ep.controller.dt * 1000:g} ms tick), one process",
         ["per tick µs", "loop alone per tick µs", "compiled tick alone µs", f"mj_step × {plant.substeps} µs",
-         "tick + physics µs", "episode / (tick + physics)"],
+         "tick + physics µs", "episode / (tick + physics)", "tick in the episode µs", "physics in the episode µs",
+         "episode / both in the episode"],
     )  # fmt: skip
     ratio = per_tick / budget
-    table.add(per_tick, loop, alone, step, budget, ratio)
+    table.add(per_tick, loop, alone, step, budget, ratio, own["tick_time"], own["physics_time"], per_tick / inside)
     table.notes.append(
         f"Target episode / (tick + physics) ≤ {MUJOCO_TARGET_RATIO}: "
-        f"{'met' if ratio <= MUJOCO_TARGET_RATIO else 'NOT met'}; the episode adds the plant's contact count "
-        "per substep, the recorder and the post-run checks: MuJoCo's clearances replayed on the recorded states "
-        "where a Lipschitz bound cannot rule a tick out (softprio.runs.runner.mujoco_clearances) and the mesh "
-        f"closest approach. The scene's whole {scenario.control.duration:g} s episode; medians of {ROUNDS} "
-        "interleaved rounds."
+        f"{'met' if ratio <= MUJOCO_TARGET_RATIO else 'NOT met'} against the parts timed alone (hot caches); "
+        f"against the same parts timed inside the episode ({per_tick / inside:.2f}): "
+        f"{'met' if per_tick / inside <= MUJOCO_TARGET_RATIO else 'NOT met'}. 'In the episode' are the means of the "
+        "run's own tick_time (the controller's tick) and physics_time (the compiled period: substeps, obstacle "
+        "placement, contact count; MujocoPlant.period_time): interleaved with each other both run slower than "
+        "alone, and the difference between the two ratios is that, not glue. The episode adds to them the recorder, "
+        "the sensor read and the post-run checks: MuJoCo's clearances replayed on the recorded states where a "
+        "Lipschitz bound cannot rule a tick out (softprio.runs.runner.mujoco_clearances) and the mesh closest "
+        f"approach. The scene's whole {scenario.control.duration:g} s episode; medians of {ROUNDS} interleaved "
+        "rounds."
     )
     return table

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -33,7 +34,8 @@ class Recorder:
 
     ``extra`` adds columns by name and per-tick shape, filled from :meth:`record`'s
     ``extra``: on MuJoCo ``mujoco_margin`` [m] (per constraint), ``mesh_clearance`` [m]
-    (per obstacle), ``contacts`` and ``applied_torque`` [N·m]; at torque level
+    (per obstacle), ``contacts``, ``applied_torque`` [N·m] and ``physics_time`` (the wall time
+    [s] of the period's simulation, MujocoPlant.period_time); at torque level
     ``acceleration`` (q̈* [rad/s²]).
     """
 
@@ -118,9 +120,10 @@ class Recorder:
         errors_[k] = out.objective_errors
         g_c_[k] = out.constraint_values
         margin_[k] = out.constraint_margins
+        own_error, own_margin = objective_error_true is None, margin_true is None
         if k == 0:
-            self._own_truth = [objective_error_true is None, margin_true is None]
-        elif self._own_truth != [objective_error_true is None, margin_true is None]:
+            self._own_truth = [own_error, own_margin]
+        elif own_error is not self._own_truth[0] or own_margin is not self._own_truth[1]:
             raise ValueError("record: give margin_true / objective_error_true at every tick or at none")
         if objective_error_true is not None:
             d["objective_error"][k] = objective_error_true
@@ -129,7 +132,7 @@ class Recorder:
         result = out.result
         status_[k] = STATUS_CODES[result.status]
         slack = result.slack
-        slack_[k] = slack if slack == slack and abs(slack) != np.inf else -1.0
+        slack_[k] = slack if math.isfinite(slack) else -1.0
         solve_[k] = result.solve_time
         tick_[k] = out.tick_time
         flag_[k] = out.scene_fallback
@@ -147,7 +150,7 @@ class Recorder:
         if targets is not None:
             d["targets"][k] = targets
         if self.extra:
-            if extra is None or set(extra) != set(self.extra):
+            if extra is None or extra.keys() != self.extra.keys():
                 raise ValueError(f"record needs the extra columns {sorted(self.extra)}")
             for name, value in extra.items():
                 d[name][k] = value

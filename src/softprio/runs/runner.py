@@ -437,7 +437,7 @@ def run_episode(
     if ep.controller.level == "torque":
         extra["acceleration"] = (nv,)
     if physics:
-        extra |= {"contacts": (), "applied_torque": (nv,)}
+        extra |= {"contacts": (), "applied_torque": (nv,), "physics_time": ()}
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     ideal_sensor = sensor.ideal
     rec = Recorder(
@@ -474,7 +474,8 @@ def run_episode(
                     values["acceleration"] = out.acceleration
             plant.step(out.command)
             if physics:
-                values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque}
+                values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque,
+                           "physics_time": plant.period_time}  # fmt: skip
             rec.record(t, q, v, out, margins, None, None, values, errors)
             if progress:
                 bar.update()

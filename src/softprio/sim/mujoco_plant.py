@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import re
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -252,6 +253,9 @@ class MujocoPlant:
         self.period_contacts = 0
         #: Joint torques MuJoCo applied in the last period [N·m] (clamped to the effort limits).
         self.applied_torque = np.zeros(robot.nv)
+        #: Wall time [s] of the last period's simulation (its substeps, the obstacles' placement
+        #: and the contact count), without the glue around the call.
+        self.period_time = 0.0
         self.set_state(np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))
         self._check_frames()
 
@@ -610,9 +614,10 @@ class MujocoPlant:
                 for i, (motion, _) in enumerate(moving):
                     positions[k, i] = motion.state(t)[0]
                 t += self.timestep  # accumulated as the reference's clock, for the same t
-        most = mujoco_native.step_period(
-            self._native, self.model._address, self.data._address, self.substeps, command, *fast
-        )
+        native, model, data = self._native, self.model._address, self.data._address
+        start = time.perf_counter()
+        most = mujoco_native.step_period(native, model, data, self.substeps, command, *fast)
+        self.period_time = time.perf_counter() - start
         if most < 0:
             self._bad_command(command)
         self.period_contacts = most
@@ -641,6 +646,7 @@ class MujocoPlant:
         if command.shape != (self.robot.nv,) or not np.isfinite(command).all():
             self._bad_command(command)
         mj, m, d = self._mj, self.model, self.data
+        start = time.perf_counter()
         d.ctrl[self._asel] = command
         self.period_contacts = 0
         for _ in range(self.substeps):
@@ -651,6 +657,7 @@ class MujocoPlant:
         self.applied_torque = d.actuator_force[self._asel].copy()
         self._move_obstacles(self.time)
         mj.mj_kinematics(m, d)
+        self.period_time = time.perf_counter() - start
 
     def clearances(self) -> Clearances:
         """Clearances at the current state, from MuJoCo's kinematics and distance queries."""
