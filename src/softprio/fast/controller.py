@@ -253,6 +253,8 @@ class CompiledController:
         lim = robot.limits
         self._lim = (lim.q_min, lim.q_max, lim.v_max, lim.a_max)
         self._tau_max = lim.tau_max.copy()
+        #: The model's viscous joint damping [N·m·s/rad], a view (a later change shows here too).
+        self._damping = model.damping
         # DAQP's C entry point on the buffers above where its layout is verified, else daqp.solve.
         lib = daqp_native.load() if isinstance(tuner, QPTuner) else None
         self._native = (
@@ -562,7 +564,7 @@ class CompiledController:
             return out
         acceleration = command
         if self.torque:  # τ = M q̈* + h with this tick's M and h (the effort rows' own)
-            command = self._mass @ acceleration + self._bias
+            command = kernel.inverse_dynamics(self._mass, acceleration, self._bias)
         obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
         if not self.status_counts:
             warn_if_start_violates(self.row_names[: con.shape[1]], con[1], [c.kind for c in self.reference.constraints])
@@ -590,14 +592,10 @@ class CompiledController:
         """−τ_max − h ≤ M U α ≤ τ_max − h, as the reference's torque_rows (runs after the
         kernel, which has consumed this tick's Jacobians)."""
         m, d = self._model, self._data
-        self._mass = mass = pin.crba(m, d, q)
-        self._bias = bias = pin.nonLinearEffects(m, d, q, v) + m.damping * v
-        r, n = self._tau_row, self.U.shape[1]
-        tau = self._tau_max
-        self.A[r:] = mass @ self.U
-        self.G[r:] = mass
-        self.bl[n + r :] = -tau - bias
-        self.bu[n + r :] = tau - bias
+        self._mass = pin.crba(m, d, q)
+        self._bias = np.empty(v.size)  # a new h per tick: a caller may keep the last one
+        kernel.torque_rows(self._mass, pin.nonLinearEffects(m, d, q, v), self._damping, v, self.U, self._tau_max,
+                           self.A, self.G, self.bl, self.bu, self._tau_row, self.U.shape[1], self._bias)  # fmt: skip
 
     def _solve(self) -> tuple[TuningResult, np.ndarray]:
         """The tuner's result and the command U α."""
