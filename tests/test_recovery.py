@@ -128,3 +128,19 @@ def test_the_cli_reports_the_recovery(tmp_path, capsys) -> None:
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["recovery"]["events"][0]["outcome"] == "reached"
     assert np.load(tmp_path / "run.npz")["recovering"].sum() == summary["recovery"]["ticks"]
+
+
+def test_longest_stall_run_matches_a_tick_by_tick_count() -> None:
+    """summary.stall.longest_s comes from runs.metrics.longest_run: checked against counting
+    tick by tick on random masks (empty, all stalled, runs at either end)."""
+    from softprio.runs.metrics import longest_run
+
+    rng = np.random.default_rng(0)
+    masks = [np.zeros(0, dtype=bool), np.ones(7, dtype=bool), np.zeros(5, dtype=bool)]
+    masks += [rng.random(int(rng.integers(1, 60))) < rng.random() for _ in range(500)]
+    for mask in masks:
+        best = run = 0
+        for stalled in mask:
+            run = run + 1 if stalled else 0
+            best = max(best, run)
+        assert longest_run(mask) == best

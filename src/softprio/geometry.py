@@ -102,6 +102,25 @@ class Shape:
         return coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)
 
 
+#: Convex hulls of mesh files already built, by (file, scale): qhull takes ≈ 0.6 ms per UR5 mesh
+#: and a campaign builds a robot per episode. Shared between models (coal reads them only).
+_HULLS: dict[tuple[str, tuple[float, ...]], coal.ConvexBase] = {}
+
+
+def _convex_hull(obj: pin.GeometryObject) -> coal.ConvexBase:
+    """The convex hull of a geometry object's mesh (coal's qhull wrapper), built once per mesh
+    file and scale; a mesh not read from a file is not kept."""
+    key = (obj.meshPath, tuple(np.asarray(obj.meshScale, dtype=float).tolist()))
+    hull = _HULLS.get(key) if obj.meshPath else None
+    if hull is None:
+        shape = obj.geometry
+        shape.buildConvexHull(True, "Qt")
+        hull = shape.convex
+        if obj.meshPath:
+            _HULLS[key] = hull
+    return hull
+
+
 class CollisionModel:
     """The robot's collision geometry (convex hulls) plus obstacle shapes, for distance queries.
 
@@ -117,10 +136,8 @@ class CollisionModel:
         self.geometry = pin.GeometryModel()
         for g in collision_model.geometryObjects:
             obj = g.copy()
-            shape = obj.geometry
-            if isinstance(shape, coal.BVHModelBase):
-                shape.buildConvexHull(True, "Qt")
-                obj.geometry = shape.convex
+            if isinstance(obj.geometry, coal.BVHModelBase):
+                obj.geometry = _convex_hull(obj)
             self.geometry.addGeometryObject(obj)
         #: Names of the robot's collision geometries, in order.
         self.robot_geometries = [g.name for g in self.geometry.geometryObjects]

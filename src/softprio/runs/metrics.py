@@ -18,17 +18,20 @@ def stall_mask(arrays: dict[str, np.ndarray], meta: dict) -> np.ndarray:
     return stall.stall_mask(arrays["objective_error"], kinds, meta["dt"])
 
 
+def longest_run(mask: np.ndarray) -> int:
+    """The length of the longest run of True in a boolean array (0 for none)."""
+    edges = np.diff(np.concatenate([[0], np.asarray(mask, dtype=np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return int((ends - starts).max()) if starts.size else 0
+
+
 def _stall_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
     stalled = stall_mask(arrays, meta)
     dt = meta["dt"]
-    longest, run = 0, 0
-    for s in stalled:
-        run = run + 1 if s else 0
-        longest = max(longest, run)
     return {
         "ticks": int(stalled.sum()),
         "time_s": float(stalled.sum() * dt),
-        "longest_s": float(longest * dt),
+        "longest_s": float(longest_run(stalled) * dt),
         "at_end": bool(stalled[-1]) if stalled.size else False,
     }
 
