@@ -227,8 +227,9 @@ def _geometry_table(quick: bool) -> Table:
             met = tick["median_us"] <= CELL_TARGET_US
             table.notes.append(
                 f"ur5-cell: median {tick['median_us']:.0f} µs against a target of {CELL_TARGET_US:.0f} µs: "
-                f"{'met' if met else 'NOT met'}; 'distance queries' (the broad phase, one coal query from Python "
-                "per pair it keeps, results and gradients read in place by Numba) are about half of it."
+                f"{'met' if met else 'NOT met'}; of it, 'distance queries' {ext['median_us']:.0f} µs: the broad "
+                "phase, then the pairs it keeps computed in one call into Pinocchio (computeDistances over the pairs "
+                "switched active), their results and gradients read in place by Numba."
             )
     table.notes.append(
         "Collision rows are evaluated in Python (coal through Pinocchio, batched per robot) and fed to the "
