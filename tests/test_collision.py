@@ -255,6 +255,32 @@ def test_compiled_matches_reference_in_the_cell() -> None:
     assert 0 < last.sum() < last.size and changed > 0  # some rows in, some out, and the set moved
 
 
+def test_compiled_cell_rows_with_a_far_or_unmeasured_obstacle_match_the_reference() -> None:
+    """The collision batch's compiled gather: a cylinder measured beyond FAR (parked, 20 km away)
+    hands its batch to the per-function path, a NaN measurement makes both paths keep the last
+    finite scene; on each tick the compiled rows, weights and command are the reference's."""
+    from softprio.objectives.collision_clearance import FAR
+
+    sc = load_scenario("ur5-cell", ["control.duration=0.2"])
+    ep = build_episode(sc)
+    ep.controller.bind(ep.world.scene(0.0))
+    fast = compile_controller(build_episode(sc).controller, ep.world.scene(0.0))
+    q, v = ep.plant.q.copy(), ep.plant.v.copy()
+    for k in range(12):
+        scene = ep.world.scene(k * sc.control.dt).copy()
+        if k in (3, 4):
+            scene.obstacles["forearm"] = (np.array([2.0 * FAR, 0.0, 0.0]), np.zeros(3))
+        if k in (7, 8):
+            scene.obstacles["forearm"] = (np.array([np.nan, 0.0, 0.0]), np.zeros(3))
+        a, b = ep.controller.tick(q, v, scene), fast.tick(q, v, scene)
+        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
+        np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
+        np.testing.assert_allclose(b.constraint_values, a.constraint_values, atol=1e-9)
+        assert b.scene_fallback == a.scene_fallback == (k in (7, 8))
+        ep.plant.step(a.command)
+        q, v = ep.plant.q.copy(), ep.plant.v.copy()
+
+
 def test_left_out_rows_would_not_have_acted() -> None:
     """The activation margin is sound: the cell run with the default margins gives the same
     trajectory as with every row always in the QP."""
