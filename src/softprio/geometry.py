@@ -276,7 +276,7 @@ class CollisionModel:
                self._obstacle_addr)  # fmt: skip
 
     def obstacle_indices(self, names: list[str]) -> np.ndarray:
-        """The geometry indices of registered obstacles, for :meth:`set_obstacle_centres`."""
+        """The geometry indices of registered obstacles: their rows of :meth:`obstacle_centres`."""
         return np.array([self._obstacles[n] for n in names], dtype=np.int64)
 
     def obstacle_centres(self) -> np.ndarray:
@@ -284,12 +284,6 @@ class CollisionModel:
         next query places the obstacles at (written by the compiled tick in place)."""
         self._ensure()
         return self._bound_centres
-
-    def set_obstacle_centres(self, indices: np.ndarray, centres: np.ndarray) -> None:
-        """Measured centres [m] (k, 3) of the obstacles at ``indices`` (one array write; the
-        placements follow at the next query), as ``update({name: centre})`` does by name."""
-        self._ensure()
-        self._bound_centres[indices] = centres
 
     def _bounds_init(self, objects: list, gd: pin.GeometryData) -> None:
         """The broad phase's per-geometry data: robot geometries are bounded by the sphere

@@ -459,17 +459,13 @@ class CompiledController:
         ext = self.ext
         for model, rows, pairs, used, slot, floors, separation, slots, indices, buffers, views in self._batches:
             measured, velocities = buffers
-            if loaded:  # one compiled call: gather, check, hand the centres to the model
-                reach = kernel.gather_obstacles(self._fresh[1], slots, slot, measured, velocities,
-                                                model.obstacle_centres(), indices, FAR)  # fmt: skip
-            else:
-                for k, name in enumerate(used):
-                    p, v = scene.obstacles[name]
-                    measured[k, :3], measured[k, 3:] = p, v
-                reach = np.abs(measured[:, :3]).max()
-                velocities[:] = measured[slot, 3:]
-                if reach <= FAR:
-                    model.set_obstacle_centres(indices, measured[:-1, :3])
+            source, at = self._fresh[1], slots  # the loaded scene buffer, else the scene by name
+            if not loaded:
+                source = np.array([np.concatenate(scene.obstacles[name]) for name in used]).reshape(-1, 6)
+                at = np.arange(len(used), dtype=np.int64)
+            # One compiled call: gather, check, hand the centres to the model.
+            reach = kernel.gather_obstacles(source, at, slot, measured, velocities, model.obstacle_centres(), indices,
+                                            FAR)  # fmt: skip
             if not reach <= FAR:
                 left += np.arange(len(self.external))[rows].tolist()
                 continue
