@@ -61,12 +61,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides.append(f"control.duration={args.duration}")
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
+    if args.robot is not None:
+        if args.robot == "plant":
+            overrides.append("connection.type=plant")
+        else:
+            from softprio.connection.base import parse_robot_address
+
+            kind, host = parse_robot_address(args.robot)
+            overrides += [f"connection.type={kind}", f"connection.host={host}"]
+    if args.move_to_start:
+        overrides.append("connection.move_to_start=true")
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out) if args.out else Path("runs") / safe_name(f"{scenario.name}-{scenario.tuner.method}")
     writable_folder(out)  # before the simulation, not after it
     if args.reachability is not None and not all(x > 0 for x in args.reachability):
         raise SoftprioError(f"--reachability needs two tolerances > 0 (m, alignment), got {args.reachability}")
-    result = run_episode(scenario, progress=not args.quiet)
+    if scenario.connection.type == "simulation":
+        result = run_episode(scenario, progress=not args.quiet)
+    else:
+        from softprio.realtime.session import run_connected
+
+        print(f"running {scenario.name} on {_where(scenario)} at {1 / scenario.control.dt:.0f} Hz "
+              f"for {scenario.control.duration:g} s", flush=True)  # fmt: skip
+        result = run_connected(scenario)
     if args.reachability is not None:
         result.summary["goal"]["posture_search"] = _posture_search(scenario, *args.reachability)
     write_run(result, scenario, out, figures=not args.no_figures)
@@ -82,7 +99,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from softprio.runs.recorder import strict_json
 
         print(strict_json(result.summary))
+    if "loop" in result.summary:
+        print(_loop_line(result.summary["loop"]))
+    fault = result.summary.get("fault")
+    if fault:
+        stop = f"; braked to rest in {fault['stop_time_s']:.3f} s" if fault.get("stopped") else ""
+        print(f"softprio: error: {fault['kind']} at t = {fault['at_s']:.3f} s: {fault['message']}{stop}; "
+              f"the run folder holds every period up to it", file=sys.stderr)  # fmt: skip
+        return 3
     return 0
+
+
+def _where(scenario) -> str:
+    c = scenario.connection
+    return "softprio's own plant (real-time loop)" if c.type == "plant" else f"{c.type}:{c.host}"
+
+
+def _loop_line(loop: dict) -> str:
+    j = loop["jitter_us"]
+    latency = loop["command_to_state_latency_s"]
+    host = loop["host"]
+    return (f"loop: {loop['ticks']} ticks at {loop['rate_hz']:.0f} Hz, {loop['deadline_misses']} deadline misses "
+            f"({loop['safe_commands']} safe commands), jitter median {j['median']:.0f} µs / p99 {j['p99']:.0f} µs, "
+            f"loop median {loop['loop_time_us']['median']:.0f} µs"
+            + (f", command-to-state latency {latency * 1e3:.0f} ms" if latency is not None else "")
+            + (f"; host watchdog brakes {host['watchdog_brakes']}" if host["forwarded"] else ""))  # fmt: skip
 
 
 def _posture_search(scenario, position_m: float, alignment: float) -> dict:
@@ -211,6 +252,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a scenario field, e.g. --set tuner.smoothing=0.5 --set tasks.0.kp=30",
     )
+    run.add_argument(
+        "--robot",
+        metavar="KIND:HOST",
+        help="run on a robot in the real-time loop: franka:HOST (franky), ur:HOST (ur_rtde), or plant "
+        "(softprio's own plant at wall-clock rate); sets the scenario's connection block",
+    )
+    run.add_argument("--move-to-start", action="store_true", help="with --robot: move to start.q first")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--json", action="store_true", help="also print summary.json")
     run.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -35,6 +35,14 @@ class NotCompilableError(SoftprioError):
     """The controller uses a part the compiled tick does not implement (the message says which)."""
 
 
+class ConnectionLostError(SoftprioError):
+    """The robot stopped answering or closed the connection; the message says which robot and why."""
+
+
+class RobotFaultError(SoftprioError):
+    """The robot reported an error of its own (a reflex, a protective stop) and is not moving."""
+
+
 class SoftprioWarning(UserWarning):
     """Something a controller did that a user should know of (a relaxed tick, a start inside a
     safety distance); counted on the controller too (``status_counts``)."""

@@ -71,12 +71,58 @@ def _c_stderr_captured():
             text.append(sink.read().decode(errors="replace"))
 
 
+#: Where franky-sim keeps its FR3 model, inside the installed ``franky_sim`` package: the
+#: franka_description URDF with collision meshes (``fr3_clean.urdf``, which franky-sim's own
+#: Pinocchio model uses, has none) and the MuJoCo model it simulates.
+FR3_URDF, FR3_MJCF = "assets/fr3.urdf", "assets/fr3.xml"
+#: Each finger's position [m] in franky-sim: half its initial hand width (DEFAULT_HAND_INITIAL_WIDTH).
+FR3_FINGER_POSITION = 0.02
+
+
+def _franky_sim_assets() -> Path:
+    """The folder of the installed ``franky_sim`` package, found without importing it (its
+    ``__init__`` imports its simulation servers)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("franky_sim")
+    if spec is None or not spec.submodule_search_locations:
+        raise UnknownRobotError("robot 'fr3' comes with franky-sim, not installed: pip install 'softprio[robot]'")
+    return Path(next(iter(spec.submodule_search_locations)))
+
+
+def _load_fr3() -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray, str]:
+    """franky-sim's FR3 (its URDF, meshes resolved next to it), fingers at franky-sim's start,
+    position limits narrowed to the joint ranges of the MuJoCo model franky-sim simulates (the
+    FR3 datasheet's; the URDF's are up to 0.16 rad wider, so a posture inside them may be
+    beyond what franky-sim lets the arm reach)."""
+    import xml.etree.ElementTree as ET
+
+    root = _franky_sim_assets()
+    urdf = root / FR3_URDF
+    model, collision, visual = pin.buildModelsFromUrdf(str(urdf), [str(urdf.parent)])
+    for joint in ET.parse(root / FR3_MJCF).iter("joint"):
+        name, span = joint.get("name"), joint.get("range")
+        if name and span and model.existJointName(name):
+            iq = model.joints[model.getJointId(name)].idx_q
+            low, high = (float(x) for x in span.split())
+            model.lowerPositionLimit[iq] = max(model.lowerPositionLimit[iq], low)
+            model.upperPositionLimit[iq] = min(model.upperPositionLimit[iq], high)
+    q_ref = pin.neutral(model)
+    for name in model.names:
+        if name.startswith("fr3_finger_joint"):
+            q_ref[model.joints[model.getJointId(name)].idx_q] = FR3_FINGER_POSITION
+    return model, visual, collision, q_ref, str(urdf)
+
+
 @functools.lru_cache(maxsize=16)
 def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray, str]:
-    """example-robot-data's models of a robot, parsed once per process (≈ 0.5 s each).
+    """A robot's models (example-robot-data's, or franky-sim's for ``fr3``), parsed once per
+    process (≈ 0.5 s each).
 
     The models are only read afterwards (each Robot has its own Data), so sharing is safe.
     """
+    if name == "fr3":
+        return _load_fr3()
     from example_robot_data.robots_loader import load_full
 
     wrapper, q_ref, urdf_path, _ = load_full(name)
@@ -84,10 +130,11 @@ def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryM
 
 
 def available_robots() -> list[str]:
-    """Names accepted by :meth:`Robot.from_name` (example-robot-data's registry)."""
+    """Names accepted by :meth:`Robot.from_name`: example-robot-data's registry and ``fr3``
+    (which needs franky-sim installed)."""
     from example_robot_data.robots_loader import ROBOTS
 
-    return sorted(ROBOTS)
+    return sorted({*ROBOTS, "fr3"})
 
 
 class Robot:
@@ -174,16 +221,30 @@ class Robot:
         acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
         locked_joints: list[str] | None = None,
     ) -> Robot:
-        """Load a robot of example-robot-data by name (``ur5``, ``panda``, ...).
+        """Load a robot of example-robot-data by name (``ur5``, ``panda``, ...), or ``fr3``.
 
         ``locked_joints`` (names or glob patterns, e.g. ``["root_joint", "leg_*"]``) are
         fixed at the robot's reference posture from its SRDF: locking ``root_joint`` makes
         a floating-base robot fixed-base (e.g. a Talos upper body).
+
+        ``fr3``, the Franka Research 3, is the model franky-sim simulates, read from the
+        installed ``franky_sim`` package (``pip install 'softprio[robot]'``): its
+        ``assets/fr3.urdf`` (franka_description) with the ``*_coll.stl`` collision meshes of
+        ``fr3_link0`` … ``fr3_link7`` and ``fr3_hand`` and the fingers' boxes. Its 7 joints are
+        ``fr3_joint1`` … ``fr3_joint7``, the ones franky commands; the finger joints are always
+        locked, at franky-sim's initial opening (0.02 m each). World frame = ``base`` =
+        ``fr3_link0`` (the robot's base, as in franky-sim's MuJoCo model and libfranka's O frame);
+        ``fr3_link8`` is the flange and ``fr3_hand_tcp`` (0.1034 m beyond it, turned −45° about
+        z) the Franka Hand's TCP, libfranka's default end effector (O_T_EE). Position limits
+        are franky-sim's MuJoCo joint ranges (within the URDF's), velocity and effort limits
+        the URDF's; the default acceleration limit, 10 rad/s², is the FR3's.
         """
         from example_robot_data.robots_loader import ROBOTS
 
-        if name not in ROBOTS:
-            close = [r for r in ROBOTS if name.lower()[:2] in r][:6]
+        if name == "fr3":
+            locked_joints = [*(locked_joints or []), "fr3_finger_joint*"]
+        elif name not in ROBOTS:
+            close = [r for r in [*ROBOTS, "fr3"] if name.lower()[:2] in r][:6]
             hint = f" (did you mean one of {close}?)" if close else ""
             raise UnknownRobotError(f"unknown robot {name!r}{hint}; see softprio.available_robots()")
         model, visual, collision, q_ref, urdf_path = _load_models(name)

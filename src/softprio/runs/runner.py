@@ -29,7 +29,7 @@ class RunResult:
     summary: dict
 
 
-def _meta(ep: Episode) -> dict:
+def episode_meta(ep: Episode) -> dict:
     sc, ctrl = ep.scenario, ep.controller
     return {
         "scenario": sc.name,
@@ -79,7 +79,7 @@ def _meta(ep: Episode) -> dict:
     }
 
 
-def _true_margins(ep: Episode, true_scene) -> np.ndarray:
+def true_margins(ep: Episode, true_scene) -> np.ndarray:
     return np.array([c.margin(c.function.evaluate(ep.robot, true_scene).value) for c in ep.controller.constraints])
 
 
@@ -87,7 +87,7 @@ def _margins_at(ep: Episode, q: np.ndarray, true_scene) -> np.ndarray:
     """The constraints' margins at configuration q from a placements-only pass (values need no
     Jacobians; ≈ 3× cheaper than the tick's full kinematics)."""
     ep.robot.update_placements(q)
-    return _true_margins(ep, true_scene)
+    return true_margins(ep, true_scene)
 
 
 def goal_reachability(ep: Episode, scene) -> dict:
@@ -373,7 +373,7 @@ def margins_between_ticks_reference(ep: Episode, arrays: dict[str, np.ndarray]) 
     return out
 
 
-def _stack(positions: dict[str, np.ndarray], n: int) -> np.ndarray:
+def stack_positions(positions: dict[str, np.ndarray], n: int) -> np.ndarray:
     """(n, len(positions), 3) from name → (n, 3), in the dict's order."""
     return np.stack(list(positions.values()), axis=1) if positions else np.zeros((n, 0, 3))
 
@@ -424,7 +424,7 @@ def run_episode(
     dt = ep.controller.dt
     ticks = round(scenario.control.duration / dt)
     ep.robot.update(plant.q, plant.v)
-    start_margins = _true_margins(ep, world.scene(0.0))
+    start_margins = true_margins(ep, world.scene(0.0))
     for c, m in zip(ep.controller.constraints, start_margins, strict=True):
         if c.kind == "inequality" and m < 0:
             raise StartStateError(
@@ -465,7 +465,7 @@ def run_episode(
             if not (ideal_sensor and exact_state):  # it saw a noisy/delayed scene or state: measure the truth
                 truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns the true scene
                 ep.robot.update(q, v)
-                margins = _true_margins(ep, truth)
+                margins = true_margins(ep, truth)
                 errors = np.array([o.function.error(ep.robot, truth) for o in ep.controller.objectives])
             values: dict[str, np.ndarray | float] | None = None
             if extra:
@@ -482,8 +482,8 @@ def run_episode(
     bar.close()
     # The true obstacle and target positions of every tick, from the world's motions at once.
     targets, obstacles = world.trajectories(np.arange(rec.n) * dt)
-    rec.set_trajectories(_stack(obstacles, rec.n), _stack(targets, rec.n))
-    arrays, meta = rec.arrays(), _meta(ep)
+    rec.set_trajectories(stack_positions(obstacles, rec.n), stack_positions(targets, rec.n))
+    arrays, meta = rec.arrays(), episode_meta(ep)
     if not checks:
         return RunResult(arrays, meta, {})
     if physics:  # MuJoCo's own clearances, replayed on the recorded states

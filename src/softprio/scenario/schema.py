@@ -504,6 +504,38 @@ class SafetySpec(Strict):
     recover_searches: int = Field(3, ge=1, description="most posture searches per episode")
 
 
+class ConnectionSpec(Strict):
+    """Where the commands go. ``simulation`` (default): softprio's own plant in its own loop,
+    as fast as it computes. ``plant``: the same plant behind the real-time loop (wall-clock
+    rate, deadlines, faults). ``franka`` / ``ur``: a robot at ``host`` driven from a host
+    process (softprio.connection); obstacles and targets still come from the scenario's world."""
+
+    type: Literal["simulation", "plant", "franka", "ur"] = "simulation"
+    host: str | None = Field(None, description="robot address (franka, ur), e.g. 127.0.0.1 for franky-sim")
+    realtime: Literal["auto", "enforce", "ignore"] = Field(
+        "auto", description="franka: libfranka's real-time kernel check (auto: enforce on a PREEMPT_RT kernel)"
+    )
+    frequency: float = Field(500.0, gt=0, description="ur: RTDE frequency [Hz] (e-Series 500, CB3 125)")
+    process: Literal["host", "inline"] = Field(
+        "host", description="the robot's driver in a host process with a watchdog, or inside the control process"
+    )
+    watchdog: float = Field(0.01, gt=0, description="[s] without a command before the host process brakes")
+    deadline: float = Field(1.0, gt=0, le=1, description="fraction of the period by which a command must be sent")
+    max_misses: int = Field(10, ge=1, description="consecutive deadline misses that end the run in a safe stop")
+    expiry_periods: float = Field(3.0, ge=1, description="periods a sent command stays valid at the robot")
+    max_scene_age: float = Field(0.2, gt=0, description="[s] an older scene measurement ends the run in a safe stop")
+    move_to_start: bool = Field(False, description="move to start.q first (straight joint path, not checked)")
+    start_tolerance: float = Field(0.05, gt=0, description="[rad] accepted gap between measured and start.q")
+    cpus: list[int] | None = Field(None, description="pin the loop to these CPUs")
+    fifo_priority: int | None = Field(None, ge=1, le=99, description="SCHED_FIFO priority where permitted")
+
+    @model_validator(mode="after")
+    def _host(self) -> ConnectionSpec:
+        if self.type in ("franka", "ur") and not self.host:
+            raise ValueError(f"connection type {self.type} needs host (the robot's address)")
+        return self
+
+
 class Scenario(Strict):
     """A complete, runnable scene."""
 
@@ -522,6 +554,7 @@ class Scenario(Strict):
     limits: LimitsSpec = LimitsSpec()
     tuner: TunerSpec = TunerSpec()
     safety: SafetySpec = SafetySpec()
+    connection: ConnectionSpec = ConnectionSpec()
 
     @model_validator(mode="after")
     def _level_matches_plant(self) -> Scenario:

@@ -54,6 +54,13 @@ class SceneSensor:
         """True when the sensor returns the true scene."""
         return self.rate is None and self.noise_std == 0.0 and self.latency == 0.0
 
+    def age(self, t: float) -> float:
+        """How old [s] the newest sample the controller sees is at time t (0 for an ideal
+        sensor; call after :meth:`measure` for the same t)."""
+        if self.ideal or not self._visible:
+            return 0.0
+        return max(0.0, t - self._visible[-1][0])
+
     def _sample(self, t: float) -> None:
         truth = self.world.scene(t)
         for group in (truth.targets, truth.obstacles):

@@ -1,0 +1,172 @@
+"""The host process: owns the robot's driver, forwards the controller's commands, and brakes
+the robot by itself when they stop coming.
+
+The control process starts it (:class:`~softprio.connection.hosted.HostedConnection`) and
+talks to it over one socketpair (:mod:`softprio.connection.wire`). Keeping the driver out of
+the control process means a controller that stalls, raises or is killed outright (SIGKILL) is
+not the last thing between the robot and a wrong motion: the host
+
+- forwards a command only before its expiry, and drops it (counted) after;
+- sends a brake itself when no command came for ``watchdog`` seconds (counted), and resumes
+  when commands come again;
+- when the control process is gone (its end of the socket closed, or its pid no longer the
+  parent), brakes to rest, holds for ``linger`` seconds and releases the robot.
+
+The driver's own dead-man (a command held for a bounded time) acts even if this process
+stalls; the robot's protocol (libfranka: 20 missed 1 ms packets; UR: the RTDE watchdog) acts
+if both are gone.
+
+Run as ``python -m softprio.connection.host --fd FD --parent PID --driver KIND --host HOST``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import select
+import socket
+import sys
+import time
+
+import numpy as np
+
+from softprio.connection import wire
+from softprio.errors import ConnectionLostError, RobotFaultError
+
+#: Joint speed below which the arm counts as at rest [rad/s].
+REST_SPEED = 0.005
+
+
+def make_driver(kind: str, host: str, options: dict):
+    if kind == "franka":
+        from softprio.connection.franka import FrankaDriver
+
+        return FrankaDriver(host, **options)
+    if kind == "ur":
+        from softprio.connection.ur import URDriver
+
+        return URDriver(host, **options)
+    raise ValueError(f"unknown driver {kind!r}")
+
+
+class Host:
+    """The host's loop around one driver (see the module's docstring)."""
+
+    def __init__(self, driver, sock: socket.socket, parent: int, watchdog: float, linger: float) -> None:
+        self.driver, self.sock, self.parent = driver, sock, parent
+        self.watchdog, self.linger = float(watchdog), float(linger)
+        self.brakes = self.forwarded = self.stale = 0
+        self.state = "holding"  # nothing commanded yet
+        self.last_command = time.monotonic()
+        self.dof = driver.dof
+
+    def counters(self) -> tuple[int, int, int, int]:
+        return self.brakes, self.forwarded, self.stale, wire.HOST_STATES.index(self.state)
+
+    def _state_reply(self, seq: int) -> bytes:
+        q, v, t_robot = self.driver.state()
+        return wire.reply(wire.STATE, seq, t_robot, time.monotonic(), self.counters(), q, v)
+
+    def _handle(self, data: bytes) -> bool:
+        """One request; False when the host should end."""
+        op, level, seq, expiry, *values = wire.REQUEST.unpack(data)
+        if op == wire.READ:
+            self.sock.send(self._state_reply(seq))
+        elif op == wire.COMMAND:
+            now = time.monotonic()
+            self.last_command = now
+            if now > expiry:
+                self.stale += 1
+                return True
+            name = "velocity" if level == wire.LEVEL_CODES["velocity"] else "torque"
+            self.driver.command(name, np.array(values[: self.dof]), expiry - now)
+            self.forwarded += 1
+            self.state = "running"
+        elif op == wire.HOLD:
+            self.driver.brake()
+            self.state = "holding"
+            self.sock.send(self._state_reply(seq))
+        elif op == wire.MOVE_TO:
+            self.driver.move_to(np.array(values[: self.dof]))
+            self.state = "holding"
+            self.sock.send(self._state_reply(seq))
+        elif op == wire.CLOSE:
+            self.driver.stop()
+            self.state = "stopped"
+            self.sock.send(self._state_reply(seq))
+            return False
+        return True
+
+    def _orphaned(self) -> None:
+        """The control process is gone: brake to rest, hold, release the robot."""
+        self.driver.brake()
+        self.brakes += 1
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            _, v, _ = self.driver.state()
+            if np.abs(v).max() < REST_SPEED:
+                break
+            time.sleep(0.002)
+        time.sleep(self.linger)
+        self.driver.stop()
+
+    def run(self) -> None:
+        poller = select.poll()
+        poller.register(self.sock, select.POLLIN | select.POLLHUP | select.POLLERR)
+        while True:
+            events = poller.poll(self.watchdog * 1000.0)
+            if events:
+                data = self.sock.recv(wire.REQUEST.size)
+                if not data:  # the control process closed its end: it is gone
+                    return self._orphaned()
+                if not self._handle(data):
+                    return None
+            elif os.getppid() != self.parent:
+                return self._orphaned()
+            if self.state == "running" and time.monotonic() - self.last_command > self.watchdog:
+                self.driver.brake()
+                self.brakes += 1
+                self.state = "braking"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--fd", type=int, required=True)
+    p.add_argument("--parent", type=int, required=True)
+    p.add_argument("--driver", required=True)
+    p.add_argument("--host", required=True)
+    p.add_argument("--options", default="{}")
+    p.add_argument("--watchdog", type=float, default=0.01, help="[s] without a command before the host brakes")
+    p.add_argument("--linger", type=float, default=0.3, help="[s] held at rest after the controller is gone")
+    a = p.parse_args(argv)
+    sock = socket.socket(fileno=a.fd)
+    try:
+        driver = make_driver(a.driver, a.host, json.loads(a.options))
+        driver.connect()
+    except Exception as exc:
+        sock.send(wire.message(wire.LOST, f"{exc}"))
+        return 1
+    notes = "; ".join(getattr(driver, "notes", []))
+    limits = json.dumps({
+        "v_max": list(map(float, driver.v_max)), "a_max": list(map(float, driver.a_max)), "period": driver.period,
+        "dof": driver.dof, "levels": list(driver.levels), "notes": notes,
+    })  # fmt: skip
+    sock.send(wire.message(wire.READY, limits))
+    host = Host(driver, sock, a.parent, a.watchdog, a.linger)
+    try:
+        host.run()
+    except (ConnectionLostError, RobotFaultError) as exc:
+        op = wire.LOST if isinstance(exc, ConnectionLostError) else wire.FAULT
+        try:
+            sock.send(wire.message(op, str(exc)))
+        except OSError:
+            pass
+        return 1
+    finally:
+        driver.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

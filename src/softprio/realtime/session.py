@@ -1,0 +1,52 @@
+"""From a scenario's ``connection`` block to a robot connection and a real-time run."""
+
+from __future__ import annotations
+
+from softprio.connection.base import RobotConnection
+from softprio.realtime.loop import LoopSettings, run_on_robot
+from softprio.runs.runner import RunResult
+from softprio.scenario import Scenario, build_episode
+from softprio.scenario.schema import ConnectionSpec
+
+
+def loop_settings(spec: ConnectionSpec) -> LoopSettings:
+    """The loop's settings from the scenario's connection block."""
+    return LoopSettings(
+        paced=True,
+        deadline=spec.deadline,
+        max_misses=spec.max_misses,
+        expiry_periods=spec.expiry_periods,
+        max_scene_age=spec.max_scene_age,
+        move_to_start=spec.move_to_start,
+        start_tolerance=spec.start_tolerance,
+        cpus=spec.cpus,
+        fifo_priority=spec.fifo_priority,
+    )
+
+
+def open_connection(scenario: Scenario) -> RobotConnection:
+    """The robot the scenario's connection block names (``plant``: its own plant, built fresh).
+    Raises :class:`~softprio.errors.ConnectionLostError` when the robot does not answer."""
+    spec = scenario.connection
+    if spec.type == "plant":
+        from softprio.connection.plant import PlantConnection
+
+        ep = build_episode(scenario)
+        return PlantConnection(ep.plant, ep.robot, ep.controller.level)
+    if spec.type not in ("franka", "ur"):
+        raise ValueError(f"connection type {spec.type!r} is a simulation: run it with softprio.runs.run_episode")
+    options = {"realtime": spec.realtime} if spec.type == "franka" else {"frequency": spec.frequency}
+    if spec.process == "inline":
+        from softprio.connection.direct import DirectConnection
+        from softprio.connection.host import make_driver
+
+        return DirectConnection(make_driver(spec.type, spec.host or "", options), f"{spec.type}:{spec.host}")
+    from softprio.connection.hosted import HostedConnection
+
+    return HostedConnection(spec.type, spec.host or "", options, watchdog=spec.watchdog)
+
+
+def run_connected(scenario: Scenario, wrap=None) -> RunResult:
+    """Open the scenario's connection, run its controller there in the real-time loop, close it."""
+    with open_connection(scenario) as connection:
+        return run_on_robot(scenario, connection, loop_settings(scenario.connection), wrap)
