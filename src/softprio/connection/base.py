@@ -53,6 +53,7 @@ class HostReport:
     watchdog_brakes: int = 0  #: commands it sent itself because none came in time
     forwarded: int = 0  #: commands it forwarded to the robot
     stale_commands: int = 0  #: commands that arrived after their expiry and were dropped
+    refused: int = 0  #: non-finite commands refused (the host braked instead)
     state: str = "running"  #: running, braking, holding, stopped, lost
     error: str = ""  #: the driver's last error message, if any
 

@@ -89,6 +89,8 @@ class FrankaDriver:
             raise ConnectionLostError(f"franka:{self.host}: {what}: {exc}") from None
         except (franky.ControlException, franky.CommandException) as exc:
             raise RobotFaultError(f"franka:{self.host}: {what}: {exc}") from None
+        except RuntimeError as exc:  # libfranka's "Net Exception" when the robot's side is gone
+            raise ConnectionLostError(f"franka:{self.host}: {what}: {exc}") from None
 
     def state(self) -> tuple[np.ndarray, np.ndarray, float]:
         s = self._call("reading the state", lambda: self._robot.state)

@@ -14,14 +14,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 #: franky-sim 1.0.4's gains with joint 7's halved (see the module's docstring).
 STABLE_KP = (4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 1000.0)
 STABLE_KV = (450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 100.0)
 
 
-def serve(host: str = "127.0.0.1", stable_gains: bool = True) -> None:
-    """Run franky-sim headless at ``host`` until interrupted (blocking)."""
+def serve(host: str = "127.0.0.1", stable_gains: bool = True, trace: str | None = None) -> None:
+    """Run franky-sim headless at ``host`` until interrupted (blocking). With ``trace``, every
+    simulation step appends a line ``monotonic time [s], largest joint speed [rad/s]`` to that
+    file: the robot's own record of how it moved, whoever was connected."""
     try:
         import franky_sim
         from franky_sim.mujoco_simulator import MujocoSimulator
@@ -29,7 +32,18 @@ def serve(host: str = "127.0.0.1", stable_gains: bool = True) -> None:
         raise SystemExit("softprio: error: franky-sim is not installed: pip install 'softprio[robot]'") from None
     gains = {"kp": STABLE_KP, "kv": STABLE_KV} if stable_gains else {}
     with MujocoSimulator(enable_visualization=False) as sim:
-        sim.add_robot(**gains)
+        robot = sim.add_robot(**gains)
+        if trace is not None:
+            out = open(trace, "a")
+            steps = [0]
+
+            def record(_sim) -> None:
+                out.write(f"{time.monotonic():.6f} {max(abs(x) for x in robot.inner_state.dq):.6f}\n")
+                steps[0] += 1
+                if steps[0] % 20 == 0:  # readable by a test within 20 ms
+                    out.flush()
+
+            sim.register_post_step_callback(record)
         with franky_sim.SimulationServer(sim, hostname_candidates=[host]) as server:
             print(f"franky-sim serving an FR3 at {host} ({'joint 7 gains halved' if gains else 'stock gains'}); "
                   "Ctrl+C stops it", flush=True)  # fmt: skip
@@ -43,8 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="franky-sim: a MuJoCo FR3 behind the libfranka protocol")
     p.add_argument("--host", default="127.0.0.1", help="loopback address to serve on")
     p.add_argument("--stock-gains", action="store_true", help="franky-sim's own joint gains (joint 7 unstable)")
+    p.add_argument("--trace", help="append 'time max|dq|' per simulation step to this file")
     a = p.parse_args(argv)
-    serve(a.host, not a.stock_gains)
+    serve(a.host, not a.stock_gains, a.trace)
     return 0
 
 

@@ -6,7 +6,8 @@ talks to it over one socketpair (:mod:`softprio.connection.wire`). Keeping the d
 the control process means a controller that stalls, raises or is killed outright (SIGKILL) is
 not the last thing between the robot and a wrong motion: the host
 
-- forwards a command only before its expiry, and drops it (counted) after;
+- forwards a command only before its expiry, and drops it (counted) after; refuses a
+  non-finite one (counted) and brakes;
 - sends a brake itself when no command came for ``watchdog`` seconds (counted), and resumes
   when commands come again;
 - when the control process is gone (its end of the socket closed, or its pid no longer the
@@ -56,13 +57,14 @@ class Host:
     def __init__(self, driver, sock: socket.socket, parent: int, watchdog: float, linger: float) -> None:
         self.driver, self.sock, self.parent = driver, sock, parent
         self.watchdog, self.linger = float(watchdog), float(linger)
-        self.brakes = self.forwarded = self.stale = 0
+        self.brakes = self.forwarded = self.stale = self.refused = 0
         self.state = "holding"  # nothing commanded yet
         self.last_command = time.monotonic()
         self.dof = driver.dof
+        self.keepalive = bool(getattr(driver, "keepalive", False))
 
-    def counters(self) -> tuple[int, int, int, int]:
-        return self.brakes, self.forwarded, self.stale, wire.HOST_STATES.index(self.state)
+    def counters(self) -> tuple[int, int, int, int, int]:
+        return self.brakes, self.forwarded, self.stale, self.refused, wire.HOST_STATES.index(self.state)
 
     def _state_reply(self, seq: int) -> bytes:
         q, v, t_robot = self.driver.state()
@@ -80,7 +82,13 @@ class Host:
                 self.stale += 1
                 return True
             name = "velocity" if level == wire.LEVEL_CODES["velocity"] else "torque"
-            self.driver.command(name, np.array(values[: self.dof]), expiry - now)
+            command = np.array(values[: self.dof])
+            if not np.isfinite(command).all():  # the loop checks first; this is the last line
+                self.refused += 1
+                self.driver.brake()
+                self.state = "braking"
+                return True
+            self.driver.command(name, command, expiry - now)
             self.forwarded += 1
             self.state = "running"
         elif op == wire.HOLD:
@@ -128,6 +136,8 @@ class Host:
                 self.driver.brake()
                 self.brakes += 1
                 self.state = "braking"
+            elif self.state != "running" and not events and self.keepalive:
+                self.driver.brake()  # a robot whose own watchdog needs a command every few periods (UR)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,7 +149,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--options", default="{}")
     p.add_argument("--watchdog", type=float, default=0.01, help="[s] without a command before the host brakes")
     p.add_argument("--linger", type=float, default=0.3, help="[s] held at rest after the controller is gone")
+    p.add_argument("--cpus", default="", help="comma-separated CPUs to pin this process to")
     a = p.parse_args(argv)
+    if a.cpus:
+        os.sched_setaffinity(0, [int(c) for c in a.cpus.split(",")])
     sock = socket.socket(fileno=a.fd)
     try:
         driver = make_driver(a.driver, a.host, json.loads(a.options))
@@ -156,8 +169,10 @@ def main(argv: list[str] | None = None) -> int:
     host = Host(driver, sock, a.parent, a.watchdog, a.linger)
     try:
         host.run()
-    except (ConnectionLostError, RobotFaultError) as exc:
-        op = wire.LOST if isinstance(exc, ConnectionLostError) else wire.FAULT
+    except Exception as exc:
+        op = wire.FAULT if isinstance(exc, RobotFaultError) else wire.LOST
+        if not isinstance(exc, (ConnectionLostError, RobotFaultError)):
+            exc = ConnectionLostError(f"the robot host failed: {type(exc).__name__}: {exc}")
         try:
             sock.send(wire.message(op, str(exc)))
         except OSError:

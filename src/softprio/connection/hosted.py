@@ -28,17 +28,20 @@ class HostedConnection(RobotConnection):
         kind, host: the driver (``franka`` or ``ur``) and the robot's address.
         options: the driver's keyword arguments (e.g. ``{"realtime": "ignore"}``).
         watchdog: [s] without a command after which the host brakes the robot itself.
+        linger: [s] the host holds the robot at rest after the control process is gone.
         connect_timeout: [s] for the host to start and connect to the robot.
+        cpus: pin the host process to these CPUs (keep it off the control loop's).
     """
 
     def __init__(self, kind: str, host: str, options: dict | None = None, watchdog: float = 0.01,
-                 linger: float = 0.3, connect_timeout: float = 30.0) -> None:  # fmt: skip
+                 linger: float = 0.3, connect_timeout: float = 30.0,
+                 cpus: list[int] | None = None) -> None:  # fmt: skip
         self.name = f"{kind}:{host}"
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         cmd = [sys.executable, "-m", "softprio.connection.host", "--fd", str(theirs.fileno()),
                "--parent", str(os.getpid()), "--driver", kind, "--host", host,
                "--options", json.dumps(options or {}), "--watchdog", repr(watchdog),
-               "--linger", repr(linger)]  # fmt: skip
+               "--linger", repr(linger), "--cpus", ",".join(map(str, cpus or []))]  # fmt: skip
         self._proc = subprocess.Popen(cmd, pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
         theirs.close()
         self._sock = ours
@@ -77,11 +80,11 @@ class HostedConnection(RobotConnection):
         if len(data) != wire.REPLY.size:
             self._fail(data)
         fields = wire.REPLY.unpack(data)
-        _, _, t_robot, _, brakes, forwarded, stale, code = fields[:8]
-        n = self.dof
-        q = np.array(fields[8 : 8 + n])
-        v = np.array(fields[8 + wire.MAX_DOF : 8 + wire.MAX_DOF + n])
-        self._report = HostReport(brakes, forwarded, stale, wire.HOST_STATES[code])
+        _, _, t_robot, _, brakes, forwarded, stale, refused, code = fields[:9]
+        n, first = self.dof, 9
+        q = np.array(fields[first : first + n])
+        v = np.array(fields[first + wire.MAX_DOF : first + wire.MAX_DOF + n])
+        self._report = HostReport(brakes, forwarded, stale, refused, wire.HOST_STATES[code])
         return JointState(q, v, t_robot, time.monotonic())
 
     def _ask(self, op: int, values: np.ndarray | None = None, timeout: float = REPLY_TIMEOUT) -> JointState:

@@ -90,6 +90,9 @@ class URDriver:
 
     dof = 6
     levels = ("velocity",)
+    #: The host brakes every watchdog period while it holds, so the RTDE watchdog does not end
+    #: the control program between runs.
+    keepalive = True
 
     def __init__(self, host: str, frequency: float = 500.0, model: str = "ur5e", *, a_max: float | None = None) -> None:
         if model not in RTDE_RATE:

@@ -21,8 +21,8 @@ LEVEL_CODES = {"velocity": 1, "torque": 2}
 
 #: op, level, seq, expiry [s, host monotonic], values
 REQUEST = struct.Struct(f"<BBxxId{MAX_DOF}d")
-#: op, seq, robot time [s], host time [s], watchdog brakes, forwarded, stale, state code, q, v
-REPLY = struct.Struct(f"<BxxxIddIIII{MAX_DOF}d{MAX_DOF}d")
+#: op, seq, robot time [s], host time [s], watchdog brakes, forwarded, stale, refused, state code, q, v
+REPLY = struct.Struct(f"<BxxxIddIIIII{MAX_DOF}d{MAX_DOF}d")
 HOST_STATES = ("running", "braking", "holding", "stopped", "lost")
 
 
@@ -33,7 +33,7 @@ def request(op: int, seq: int = 0, expiry: float = 0.0, values: np.ndarray | Non
     return REQUEST.pack(op, LEVEL_CODES.get(level, 0), seq, expiry, *v)
 
 
-def reply(op: int, seq: int, robot_time: float, host_time: float, counters: tuple[int, int, int, int],
+def reply(op: int, seq: int, robot_time: float, host_time: float, counters: tuple[int, int, int, int, int],
           q: np.ndarray, v: np.ndarray) -> bytes:  # fmt: skip
     qq, vv = np.zeros(MAX_DOF), np.zeros(MAX_DOF)
     qq[: len(q)], vv[: len(v)] = q, v

@@ -15,6 +15,14 @@ Level mapping (documented in docs/guide/robot.md):
   lags, and integrating the measurement would command that lag back);
 - torque level on a velocity robot: the tick's joint accelerations q̈* (before inverse
   dynamics) are integrated the same way; the torques are recorded, not sent.
+
+With an integrated target, the controller is given the measured joint positions and, by
+default, the target velocity it integrated (``velocity_state="commanded"``): the robot's own
+velocity loop follows the target some 10 ms behind (franky-sim's FR3: 5 periods at 500 Hz), and
+an acceleration-level controller fed the lagging measured speed asks for the difference again
+and again: on ``fr3-static`` it then saturated its ±10 rad/s² limits in a limit cycle, needed
+slack on hundreds of ticks and ended 0.3 m short; with the commanded speed it reached the goal.
+The measured speed is still checked every period (a speed the robot cannot have ends the run).
 """
 
 from __future__ import annotations
@@ -74,6 +82,9 @@ class LoopSettings:
             start posture accepted without ``move_to_start``.
         cpus: pin the loop to these CPUs (None: leave as is).
         fifo_priority: run the loop SCHED_FIFO at this priority where permitted (None: do not try).
+        velocity_state: with an integrated velocity target, the joint speed the controller is given:
+            ``commanded`` (the target it integrated) or ``measured`` (the robot's). See the module's
+            docstring for why commanded is the default.
     """
 
     paced: bool = True
@@ -86,6 +97,7 @@ class LoopSettings:
     start_tolerance: float = 0.05
     cpus: list[int] | None = None
     fifo_priority: int | None = None
+    velocity_state: str = "commanded"
 
 
 def _mapping(level: str, connection: RobotConnection) -> tuple[str, bool]:
@@ -123,6 +135,9 @@ class _Loop:
             raise ScenarioError(f"control.dt {period:g} s is shorter than {connection.name}'s period "
                                 f"{connection.period:g} s")  # fmt: skip
         self.level, self.integrate = _mapping(base.level, connection)
+        if settings.velocity_state not in ("commanded", "measured"):
+            raise ValueError(f"velocity_state must be commanded or measured, got {settings.velocity_state!r}")
+        self.commanded = self.integrate and settings.velocity_state == "commanded"
         q_start = np.asarray(scenario.start.q, dtype=float)
         if settings.move_to_start:
             move = getattr(connection, "move_to", None)
@@ -252,7 +267,7 @@ class _Loop:
                     raise Fault("stale_scene", f"the newest scene measurement is {age:.3f} s old "
                                                f"(limit {s.max_scene_age:g} s)")  # fmt: skip
                 try:
-                    out = self.ctrl.tick(state.q, state.v, scene)
+                    out = self.ctrl.tick(state.q, self.v_target if self.commanded else state.v, scene)
                 except Exception as exc:
                     raise Fault("controller_exception", f"{type(exc).__name__}: {exc}") from exc
                 command = self.checked_command(out)

@@ -21,6 +21,7 @@ def loop_settings(spec: ConnectionSpec) -> LoopSettings:
         start_tolerance=spec.start_tolerance,
         cpus=spec.cpus,
         fifo_priority=spec.fifo_priority,
+        velocity_state=spec.velocity_state,
     )
 
 
@@ -43,7 +44,7 @@ def open_connection(scenario: Scenario) -> RobotConnection:
         return DirectConnection(make_driver(spec.type, spec.host or "", options), f"{spec.type}:{spec.host}")
     from softprio.connection.hosted import HostedConnection
 
-    return HostedConnection(spec.type, spec.host or "", options, watchdog=spec.watchdog)
+    return HostedConnection(spec.type, spec.host or "", options, watchdog=spec.watchdog, cpus=spec.host_cpus)
 
 
 def run_connected(scenario: Scenario, wrap=None) -> RunResult:

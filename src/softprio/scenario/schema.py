@@ -526,7 +526,11 @@ class ConnectionSpec(Strict):
     max_scene_age: float = Field(0.2, gt=0, description="[s] an older scene measurement ends the run in a safe stop")
     move_to_start: bool = Field(False, description="move to start.q first (straight joint path, not checked)")
     start_tolerance: float = Field(0.05, gt=0, description="[rad] accepted gap between measured and start.q")
+    velocity_state: Literal["commanded", "measured"] = Field(
+        "commanded", description="acceleration level on a velocity robot: the joint speed the controller is given"
+    )
     cpus: list[int] | None = Field(None, description="pin the loop to these CPUs")
+    host_cpus: list[int] | None = Field(None, description="pin the host process to these CPUs")
     fifo_priority: int | None = Field(None, ge=1, le=99, description="SCHED_FIFO priority where permitted")
 
     @model_validator(mode="after")

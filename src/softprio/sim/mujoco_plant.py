@@ -89,6 +89,10 @@ def urdf_for_mujoco(urdf_path: str | Path) -> str:
         raise SoftprioError(f"MuJoCo plant: URDF file not found: {urdf}")
     text = urdf.read_text()
     text = re.sub(r'filename="(package://[^"]+)"', lambda m: f'filename="{_resolve_or_keep(m.group(1), urdf)}"', text)
+    # A relative path is relative to the URDF's folder (franky-sim's fr3.urdf: "meshes/..."); MuJoCo,
+    # reading the text, would resolve it against the working directory.
+    here = urdf.resolve().parent
+    text = re.sub(r'filename="(?!package://|/)([^"]+)"', lambda m: f'filename="{here / m.group(1)}"', text)
     options = '<mujoco><compiler strippath="false" discardvisual="true" fusestatic="false"/></mujoco>'
     text, n = re.subn(r"(<robot\b[^>]*>)", lambda m: m.group(1) + options, text, count=1)
     if n != 1:
