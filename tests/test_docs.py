@@ -21,8 +21,9 @@ def test_docs_build_without_warnings(tmp_path: Path) -> None:
         assert documented in api  # autodoc found the objects (a wrong path would be a warning, too)
 
 
-def test_there_are_three_worked_examples() -> None:
-    assert [p.stem for p in GUIDES] == ["moving-target", "own-robot", "summary"]
+def test_every_guide_page_is_in_the_table_of_contents() -> None:
+    index = (DOCS / "index.md").read_text()
+    assert all(f"guide/{p.stem}" in index for p in GUIDES)
 
 
 @pytest.mark.parametrize("page", GUIDES, ids=lambda p: p.stem)

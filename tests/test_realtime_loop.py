@@ -193,3 +193,20 @@ def test_a_start_away_from_the_scenarios_start_is_refused():
     conn.plant.q[0] += 0.3
     with pytest.raises(StartStateError, match="joint 0"):
         run_on_robot(sc, conn, LoopSettings(paced=False))
+
+
+def test_a_scene_older_than_the_hold_age_inflates_every_obstacle_clearance():
+    sc = scenario("sensor.rate=4.0", duration=6.0)  # a sample every 0.25 s
+    never = LoopSettings(paced=False, scene_hold_age=10.0, max_scene_age=10.0)
+    stale = LoopSettings(paced=False, scene_hold_age=0.05, max_scene_age=0.3, max_obstacle_speed=0.25)
+    plain = run_on_robot(sc, Recording(sc), never)
+    held = run_on_robot(sc, Recording(sc), stale)
+    a, s = held.arrays, stale
+    assert held.summary["fault"] is None and not plain.arrays["stale_inflation"].any()
+    age = a["scene_age"]
+    expected = np.where(age > s.scene_hold_age, s.max_obstacle_speed * np.ceil(age / s.inflation_step)
+                        * s.inflation_step, 0.0)  # fmt: skip
+    np.testing.assert_allclose(a["stale_inflation"], expected)
+    assert 0.05 < held.summary["loop"]["max_stale_inflation_m"] <= 0.25 * 0.26
+    # the tool point rides the ball's boundary in this scene: inflated, it keeps clearly away
+    assert held.summary["min_margin_m"] > plain.summary["min_margin_m"] + 0.01

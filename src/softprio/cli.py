@@ -161,6 +161,13 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_franky_sim(args: argparse.Namespace) -> int:
+    from softprio.connection.frankysim import serve
+
+    serve(args.host, not args.stock_gains, args.trace)
+    return 0
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
     from softprio.view import write_replay
 
@@ -287,6 +294,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser(
         "compile", help="compile and cache the control tick now (else the first controller of an install waits)"
     ).set_defaults(func=_cmd_compile)
+
+    sim = sub.add_parser("franky-sim", help="serve a simulated Franka FR3 (franky-sim) for --robot franka:HOST")
+    sim.add_argument("--host", default="127.0.0.1", help="loopback address to serve on")
+    sim.add_argument("--stock-gains", action="store_true", help="franky-sim's own joint gains (joint 7 unstable)")
+    sim.add_argument("--trace", help="append 'monotonic time, largest joint speed' per 1 ms step to this file")
+    sim.set_defaults(func=_cmd_franky_sim)
 
     view = sub.add_parser("view", help="write a self-contained HTML 3-D replay of a run folder")
     view.add_argument("run_dir", help="a folder written by softprio run")

@@ -16,6 +16,8 @@ import argparse
 import sys
 import time
 
+from softprio.errors import SoftprioError
+
 #: franky-sim 1.0.4's gains with joint 7's halved (see the module's docstring).
 STABLE_KP = (4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 1000.0)
 STABLE_KV = (450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 100.0)
@@ -29,7 +31,7 @@ def serve(host: str = "127.0.0.1", stable_gains: bool = True, trace: str | None 
         import franky_sim
         from franky_sim.mujoco_simulator import MujocoSimulator
     except ImportError:
-        raise SystemExit("softprio: error: franky-sim is not installed: pip install 'softprio[robot]'") from None
+        raise SoftprioError("franky-sim is not installed: pip install 'softprio[robot]'") from None
     gains = {"kp": STABLE_KP, "kv": STABLE_KV} if stable_gains else {}
     with MujocoSimulator(enable_visualization=False) as sim:
         robot = sim.add_robot(**gains)

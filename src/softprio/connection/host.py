@@ -54,12 +54,15 @@ def make_driver(kind: str, host: str, options: dict):
 class Host:
     """The host's loop around one driver (see the module's docstring)."""
 
-    def __init__(self, driver, sock: socket.socket, parent: int, watchdog: float, linger: float) -> None:
-        self.driver, self.sock, self.parent = driver, sock, parent
+    def __init__(self, driver, sock: socket.socket, parent: int, watchdog: float, linger: float,
+                 board: wire.StateBoard | None = None) -> None:  # fmt: skip
+        self.driver, self.sock, self.parent, self.board = driver, sock, parent, board
+        #: How often the state is published on the board [s]: the driver's own period.
+        self.sample_period = float(driver.period)
         self.watchdog, self.linger = float(watchdog), float(linger)
         self.brakes = self.forwarded = self.stale = self.refused = 0
         self.state = "holding"  # nothing commanded yet
-        self.last_command = time.monotonic()
+        self.last_command = self.last_keepalive = time.monotonic()
         self.dof = driver.dof
         self.keepalive = bool(getattr(driver, "keepalive", False))
 
@@ -69,6 +72,11 @@ class Host:
     def _state_reply(self, seq: int) -> bytes:
         q, v, t_robot = self.driver.state()
         return wire.reply(wire.STATE, seq, t_robot, time.monotonic(), self.counters(), q, v)
+
+    def publish(self) -> None:
+        """The driver's newest state onto the board."""
+        q, v, t_robot = self.driver.state()
+        self.board.write(time.monotonic(), t_robot, self.counters(), q, v)
 
     def _handle(self, data: bytes) -> bool:
         """One request; False when the host should end."""
@@ -122,8 +130,17 @@ class Host:
     def run(self) -> None:
         poller = select.poll()
         poller.register(self.sock, select.POLLIN | select.POLLHUP | select.POLLERR)
+        next_sample = time.monotonic()
         while True:
-            events = poller.poll(self.watchdog * 1000.0)
+            if self.board is not None:
+                now = time.monotonic()
+                if now >= next_sample:
+                    self.publish()
+                    next_sample = max(next_sample + self.sample_period, now)
+                timeout = min(self.watchdog, max(next_sample - time.monotonic(), 0.0))
+            else:
+                timeout = self.watchdog
+            events = poller.poll(timeout * 1000.0)
             if events:
                 data = self.sock.recv(wire.REQUEST.size)
                 if not data:  # the control process closed its end: it is gone
@@ -132,12 +149,15 @@ class Host:
                     return None
             elif os.getppid() != self.parent:
                 return self._orphaned()
-            if self.state == "running" and time.monotonic() - self.last_command > self.watchdog:
+            now = time.monotonic()
+            if self.state == "running" and now - self.last_command > self.watchdog:
                 self.driver.brake()
                 self.brakes += 1
                 self.state = "braking"
-            elif self.state != "running" and not events and self.keepalive:
-                self.driver.brake()  # a robot whose own watchdog needs a command every few periods (UR)
+            elif self.keepalive and self.state != "running" and now - self.last_keepalive > self.watchdog / 2:
+                # a robot whose own watchdog needs a command every few periods (UR)
+                self.driver.brake()
+                self.last_keepalive = time.monotonic()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,6 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--watchdog", type=float, default=0.01, help="[s] without a command before the host brakes")
     p.add_argument("--linger", type=float, default=0.3, help="[s] held at rest after the controller is gone")
     p.add_argument("--cpus", default="", help="comma-separated CPUs to pin this process to")
+    p.add_argument("--board", default="", help="shared-memory state board to publish on (wire.StateBoard)")
     a = p.parse_args(argv)
     if a.cpus:
         os.sched_setaffinity(0, [int(c) for c in a.cpus.split(",")])
@@ -165,9 +186,12 @@ def main(argv: list[str] | None = None) -> int:
         "v_max": list(map(float, driver.v_max)), "a_max": list(map(float, driver.a_max)), "period": driver.period,
         "dof": driver.dof, "levels": list(driver.levels), "notes": notes,
     })  # fmt: skip
-    sock.send(wire.message(wire.READY, limits))
-    host = Host(driver, sock, a.parent, a.watchdog, a.linger)
+    board = wire.StateBoard(a.board) if a.board else None
+    host = Host(driver, sock, a.parent, a.watchdog, a.linger, board)
     try:
+        if board is not None:
+            host.publish()  # a state on the board before the control process reads it
+        sock.send(wire.message(wire.READY, limits))
         host.run()
     except Exception as exc:
         op = wire.FAULT if isinstance(exc, RobotFaultError) else wire.LOST

@@ -38,13 +38,17 @@ class HostedConnection(RobotConnection):
                  cpus: list[int] | None = None) -> None:  # fmt: skip
         self.name = f"{kind}:{host}"
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._board = wire.StateBoard()
         cmd = [sys.executable, "-m", "softprio.connection.host", "--fd", str(theirs.fileno()),
                "--parent", str(os.getpid()), "--driver", kind, "--host", host,
                "--options", json.dumps(options or {}), "--watchdog", repr(watchdog),
-               "--linger", repr(linger), "--cpus", ",".join(map(str, cpus or []))]  # fmt: skip
+               "--linger", repr(linger), "--cpus", ",".join(map(str, cpus or [])),
+               "--board", self._board.name]  # fmt: skip
         self._proc = subprocess.Popen(cmd, pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
         theirs.close()
         self._sock = ours
+        self._poller = select.poll()
+        self._poller.register(ours, select.POLLIN | select.POLLHUP | select.POLLERR)
         self._seq = 0
         self._closed = False
         self._report = HostReport()
@@ -99,7 +103,28 @@ class HostedConnection(RobotConnection):
         return self._state(self._receive(timeout, "waiting for the robot's state"))
 
     def read(self) -> JointState:
-        return self._ask(wire.READ)
+        """The newest state the host published (no round trip); raises when the host reported a
+        lost connection or a fault, or has published nothing for ``REPLY_TIMEOUT``."""
+        if self._closed:
+            raise ConnectionLostError(f"{self.name}: the connection is closed")
+        # A poll, not a non-blocking recv: that would raise (and, with the collector frozen in the
+        # loop, leave a traceback cycle behind) on every period.
+        pending = self._sock.recv(4096) if self._poller.poll(0) else None
+        if pending is not None:  # the host only speaks unasked to say why it is ending
+            self._fail(pending if pending else bytes([wire.LOST]) + b"the host process closed the connection")
+        fields = self._board.read()
+        now = time.monotonic()
+        if fields is None or now - fields[0] > REPLY_TIMEOUT:
+            code = self._proc.poll()
+            self._closed = True
+            why = f"the host process exited with code {code}" if code is not None else "the host stopped publishing"
+            raise ConnectionLostError(f"{self.name}: waiting for the robot's state: {why}")
+        host_time, t_robot, brakes, forwarded, stale, refused, code = fields[:7]
+        n, first = self.dof, 7
+        self._report = HostReport(int(brakes), int(forwarded), int(stale), int(refused), wire.HOST_STATES[int(code)])
+        q = fields[first : first + n].copy()
+        v = fields[first + wire.MAX_DOF : first + wire.MAX_DOF + n].copy()
+        return JointState(q, v, t_robot, host_time)
 
     def send(self, level: str, command: np.ndarray, expiry: float) -> None:
         if level not in self.levels:
@@ -137,3 +162,6 @@ class HostedConnection(RobotConnection):
         except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait()
+        if self._board is not None:
+            self._board.close()
+            self._board = None

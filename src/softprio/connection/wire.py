@@ -43,3 +43,66 @@ def reply(op: int, seq: int, robot_time: float, host_time: float, counters: tupl
 def message(op: int, text: str) -> bytes:
     """A LOST / FAULT / READY reply carrying text (op byte, then UTF-8)."""
     return bytes([op]) + text.encode()
+
+
+class StateBoard:
+    """The newest robot state in shared memory: written by the host at its sampling rate,
+    read by the control loop without waiting for the host (a sequence lock: the writer makes
+    the counter odd, writes, makes it even; a reader retries while it is odd or has changed).
+
+    Layout (float64): seq, host time of the sample [s], robot time [s], watchdog brakes,
+    forwarded, stale, refused, host state code, then q and v (MAX_DOF each).
+    """
+
+    FIELDS = 8
+    SIZE = (FIELDS + 2 * MAX_DOF) * 8
+
+    def __init__(self, name: str | None = None) -> None:
+        from multiprocessing import shared_memory
+
+        if name is None:
+            self._shm = shared_memory.SharedMemory(create=True, size=self.SIZE)
+            self.owner = True
+        else:
+            # The control process owns the segment; the host must not unlink it at exit (3.11's
+            # resource tracker would): unregister it from this process's tracker.
+            self._shm = shared_memory.SharedMemory(name=name)
+            self.owner = False
+            try:
+                from multiprocessing import resource_tracker
+
+                resource_tracker.unregister(self._shm._name, "shared_memory")
+            except (ImportError, KeyError, AttributeError):
+                pass
+        self.name = self._shm.name
+        self.buf = np.ndarray(self.FIELDS + 2 * MAX_DOF, dtype=np.float64, buffer=self._shm.buf)
+        if self.owner:
+            self.buf[:] = 0.0
+
+    def write(self, host_time: float, robot_time: float, counters: tuple[int, ...], q: np.ndarray,
+              v: np.ndarray) -> None:  # fmt: skip
+        b, n = self.buf, len(q)
+        b[0] += 1.0
+        b[1], b[2] = host_time, robot_time
+        b[3:8] = counters
+        b[8 : 8 + n] = q
+        b[8 + MAX_DOF : 8 + MAX_DOF + n] = v
+        b[0] += 1.0
+
+    def read(self) -> np.ndarray | None:
+        """A consistent copy of the fields after seq (None if nothing was ever written)."""
+        b = self.buf
+        for _ in range(1000):
+            seq = b[0]
+            if seq % 2.0:
+                continue
+            copy = b[1:].copy()
+            if b[0] == seq:
+                return copy if seq > 0 else None
+        raise RuntimeError("the state board kept changing under the reader")
+
+    def close(self) -> None:
+        self.buf = None  # type: ignore[assignment] - drop the view before the mapping goes
+        self._shm.close()
+        if self.owner:
+            self._shm.unlink()

@@ -28,6 +28,7 @@ The measured speed is still checked every period (a speed the robot cannot have 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -74,6 +75,13 @@ class LoopSettings:
         max_misses: consecutive deadline misses that end the run in a safe stop.
         expiry_periods: a sent command is valid for this many periods at the robot, then the
             robot brakes by itself.
+        scene_hold_age: [s] a scene measurement older than this makes every clearance that names
+            an obstacle keep ``max_obstacle_speed × age`` more (its inflation), in steps of
+            ``inflation_step`` of age rounded up: the obstacle may have come that much closer
+            unseen.
+        max_obstacle_speed: [m/s] the fastest any obstacle can move.
+        inflation_step: [s] how finely the stale inflation follows the age (each change
+            re-encodes the compiled tick, about half a millisecond).
         max_scene_age: [s] a scene measurement older than this ends the run in a safe stop.
         plausibility: bounds on measured states and commands.
         move_to_start: move the robot to the scenario's start posture first (a point-to-point
@@ -91,6 +99,9 @@ class LoopSettings:
     deadline: float = 1.0
     max_misses: int = 10
     expiry_periods: float = 3.0
+    scene_hold_age: float = 0.05
+    max_obstacle_speed: float = 0.25
+    inflation_step: float = 0.01
     max_scene_age: float = 0.2
     plausibility: Plausibility = field(default_factory=Plausibility)
     move_to_start: bool = False
@@ -170,13 +181,19 @@ class _Loop:
         self.ticks = round(scenario.control.duration / period)
         nv = robot.nv
         self.extra = {"phase": (), "jitter": (), "period": (), "loop_time": (), "io_time": (), "deadline_miss": (),
-                      "robot_time": (), "sent": (nv,), "host_brakes": ()}  # fmt: skip
+                      "robot_time": (), "sent": (nv,), "host_brakes": (), "scene_age": (),
+                      "stale_inflation": ()}  # fmt: skip
+        #: The constraints on an obstacle, with the inflation the scenario gave them.
+        self.obstacle_rows = [(c, c.inflation) for c in base.constraints
+                              if c.kind == "inequality" and getattr(c.function, "obstacle", None)]  # fmt: skip
+        self.stale_inflation = 0.0
+        self.scene_age = 0.0
         if base.level == "torque":
             self.extra["acceleration"] = (nv,)
         self.rec = Recorder(self.ticks + round(STOP_TIME / period) + 2, nv, base.n_weights, len(base.objectives),
                             len(base.constraints), len(world.obstacles), len(world.targets), self.extra,
                             nq=robot.nq)  # fmt: skip
-        self.counts = {"deadline_misses": 0, "safe_commands": 0, "max_consecutive_misses": 0}
+        self.counts = {"deadline_misses": 0, "safe_commands": 0, "max_consecutive_misses": 0, "inflation_changes": 0}
         self.v_target = state.v.copy()
         self.q_good, self.v_brake = state.q, state.v  # the last plausible state, the braking model
         self.robot_time = state.robot_time - self.period
@@ -193,7 +210,8 @@ class _Loop:
         values = {"phase": phase, "jitter": start - release, "loop_time": time.monotonic() - start,
                   "period": 0.0 if self.previous_start is None else start - self.previous_start, "io_time": io,
                   "deadline_miss": miss, "robot_time": state.robot_time, "sent": sent,
-                  "host_brakes": self.host_brakes}  # fmt: skip
+                  "host_brakes": self.host_brakes, "scene_age": self.scene_age,
+                  "stale_inflation": self.stale_inflation}  # fmt: skip
         if "acceleration" in self.extra:
             values["acceleration"] = out.acceleration
         self.previous_start = start
@@ -215,6 +233,19 @@ class _Loop:
         robot = self.ep.robot
         robot.update(self.q_good, v_old)
         return robot.inverse_dynamics(a)
+
+    def inflate(self, age: float) -> None:
+        """Keep every obstacle's clearance ``max_obstacle_speed × age`` larger while its scene is
+        older than ``scene_hold_age`` (age rounded up to ``inflation_step``)."""
+        s = self.settings
+        extra = 0.0
+        if age > s.scene_hold_age:
+            extra = s.max_obstacle_speed * math.ceil(age / s.inflation_step) * s.inflation_step
+        if extra != self.stale_inflation:
+            self.stale_inflation = extra
+            self.counts["inflation_changes"] += 1
+            for c, base in self.obstacle_rows:
+                c.inflation = base + extra
 
     def checked_command(self, out) -> np.ndarray:
         """The command to send for the tick's output, checked (raises :class:`Fault`)."""
@@ -263,9 +294,12 @@ class _Loop:
                 self.q_good = state.q
                 self.v_brake = self.v_target if self.integrate else state.v
                 scene = shared(t) if ideal else sensor.measure(t)
-                if not ideal and (age := sensor.age(t)) > s.max_scene_age:
-                    raise Fault("stale_scene", f"the newest scene measurement is {age:.3f} s old "
-                                               f"(limit {s.max_scene_age:g} s)")  # fmt: skip
+                if not ideal:
+                    self.scene_age = age = sensor.age(t)
+                    if age > s.max_scene_age:
+                        raise Fault("stale_scene", f"the newest scene measurement is {age:.3f} s old "
+                                                   f"(limit {s.max_scene_age:g} s)")  # fmt: skip
+                    self.inflate(age)
                 try:
                     out = self.ctrl.tick(state.q, self.v_target if self.commanded else state.v, scene)
                 except Exception as exc:
@@ -441,6 +475,9 @@ def _loop_summary(loop: _Loop, arrays: dict, notes: list[str]) -> dict:
         "io_time_us": _percentiles(arrays["io_time"][control]),
         "tick_time_us": _percentiles(arrays["tick_time"][control]),
         "command_to_state_latency_s": latency,
+        "max_scene_age_s": float(arrays["scene_age"].max(initial=0.0)),
+        "max_stale_inflation_m": float(arrays["stale_inflation"].max(initial=0.0)),
+        "stale_ticks": int(np.sum(arrays["stale_inflation"][control] > 0)),
         "host": dataclasses.asdict(report),
         "notes": notes,
     }

@@ -17,6 +17,8 @@ def loop_settings(spec: ConnectionSpec) -> LoopSettings:
         max_misses=spec.max_misses,
         expiry_periods=spec.expiry_periods,
         max_scene_age=spec.max_scene_age,
+        scene_hold_age=spec.scene_hold_age,
+        max_obstacle_speed=spec.max_obstacle_speed,
         move_to_start=spec.move_to_start,
         start_tolerance=spec.start_tolerance,
         cpus=spec.cpus,

@@ -523,6 +523,10 @@ class ConnectionSpec(Strict):
     deadline: float = Field(1.0, gt=0, le=1, description="fraction of the period by which a command must be sent")
     max_misses: int = Field(10, ge=1, description="consecutive deadline misses that end the run in a safe stop")
     expiry_periods: float = Field(3.0, ge=1, description="periods a sent command stays valid at the robot")
+    scene_hold_age: float = Field(
+        0.05, gt=0, description="[s] an older scene inflates every obstacle clearance by max_obstacle_speed × age"
+    )
+    max_obstacle_speed: float = Field(0.25, ge=0, description="[m/s] the fastest any obstacle can move")
     max_scene_age: float = Field(0.2, gt=0, description="[s] an older scene measurement ends the run in a safe stop")
     move_to_start: bool = Field(False, description="move to start.q first (straight joint path, not checked)")
     start_tolerance: float = Field(0.05, gt=0, description="[rad] accepted gap between measured and start.q")
