@@ -210,3 +210,14 @@ def test_a_scene_older_than_the_hold_age_inflates_every_obstacle_clearance():
     assert 0.05 < held.summary["loop"]["max_stale_inflation_m"] <= 0.25 * 0.26
     # the tool point rides the ball's boundary in this scene: inflated, it keeps clearly away
     assert held.summary["min_margin_m"] > plain.summary["min_margin_m"] + 0.01
+
+
+def test_a_robot_with_continuous_joints_reports_angles_and_runs_as_in_simulation():
+    sc = load_scenario("kinova-reach", ["control.duration=1.0"])
+    conn = Recording(sc)
+    assert conn.read().q.shape == (6,)  # angles, not the model's (cos θ, sin θ) configuration
+    conn.time = 0.0
+    res = run_on_robot(sc, conn, LoopSettings(paced=False))
+    ref = run_episode(sc)
+    assert res.arrays["q"].shape == ref.arrays["q"].shape == (len(ref.arrays["t"]), 9)
+    np.testing.assert_allclose(res.arrays["q"], ref.arrays["q"], atol=1e-9)

@@ -80,8 +80,9 @@ def run(quick: bool) -> list[Table]:
         "One 2-core machine runs franky-sim (Python, 1 kHz MuJoCo steps), libfranka's 1 kHz thread and the "
         "control loop; no real-time kernel, no CPU isolation. A tick misses when its command is not sent by the "
         "next release; its safe command (one braking period) is sent instead.",
-        "I/O: reading the robot state and sending the command (host: a round trip to the host process; inline: "
-        "franky's calls). Latency: the lag that best lines the measured joint speeds up with the targets sent.",
+        "I/O: reading the robot state and sending the command (host: the state from the host process's shared "
+        "memory, the command through a socket to it; inline: franky's own calls). Latency: the lag that best "
+        "lines the measured joint speeds up with the targets sent.",
     ]
     side = Table(
         f"{SCENE} ({load_scenario(SCENE).control.duration:g} s, 500 Hz) on softprio's plants and on franky-sim",

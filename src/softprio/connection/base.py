@@ -33,7 +33,8 @@ class JointState:
     """A measured joint state.
 
     Attributes:
-        q: joint positions (dof,) [rad].
+        q: joint positions (dof,) [rad] (angles, also of continuous joints: the loop turns them
+            into the robot model's configuration).
         v: joint velocities (dof,) [rad/s].
         robot_time: the robot's own clock at the measurement [s] (Franka: time since the
             connection opened; a plant: its simulated time).

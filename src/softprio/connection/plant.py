@@ -38,6 +38,8 @@ class PlantConnection(RobotConnection):
 
     def read(self) -> JointState:
         q, v = self.plant.measure()
+        if self.robot.nq != self.robot.nv:  # a robot reports joint angles, not (cos θ, sin θ)
+            q = self.robot.joint_positions(q)
         return JointState(q, v, self.time, time.monotonic())
 
     def send(self, level: str, command: np.ndarray, expiry: float) -> None:

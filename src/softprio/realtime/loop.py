@@ -155,14 +155,16 @@ class _Loop:
             if move is None:
                 raise ScenarioError(f"{connection.name} cannot move to a posture by itself")
             move(q_start)
+        self.config = ep.robot.configuration if robot.nq != robot.nv else (lambda q: q)
         self.state = state = connection.read()
+        q = self.config(state.q)
         _check_start(state.q, q_start, settings.start_tolerance, connection.name)
         world = ep.world
         base.bind(world.scene(0.0))
         self.ctrl, self.implementation = select_implementation(ep)
         if wrap is not None:
             self.ctrl = wrap(self.ctrl)
-        robot.update(state.q, state.v)
+        robot.update(q, state.v)
         for c, m in zip(base.constraints, true_margins(ep, world.scene(0.0)), strict=True):
             if c.kind == "inequality" and m < 0:
                 raise StartStateError(f"the measured start violates constraint {c.function.name!r} by "
@@ -174,7 +176,7 @@ class _Loop:
             warnings.simplefilter("ignore", SoftprioWarning)
             scratch = build_episode(scenario)
             scratch.controller.bind(scratch.world.scene(0.0))
-            select_implementation(scratch)[0].tick(state.q, state.v, scratch.sensor.measure(0.0))
+            select_implementation(scratch)[0].tick(q, state.v, scratch.sensor.measure(0.0))
         lim = robot.limits
         self.v_max = np.minimum(connection.v_max, lim.v_max)
         self.a_max = np.minimum(connection.a_max, lim.a_max)
@@ -195,7 +197,8 @@ class _Loop:
                             nq=robot.nq)  # fmt: skip
         self.counts = {"deadline_misses": 0, "safe_commands": 0, "max_consecutive_misses": 0, "inflation_changes": 0}
         self.v_target = state.v.copy()
-        self.q_good, self.v_brake = state.q, state.v  # the last plausible state, the braking model
+        self.q = self.q_good = q  # the configuration of the newest state, and of the last plausible one
+        self.v_brake = state.v  # the braking model's joint velocities
         self.robot_time = state.robot_time - self.period
         self.last_out = None
         self.host_brakes = connection.report().watchdog_brakes
@@ -215,7 +218,7 @@ class _Loop:
         if "acceleration" in self.extra:
             values["acceleration"] = out.acceleration
         self.previous_start = start
-        self.rec.record(t, state.q, state.v, out, None, None, None, values)
+        self.rec.record(t, self.q, state.v, out, None, None, None, values)
 
     def safe_command(self) -> np.ndarray:
         """One braking period at the level sent, from the loop's own velocity model (the
@@ -291,7 +294,7 @@ class _Loop:
                 if brakes != self.host_brakes:  # the host braked by itself: restart from the measured speed
                     self.host_brakes, self.v_target = brakes, state.v.copy()
                 check_state(state.q, state.v, lim.q_min, lim.q_max, self.v_max, s.plausibility)
-                self.q_good = state.q
+                self.q = self.q_good = self.config(state.q)
                 self.v_brake = self.v_target if self.integrate else state.v
                 scene = shared(t) if ideal else sensor.measure(t)
                 if not ideal:
@@ -301,7 +304,7 @@ class _Loop:
                                                    f"(limit {s.max_scene_age:g} s)")  # fmt: skip
                     self.inflate(age)
                 try:
-                    out = self.ctrl.tick(state.q, self.v_target if self.commanded else state.v, scene)
+                    out = self.ctrl.tick(self.q, self.v_target if self.commanded else state.v, scene)
                 except Exception as exc:
                     raise Fault("controller_exception", f"{type(exc).__name__}: {exc}") from exc
                 command = self.checked_command(out)
@@ -351,8 +354,10 @@ class _Loop:
                     plausible = True
                 except Fault:
                     plausible = False
+                if plausible:
+                    self.q = self.config(state.q)
                 if plausible and not self.integrate:  # brake from what the robot really does
-                    self.q_good, self.v_brake = state.q, state.v
+                    self.q_good, self.v_brake = self.q, state.v
                 command = self.safe_command()
                 sent = time.monotonic()
                 conn.send(self.level, command, sent + expiry)
