@@ -4,13 +4,17 @@ every fault ending in a safe stop with nothing unchecked sent (softprio.realtime
 from __future__ import annotations
 
 import dataclasses
+import json
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from softprio.connection.plant import PlantConnection
-from softprio.errors import ConnectionLostError, StartStateError
+from softprio.errors import ConnectionLostError, ScenarioError, StartStateError
 from softprio.realtime.guard import Plausibility, brake_step
 from softprio.realtime.loop import CONTROL, SAFE_COMMAND, STOPPING, LoopSettings, run_on_robot
 from softprio.runs import run_episode, write_run
@@ -221,3 +225,36 @@ def test_a_robot_with_continuous_joints_reports_angles_and_runs_as_in_simulation
     ref = run_episode(sc)
     assert res.arrays["q"].shape == ref.arrays["q"].shape == (len(ref.arrays["t"]), 9)
     np.testing.assert_allclose(res.arrays["q"], ref.arrays["q"], atol=1e-9)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    exe = Path(sys.executable).with_name("softprio")
+    return subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=300)
+
+
+def test_cli_runs_a_scene_on_its_own_plant_behind_the_loop(tmp_path):
+    out = tmp_path / "run"
+    proc = _cli("run", "paper-static-improved", "--robot", "plant", "--duration", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["loop"]["ticks"] == 100 and summary["loop"]["connection"] == "plant:KinematicPlant"
+    assert summary["fault"] is None and (out / "loop.png").is_file()
+    assert "loop: 100 ticks at 100 Hz" in proc.stdout
+
+
+@pytest.mark.parametrize("robot, says", [("bogus:1.2.3.4", "expected KIND:HOST"), ("franka", "expected KIND:HOST")])
+def test_cli_names_a_malformed_robot_address(robot, says):
+    proc = _cli("run", "paper-static", "--robot", robot)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and says in proc.stderr, proc.stderr
+
+
+def test_a_robot_connection_without_a_host_is_refused_naming_the_field():
+    with pytest.raises(ScenarioError, match="connection"):
+        load_scenario("paper-static", ["connection.type=franka"])
+
+
+def test_a_robot_that_does_not_answer_is_one_line_naming_it():
+    pytest.importorskip("franky")
+    proc = _cli("run", "fr3-static", "--robot", "franka:127.0.99.99")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "franka:127.0.99.99" in proc.stderr

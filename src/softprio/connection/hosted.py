@@ -53,9 +53,14 @@ class HostedConnection(RobotConnection):
         self._closed = False
         self._report = HostReport()
         self.watchdog = float(watchdog)
-        ready = self._receive(connect_timeout, "starting the robot host")
-        if ready[0] != wire.READY:
-            self._fail(ready)
+        try:
+            ready = self._receive(connect_timeout, "starting the robot host")
+            if ready[0] != wire.READY:
+                self._fail(ready)
+        except BaseException:  # nothing left behind: the host process, the socket, the shared memory
+            self._closed = True
+            self.close()
+            raise
         info = json.loads(ready[1:].decode())
         self.dof, self.period = int(info["dof"]), float(info["period"])
         self.levels = tuple(info["levels"])

@@ -147,3 +147,34 @@ def plot_learning_curve(curve: list[dict[str, float]], path: Path, title: str) -
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     _save(fig, path)
+
+
+def plot_loop(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
+    """A robot run's loop: each period's tick and tick + I/O time against the period, deadline
+    misses and the safe stop marked (top); the velocity target sent and the measured speed of
+    the joint that moved most (bottom)."""
+    t, period = arrays["t"], meta["dt"]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    top.plot(t, arrays["loop_time"] * 1e3, lw=0.6, label="tick + I/O")
+    top.plot(t, arrays["tick_time"] * 1e3, lw=0.6, label="tick")
+    top.axhline(period * 1e3, color="k", ls="--", lw=0.8, label=f"period {period * 1e3:g} ms")
+    miss = arrays["deadline_miss"].astype(bool)
+    if miss.any():
+        top.plot(t[miss], np.full(miss.sum(), period * 1e3), "rv", ms=4, label="deadline miss")
+    stopping = arrays["phase"] == 2
+    for ax in (top, bottom):
+        if stopping.any():
+            ax.axvspan(t[stopping][0], t[stopping][-1] + period, color="0.85", label="safe stop" if ax is top else None)
+        ax.grid(alpha=0.3)
+    top.set(ylabel="time [ms]", title=f"{meta['scenario']} on {meta['plant'].get('connection', 'a robot')}")
+    top.legend(loc="upper right", fontsize=8, ncol=2)
+    moved = np.abs(arrays["v"]).max(axis=0)
+    j = int(np.argmax(moved)) if moved.size else 0
+    name = meta["joints"][j] if j < len(meta["joints"]) else f"joint {j}"
+    if meta["plant"].get("level_sent") == "velocity":
+        bottom.plot(t, arrays["sent"][:, j], lw=1.0, label=f"{name}: velocity target sent")
+    bottom.plot(t, arrays["v"][:, j], lw=1.0, label=f"{name}: measured")
+    bottom.set(xlabel="time [s]", ylabel="joint speed [rad/s]")
+    bottom.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    _save(fig, path)

@@ -539,8 +539,12 @@ def write_run(result: RunResult, scenario: Scenario, out: Path, figures: bool = 
 
             plot_alpha(result.arrays, result.meta, tmp / "alpha.png")
             plot_objectives(result.arrays, result.meta, tmp / "objectives.png")
+            if "loop_time" in result.arrays:  # a run on a robot connection
+                from softprio.runs.figures import plot_loop
+
+                plot_loop(result.arrays, result.meta, tmp / "loop.png")
         if out.is_dir():
-            ours = {"run.npz", "scenario.yaml", "summary.json", "alpha.png", "objectives.png"}
+            ours = {"run.npz", "scenario.yaml", "summary.json", "alpha.png", "objectives.png", "loop.png"}
             for item in out.iterdir():  # keep what is not ours (view.html, notes)
                 if item.name not in ours and not item.name.endswith(".tmp"):
                     shutil.move(str(item), tmp / item.name)
