@@ -57,17 +57,21 @@ class StateBoard:
     FIELDS = 8
     SIZE = (FIELDS + 2 * MAX_DOF) * 8
 
-    def __init__(self, name: str | None = None) -> None:
+    def __init__(self, name: str | None = None, other_process: bool = True) -> None:
+        """A new board (``name`` None, owned: unlinked by :meth:`close`), or the one called
+        ``name``; ``other_process``: it was created by another process, whose resource tracker
+        is the one to unlink it."""
         from multiprocessing import shared_memory
 
         if name is None:
             self._shm = shared_memory.SharedMemory(create=True, size=self.SIZE)
             self.owner = True
         else:
-            # The control process owns the segment; the host must not unlink it at exit (3.11's
-            # resource tracker would): unregister it from this process's tracker.
             self._shm = shared_memory.SharedMemory(name=name)
             self.owner = False
+        if name is not None and other_process:
+            # The control process owns the segment; the host must not unlink it at exit (3.11's
+            # resource tracker would): unregister it from this process's tracker.
             try:
                 from multiprocessing import resource_tracker
 
