@@ -258,3 +258,14 @@ def test_a_robot_that_does_not_answer_is_one_line_naming_it():
     proc = _cli("run", "fr3-static", "--robot", "franka:127.0.99.99")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "franka:127.0.99.99" in proc.stderr
+
+
+def test_the_connection_block_sets_every_loop_setting_it_names():
+    from softprio.realtime.session import loop_settings
+
+    sc = load_scenario("paper-static", ["connection.type=plant", "connection.max_misses=4",
+                                        "connection.velocity_state=measured", "connection.scene_hold_age=0.1",
+                                        "connection.cpus=[0]"])  # fmt: skip
+    s = loop_settings(sc.connection)
+    assert (s.max_misses, s.velocity_state, s.scene_hold_age, s.cpus, s.paced) == (4, "measured", 0.1, [0], True)
+    assert s.max_scene_age == sc.connection.max_scene_age and s.deadline == sc.connection.deadline

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from softprio.connection.base import RobotConnection
 from softprio.realtime.loop import LoopSettings, run_on_robot
 from softprio.runs.runner import RunResult
@@ -10,21 +12,10 @@ from softprio.scenario.schema import ConnectionSpec
 
 
 def loop_settings(spec: ConnectionSpec) -> LoopSettings:
-    """The loop's settings from the scenario's connection block."""
-    return LoopSettings(
-        paced=True,
-        deadline=spec.deadline,
-        max_misses=spec.max_misses,
-        expiry_periods=spec.expiry_periods,
-        max_scene_age=spec.max_scene_age,
-        scene_hold_age=spec.scene_hold_age,
-        max_obstacle_speed=spec.max_obstacle_speed,
-        move_to_start=spec.move_to_start,
-        start_tolerance=spec.start_tolerance,
-        cpus=spec.cpus,
-        fifo_priority=spec.fifo_priority,
-        velocity_state=spec.velocity_state,
-    )
+    """The loop's settings from the scenario's connection block: every field the two share by
+    name (the block's others, such as the host address, are the connection's)."""
+    shared = {f.name for f in dataclasses.fields(LoopSettings)} & set(ConnectionSpec.model_fields)
+    return LoopSettings(paced=True, **{name: getattr(spec, name) for name in shared})
 
 
 def open_connection(scenario: Scenario) -> RobotConnection:
