@@ -33,6 +33,7 @@ demo: $(DEMO_STAMP)
 	$(BIN)/softprio run ur5-static-torque --method qp --out runs/demo/ur5-static-torque-qp
 	$(BIN)/softprio run talos-static --method qp --out runs/demo/talos-static-qp
 	@echo "figures and summaries in runs/demo/"
+	@echo "to run softprio from this shell: source $(VENV)/bin/activate"
 
 reproduce: $(STAMP)
 	$(BIN)/softprio reproduce --out reproduction
@@ -58,7 +59,7 @@ chromium:
 
 test: $(STAMP) chromium
 	$(BIN)/ruff check .
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q --durations=15
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

@@ -279,7 +279,8 @@ class CompiledController:
         saved = ([b.copy() for b in fresh], [b.copy() for b in valid], self.alpha.copy(), self.reference.alpha.copy())
         state = (self._have_scene, self.scene_fallbacks, dict(self.status_counts), self._external_scene)
         marker = warmup.marker_path()
-        first = marker is not None and not marker.exists()
+        # Under ``softprio compile`` the command reports the compile itself, once.
+        first = marker is not None and not marker.exists() and not warmup.compiling()
         if first:  # Numba compiles now (tens of seconds); say so rather than hang silently
             print("softprio: compiling the control tick, once per installation ('softprio compile' does it ahead)...",
                   file=sys.stderr, flush=True)  # fmt: skip

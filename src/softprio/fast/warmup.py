@@ -40,17 +40,40 @@ def marker_path() -> Path | None:
     return folder / f"softprio-{__version__}.compiled" if os.access(folder, os.W_OK) else None
 
 
+_COMPILING = False
+
+
+def compiling() -> bool:
+    """Whether :func:`compile_all` is running (its controllers then say nothing of their own)."""
+    return _COMPILING
+
+
 def compile_all(report: Callable[[str], None] = print) -> float:
     """Build the compiled controller of every scene in :data:`SCENES` (building runs one tick,
     see :meth:`CompiledController._prime`) and tick it a few times; returns the wall time [s].
     A scene whose optional extra is missing is skipped, and said so."""
+    global _COMPILING
+    start = time.perf_counter()
+    done = []
+    _COMPILING = True
+    try:
+        _compile_scenes(done, report)
+    finally:
+        _COMPILING = False
+    elapsed = time.perf_counter() - start
+    marker = marker_path()
+    if marker is not None:
+        marker.touch()
+    report(f"softprio: compiled the control tick ({'; '.join(done)}) in {elapsed:.1f} s; cache: {cache_location()}")
+    return elapsed
+
+
+def _compile_scenes(done: list[str], report: Callable[[str], None]) -> None:
     import importlib.util
 
     from softprio.fast import compile_controller
     from softprio.scenario import build_episode, load_scenario
 
-    start = time.perf_counter()
-    done = []
     for name, what, extra in SCENES:
         if extra is not None and importlib.util.find_spec(extra) is None:
             report(f"softprio: skipped {name} ({what}): needs the {extra!r} package (pip install 'softprio[physics]')")
@@ -62,9 +85,3 @@ def compile_all(report: Callable[[str], None] = print) -> float:
             out = fast.tick(ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * ep.controller.dt))
             ep.plant.step(out.command)
         done.append(what)
-    elapsed = time.perf_counter() - start
-    marker = marker_path()
-    if marker is not None:
-        marker.touch()
-    report(f"softprio: compiled the control tick ({'; '.join(done)}) in {elapsed:.1f} s; cache: {cache_location()}")
-    return elapsed

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 
@@ -56,6 +56,24 @@ class ControlSpec(Strict):
     )
     dt: float = Field(0.01, gt=0, description="control period [s]")
     duration: float = Field(8.0, gt=0, description="episode length [s]")
+
+    @field_validator("duration")
+    @classmethod
+    def _ticks(cls, duration: float, info: ValidationInfo) -> float:
+        """dt must divide the duration into at least one and at most MAX_TICKS ticks (named on
+        control.duration, where the fix usually is)."""
+        dt = info.data.get("dt")
+        if dt is None:
+            return duration
+        ticks = duration / dt
+        if ticks < 1:
+            raise ValueError(f"control.dt = {dt} s is longer than the duration {duration} s: no tick would run")
+        if ticks > MAX_TICKS:
+            raise ValueError(f"{duration:g} s / control.dt = {ticks:.3g} ticks; at most {MAX_TICKS} are accepted")
+        if abs(ticks - round(ticks)) > 1e-6 * ticks:
+            raise ValueError(f"control.dt = {dt} s does not divide {duration} s")
+        return duration
+
     implementation: Literal["auto", "compiled", "reference"] = Field(
         "auto", description="compiled tick (Numba) or the plain reference; auto = compiled where supported"
     )
@@ -65,17 +83,6 @@ class ControlSpec(Strict):
     singular_threshold: float = Field(
         0.15, gt=0, description="smallest singular value of a task Jacobian below which damping grows"
     )
-
-    @model_validator(mode="after")
-    def _ticks(self) -> ControlSpec:
-        ticks = self.duration / self.dt
-        if ticks < 1:
-            raise ValueError(f"dt = {self.dt} s is longer than the duration {self.duration} s: no tick would run")
-        if ticks > MAX_TICKS:
-            raise ValueError(f"duration / dt = {ticks:.3g} ticks; at most {MAX_TICKS} are accepted")
-        if abs(ticks - round(ticks)) > 1e-6 * ticks:
-            raise ValueError(f"dt = {self.dt} s does not divide the duration {self.duration} s")
-        return self
 
 
 class PlantSpec(Strict):
@@ -120,7 +127,7 @@ class RandomWalkSpec(Strict):
     high: Vec3
     speed: float = Field(gt=0, description="[m/s]")
     pause: float = Field(0.0, ge=0)
-    seed: int | None = Field(None, description="default: derived from the scenario seed")
+    seed: int | None = Field(None, ge=0, description="default: derived from the scenario seed")
 
 
 MotionSpec = Annotated[Union[StaticSpec, LinearSpec, CircularSpec, RandomWalkSpec], Field(discriminator="type")]
@@ -544,12 +551,36 @@ class ConnectionSpec(Strict):
         return self
 
 
+#: What each preset sets where a scenario leaves a field out (block, field) → value. ``paper``
+#: is the method as printed (the schema's own defaults); ``improved`` adds softprio's relative
+#: α smoothing, escape authority, sliding columns, stall recovery and variable damping near
+#: singularities. Measured on arms no built-in scene uses (a UR10 and an xArm7 reaching past a
+#: ball, tool point and every mesh protected, nothing else set): the paper's defaults stalled
+#: 483 and 389 mm short at the ball's boundary, the improved ones reached the goal (0.0 mm, +0.2
+#: and +0.3 mm of clearance, 4.9 and 4.4 s; tests/test_presets.py).
+PRESETS: dict[str, dict[tuple[str, str], object]] = {
+    "paper": {},
+    "improved": {
+        ("tuner", "smoothing"): 10.0,
+        ("tuner", "smoothing_rule"): "relative",
+        ("safety", "escape"): True,
+        ("safety", "slide"): True,
+        ("safety", "recover"): True,
+        ("control", "singular_damping"): 0.1,
+    },
+}
+
+
 class Scenario(Strict):
     """A complete, runnable scene."""
 
+    preset: Literal["paper", "improved"] = Field(
+        "improved",
+        description="defaults for the fields a scene leaves out: improved (softprio's) or paper (as printed)",
+    )
     name: str = "custom"
     description: str = ""
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="seeds the random motions, the sensor's noise and the plant's noise")
     robot: RobotSpec = RobotSpec()
     control: ControlSpec = ControlSpec()
     plant: PlantSpec = PlantSpec()
@@ -563,6 +594,22 @@ class Scenario(Strict):
     tuner: TunerSpec = TunerSpec()
     safety: SafetySpec = SafetySpec()
     connection: ConnectionSpec = ConnectionSpec()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, raw: object) -> object:
+        """Fill the fields the scene leaves out with its preset's values (explicit ones win)."""
+        if not isinstance(raw, dict):
+            return raw
+        preset = raw.get("preset", "improved")
+        if preset not in PRESETS:
+            return raw  # the field's own validation names it
+        raw = dict(raw)
+        for (block, key), value in PRESETS[preset].items():
+            section = raw.get(block, {})
+            if isinstance(section, dict) and key not in section:
+                raw[block] = {**section, key: value}
+        return raw
 
     @model_validator(mode="after")
     def _level_matches_plant(self) -> Scenario:

@@ -41,4 +41,4 @@ tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_r
 # panda-moving-obstacle's improved settings (relative alpha smoothing, escape authority, sliding
 # columns; singular_damping above). No stall recovery: its witness posture is searched for the
 # ball where it is measured then, and is stale once the ball moves on.
-safety: {escape: true, slide: true}
+safety: {escape: true, slide: true, recover: false}

@@ -26,4 +26,4 @@ objectives:
 constraints:
   - {type: collision_clearance, links: all, obstacle: ball, measure_from: centre, safety_distance: 0.1}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
-safety: {escape: true, slide: true}
+safety: {escape: true, slide: true, recover: false}

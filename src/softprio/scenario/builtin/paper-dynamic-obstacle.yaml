@@ -6,6 +6,7 @@
 # obstacle, and the constraint is that joint 4 keeps 0.1 m from it (eq. 22). Velocity level
 # (eq. 23). The box covers where joint 4 ends near the goal (z ≈ 0), so the obstacle
 # repeatedly drives through the arm's resting place.
+preset: paper  # the method as printed: every field left out takes the paper's value
 name: paper-dynamic-obstacle
 description: UR5 reaches p* while joint 4 avoids an AGV moving at random, seen by a 30 Hz camera (paper Sec. III-D-1)
 seed: 0

@@ -42,4 +42,4 @@ tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_r
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
 # safety.escape=false, safety.slide=false, control.singular_damping=0 give this scene's earlier
 # settings ("improved-before"); singular_damping is the tasks' variable damping near singularities.
-safety: {escape: true, slide: true}
+safety: {escape: true, slide: true, recover: false}

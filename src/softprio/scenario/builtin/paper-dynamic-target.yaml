@@ -10,6 +10,7 @@
 # weights alpha = 1 the tool enters the 0.1 m safety sphere by several centimetres.
 # Orientation: at q* the tool z axis points away from the goal direction, so the objective
 # uses the tool x axis with n_d = (0, -1, 0): g_o2 = x^T n_d -> -1 when x = (0, 1, 0).
+preset: paper  # the method as printed: every field left out takes the paper's value
 name: paper-dynamic-target
 description: UR5 tracks a target moving at random near p* around the static obstacle (paper Sec. III-D-2)
 seed: 0

@@ -7,6 +7,7 @@
 # weights alpha = 1 the tool enters the 0.1 m safety sphere by several centimetres.
 # Orientation: at q* the tool z axis points away from the goal direction, so the objective
 # uses the tool x axis with n_d = (0, -1, 0): g_o2 = x^T n_d -> -1 when x = (0, 1, 0).
+preset: paper  # the method as printed: every field left out takes the paper's value
 name: paper-static
 description: UR5 reaches p* around a static obstacle, weights re-tuned by a QP every tick (paper Sec. III-A)
 seed: 0

@@ -47,4 +47,4 @@ constraints:
   - {type: self_collision, pairs: srdf, safety_distance: 0.01}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
-safety: {escape: true, slide: true}
+safety: {escape: true, slide: true, recover: false}
