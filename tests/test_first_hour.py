@@ -7,10 +7,11 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from softprio.errors import ScenarioError
-from softprio.scenario import load_scenario
+from softprio.scenario import build_episode, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,3 +41,61 @@ def test_the_package_is_typed():
 def test_make_demo_ends_with_the_line_that_puts_softprio_on_path():
     demo = (ROOT / "Makefile").read_text().split("\ndemo:")[1].split("\n\n")[0]
     assert demo.strip().splitlines()[-1].strip() == '@echo "to run softprio from this shell: source $(VENV)/bin/activate"'
+
+
+@pytest.mark.parametrize("implementation", ["reference", "compiled"])
+@pytest.mark.parametrize("bad, says", [
+    ({}, "lacks obstacle 'ball'"),
+    ({"ball": (np.zeros(2), np.zeros(3))}, "obstacle 'ball'"),
+    ({"ball": ("here", np.zeros(3))}, "obstacle 'ball'"),
+])  # fmt: skip
+def test_a_measured_scene_missing_or_malformed_names_the_obstacle(implementation, bad, says):
+    from softprio.errors import MeasurementError
+    from softprio.fast import compile_controller
+    from softprio.scene import Scene
+
+    ep = build_episode(load_scenario("paper-static"))
+    scene = ep.world.scene(0.0)
+    ctrl = ep.controller if implementation == "reference" else compile_controller(ep.controller, scene)
+    ctrl.tick(ep.plant.q, ep.plant.v, scene)  # bound to a good scene first, as in a running loop
+    broken = Scene(dict(scene.targets), bad)
+    with pytest.raises(MeasurementError, match=says):
+        ctrl.tick(ep.plant.q, ep.plant.v, broken)
+
+
+def test_softprio_robot_places_a_frame_as_pinocchio_does():
+    import json
+
+    import pinocchio as pin
+
+    from softprio import Robot
+
+    q = [0.0, -1.8, 1.6, -1.4, -1.57, 0.0]
+    exe = Path(sys.executable).with_name("softprio")
+    proc = subprocess.run([str(exe), "robot", "ur10", "--q", *map(str, q), "--json"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    assert info["joints"][0]["name"] == "shoulder_pan_joint" and info["frames"][0] == "tool0"
+    model = Robot.from_name("ur10").model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.array(q))
+    expected = data.oMf[model.getFrameId("tool0")].translation
+    np.testing.assert_allclose(info["posture"]["position"], expected, atol=1e-12)
+    bad = subprocess.run([str(exe), "robot", "ur10", "--q", "0", "--frame", "tool0"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "needs 6 joint positions" in bad.stderr and bad.stderr.count("\n") == 1
+
+
+def test_a_campaign_runs_only_the_methods_asked_for():
+    from softprio.campaign import load_campaign
+    from softprio.campaign.spec import select_methods
+
+    spec = load_campaign("static-placements")
+    picked = select_methods(spec, ["hqp", "qp-improved"])
+    assert list(picked.methods) == ["qp-improved", "hqp"] and picked.methods["hqp"] == spec.methods["hqp"]
+    assert picked.base == spec.base and picked.vary == spec.vary and picked.episodes == spec.episodes
+    with pytest.raises(ScenarioError, match="no method 'qp-fast'"):
+        select_methods(spec, ["qp-fast"])
+    exe = Path(sys.executable).with_name("softprio")
+    proc = subprocess.run([str(exe), "campaign", "static-placements", "--methods", "hqp,nope", "--workers", "0"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and "no method 'nope'" in proc.stderr and proc.stderr.count("\n") == 1

@@ -161,6 +161,17 @@ def _cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robot(args: argparse.Namespace) -> int:
+    import json
+
+    from softprio.robot import Robot
+    from softprio.robot_info import describe, text
+
+    info = describe(Robot.from_name(args.name), args.q, args.frame)
+    print(json.dumps(info, indent=2) if args.json else text(info))
+    return 0
+
+
 def _cmd_franky_sim(args: argparse.Namespace) -> int:
     from softprio.connection.frankysim import serve
 
@@ -204,6 +215,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         print(f"wrote {write_overview(Path(args.spec))}")
         return 0
     spec = load_campaign(args.spec)
+    if args.methods:
+        from softprio.campaign.spec import select_methods
+
+        spec = select_methods(spec, [m.strip() for m in args.methods.split(",") if m.strip()])
     out = Path(args.out) if args.out else Path("runs") / "campaigns" / safe_name(spec.name)
     writable_folder(out)
     run_campaign(
@@ -295,6 +310,13 @@ def build_parser() -> argparse.ArgumentParser:
         "compile", help="compile and cache the control tick now (else the first controller of an install waits)"
     ).set_defaults(func=_cmd_compile)
 
+    rob = sub.add_parser("robot", help="a robot's joints, limits and frames; where a frame is at a posture")
+    rob.add_argument("name", help="robot name (softprio.available_robots())")
+    rob.add_argument("--q", type=float, nargs="+", metavar="RAD", help="joint positions of a posture [rad]")
+    rob.add_argument("--frame", help="the frame to place at --q (default: the last frame, usually the tool)")
+    rob.add_argument("--json", action="store_true", help="print it as JSON")
+    rob.set_defaults(func=_cmd_robot)
+
     sim = sub.add_parser("franky-sim", help="serve a simulated Franka FR3 (franky-sim) for --robot franka:HOST")
     sim.add_argument("--host", default="127.0.0.1", help="loopback address to serve on")
     sim.add_argument("--stock-gains", action="store_true", help="franky-sim's own joint gains (joint 7 unstable)")
@@ -327,6 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     camp = sub.add_parser("campaign", help="run a statistical campaign over random scenes on Dask")
     camp.add_argument("spec", help="built-in campaign name or YAML file (with --overview: a folder of campaigns)")
     camp.add_argument("--episodes", type=int, help="episodes per method (default: the spec's)")
+    camp.add_argument("--methods", metavar="A,B", help="run only these of the spec's methods (comma-separated)")
     where = camp.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (0 = in this process)")
     where.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")

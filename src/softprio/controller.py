@@ -227,6 +227,14 @@ class SoftPriorityController:
         self.status_counts: dict[str, int] = {}
 
     @property
+    def scene_names(self) -> tuple[set[str], set[str]]:
+        """The targets and the obstacles the tasks, objectives and constraints read from the scene."""
+        parts = [*self.tasks, *(o.function for o in self.objectives), *(c.function for c in self.constraints)]
+        targets = {t for p in parts if isinstance(t := getattr(p, "target", None), str)}
+        obstacles = {o for p in parts if isinstance(o := getattr(p, "obstacle", None), str)}
+        return targets, obstacles
+
+    @property
     def task_names(self) -> list[str]:
         """Task names, in the order of their weights."""
         return [t.name for t in self.tasks]
@@ -266,6 +274,7 @@ class SoftPriorityController:
         self._bound = True
 
     def _checked_scene(self, scene: Scene) -> tuple[Scene, bool]:
+        scene.check(*self.scene_names)
         if scene.is_finite():
             self._last_scene = scene
             return scene, False

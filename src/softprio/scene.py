@@ -39,6 +39,26 @@ class Scene:
 
         return Scene(freeze(self.targets), freeze(self.obstacles), read_only=True)  # type: ignore[arg-type]
 
+    def check(self, targets: set[str], obstacles: set[str]) -> None:
+        """Raise :class:`~softprio.errors.MeasurementError` naming the first target or obstacle
+        among those given that the scene lacks, or whose position or velocity is not three
+        numbers (NaN and inf are numbers here: :meth:`is_finite` tells those)."""
+        from softprio.errors import MeasurementError
+
+        for kind, names, group in (("target", targets, self.targets), ("obstacle", obstacles, self.obstacles)):
+            for name in sorted(names):
+                if name not in group:
+                    raise MeasurementError(f"the measured scene lacks {kind} {name!r} (it has {sorted(group)})")
+                try:
+                    p, v = group[name]
+                    p, v = np.asarray(p, dtype=float), np.asarray(v, dtype=float)
+                except (TypeError, ValueError):
+                    raise MeasurementError(f"{kind} {name!r}: expected (position, velocity), two sets of 3 numbers "
+                                           f"[m], [m/s]; got {group[name]!r}") from None  # fmt: skip
+                if p.shape != (3,) or v.shape != (3,):
+                    raise MeasurementError(f"{kind} {name!r}: position and velocity must each be 3 numbers [m], "
+                                           f"[m/s]; got shapes {p.shape} and {v.shape}")  # fmt: skip
+
     def is_finite(self) -> bool:
         """True when every position and velocity is finite."""
         arrays = [a for group in (self.targets, self.obstacles) for pair in group.values() for a in pair]

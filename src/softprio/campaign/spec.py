@@ -120,6 +120,15 @@ def load_campaign(name_or_path: str) -> CampaignSpec:
         raise ScenarioError(f"{source}: field '{loc}': {first['msg']}") from err
 
 
+def select_methods(spec: CampaignSpec, names: list[str]) -> CampaignSpec:
+    """The campaign with only the named methods (in the spec's order); raises
+    :class:`ScenarioError` naming an unknown one and the spec's methods."""
+    unknown = [n for n in names if n not in spec.methods]
+    if unknown:
+        raise ScenarioError(f"campaign {spec.name!r} has no method {unknown[0]!r}; its methods: {list(spec.methods)}")
+    return spec.model_copy(update={"methods": {m: d for m, d in spec.methods.items() if m in names}})
+
+
 def episode_seed(spec: CampaignSpec, episode: int) -> int:
     """The episode's own seed, derived from the campaign seed (independent of workers)."""
     return int(np.random.SeedSequence([spec.seed, episode]).generate_state(1)[0])

@@ -402,8 +402,9 @@ class CompiledController:
                 p, v = targets[name] if is_target else obstacles[name]
                 pos[:] = p
                 vel[:] = v
-        except KeyError as exc:
-            raise MeasurementError(f"the measured scene lacks {exc.args[0]!r}") from exc
+        except (KeyError, ValueError, TypeError) as exc:
+            scene.check(*self.reference.scene_names)  # names what is missing or malformed
+            raise MeasurementError(f"the measured scene could not be read: {exc}") from exc
         if scene.read_only:
             holds[key] = scene
 
