@@ -99,3 +99,13 @@ def test_a_campaign_runs_only_the_methods_asked_for():
     proc = subprocess.run([str(exe), "campaign", "static-placements", "--methods", "hqp,nope", "--workers", "0"],
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2 and "no method 'nope'" in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_a_collision_clearance_must_say_where_its_safety_distance_is_measured_from():
+    row = {"type": "collision_clearance", "obstacle": "ball", "safety_distance": 0.1}
+    with pytest.raises(ScenarioError, match=r"measure_from: centre .* or measure_from: surface"):
+        load_scenario("paper-static", [f"constraints=[{row}]"])
+    sc = load_scenario("paper-static", [f"constraints=[{ {**row, 'measure_from': 'centre'} }]"])
+    assert sc.constraints[0].measure_from == "centre"
+    for cell in ("ur5-cell", "panda-cell", "ur5-cell-torque"):  # the built-ins say it
+        assert {c.measure_from for c in load_scenario(cell).constraints if c.type == "collision_clearance"} == {"surface"}

@@ -402,13 +402,26 @@ class CollisionFields(ConstraintFields):
 class ConstraintCollisionClearance(CollisionFields):
     """One row per selected robot collision geometry (convex hull of its URDF mesh)."""
 
+    @model_validator(mode="before")
+    @classmethod
+    def _convention(cls, raw: object) -> object:
+        # The same safety distance means different things from a centre and from a surface (a
+        # 5 cm ball: 5 cm apart), so the scene says which; no default to rely on unawares.
+        if isinstance(raw, dict) and "measure_from" not in raw:
+            raise ValueError(
+                "say where safety_distance is measured from: measure_from: centre (from the obstacle's centre, "
+                "as clearance and segment_clearance measure it) or measure_from: surface (from its shape)"
+            )
+        return raw
+
     type: Literal["collision_clearance"]
     links: list[str] | Literal["all"] = Field(
         "all", description="collision geometry names or glob patterns (e.g. wrist_*), or all"
     )
     obstacle: str
     measure_from: Literal["surface", "centre"] = Field(
-        "surface", description="the obstacle's surface (its shape), or its centre (a point, as clearance does)"
+        description="required: the obstacle's surface (its shape), or its centre (a point, as clearance and "
+        "segment_clearance measure it)"
     )
     separation_time: float = Field(
         0.0,

@@ -140,7 +140,8 @@ class Obstacle:
     """An obstacle: centre motion, physical radius [m] and shape (default a sphere of that
     radius), for drawing, physics and collision constraints. Point clearances
     (``clearance``, ``segment_clearance``) measure their safety distance from the centre;
-    ``collision_clearance`` from the shape's surface unless told ``measure_from: centre``."""
+    ``collision_clearance`` from where its required ``measure_from`` says: ``surface`` (the shape)
+    or ``centre``."""
 
     motion: Motion
     radius: float = 0.0

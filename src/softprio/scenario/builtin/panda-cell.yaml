@@ -34,10 +34,10 @@ objectives:
   - {type: target_distance, frame: panda_hand_tcp, target: goal, form: norm, weight: 1.0}
   - {type: axis_alignment, frame: panda_hand_tcp, axis: z, direction: [0.0, 1.0, 0.0], weight: 0.3}
 constraints:
-  - {type: collision_clearance, links: ["panda_link[2-7]*", "panda_hand*", "panda_*finger*"], obstacle: table, safety_distance: 0.02}
-  - {type: collision_clearance, links: ["panda_link[1-7]*", "panda_hand*", "panda_*finger*"], obstacle: shelf_low, safety_distance: 0.03}
-  - {type: collision_clearance, links: ["panda_link[1-7]*", "panda_hand*", "panda_*finger*"], obstacle: shelf_high, safety_distance: 0.03}
-  - {type: collision_clearance, links: ["panda_link[1-7]*", "panda_hand*", "panda_*finger*"], obstacle: forearm, safety_distance: 0.05, separation_time: 1.0}
+  - {type: collision_clearance, links: ["panda_link[2-7]*", "panda_hand*", "panda_*finger*"], obstacle: table, measure_from: surface, safety_distance: 0.02}
+  - {type: collision_clearance, links: ["panda_link[1-7]*", "panda_hand*", "panda_*finger*"], obstacle: shelf_low, measure_from: surface, safety_distance: 0.03}
+  - {type: collision_clearance, links: ["panda_link[1-7]*", "panda_hand*", "panda_*finger*"], obstacle: shelf_high, measure_from: surface, safety_distance: 0.03}
+  - {type: collision_clearance, links: ["panda_link[1-7]*", "panda_hand*", "panda_*finger*"], obstacle: forearm, measure_from: surface, safety_distance: 0.05, separation_time: 1.0}
   - {type: self_collision, pairs: srdf, safety_distance: 0.01}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
