@@ -109,3 +109,15 @@ def test_a_collision_clearance_must_say_where_its_safety_distance_is_measured_fr
     assert sc.constraints[0].measure_from == "centre"
     for cell in ("ur5-cell", "panda-cell", "ur5-cell-torque"):  # the built-ins say it
         assert {c.measure_from for c in load_scenario(cell).constraints if c.type == "collision_clearance"} == {"surface"}
+
+
+@pytest.mark.parametrize("motion, says", [
+    ("{type: circular, center: [0.5, 0, 0.4], radius: 0.1, rate: 1.0, normal: [0, 0, 0]}", "has no direction"),
+    ("{type: linear, position: [0.5, 0, 0.4], velocity: [1.0e+308, 1.0e+308, 0]}", "speed overflows"),
+])  # fmt: skip
+def test_an_obstacle_motion_no_obstacle_can_have_is_one_named_line(motion, says):
+    exe = Path(sys.executable).with_name("softprio")
+    proc = subprocess.run([str(exe), "run", "paper-static", "--set", f"world.obstacles.ball.motion={motion}"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "world.obstacles.ball.motion" in proc.stderr and says in proc.stderr

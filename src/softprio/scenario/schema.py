@@ -110,6 +110,15 @@ class LinearSpec(Strict):
     position: Vec3
     velocity: Vec3
 
+    @model_validator(mode="after")
+    def _speed(self) -> LinearSpec:
+        with np.errstate(over="ignore"):
+            speed = float(np.linalg.norm(self.velocity))
+        if not np.isfinite(speed):
+            raise ValueError(f"velocity {self.velocity} m/s: its speed overflows; give finite components a motion "
+                             "can have")  # fmt: skip
+        return self
+
 
 class CircularSpec(Strict):
     type: Literal["circular"]
@@ -118,6 +127,15 @@ class CircularSpec(Strict):
     rate: float
     normal: Vec3 = [0.0, 0.0, 1.0]
     phase: float = 0.0
+
+    @model_validator(mode="after")
+    def _normal(self) -> CircularSpec:
+        if not float(np.linalg.norm(self.normal)) > 1e-12:
+            raise ValueError(f"normal {self.normal} has no direction: give the circle's axis as a nonzero vector")
+        speed = self.radius * abs(self.rate)
+        if not np.isfinite(speed):
+            raise ValueError(f"radius × rate = {speed} m/s is not a speed an obstacle can have")
+        return self
 
 
 class RandomWalkSpec(Strict):

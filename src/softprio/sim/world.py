@@ -70,7 +70,10 @@ class CircularMotion(Motion):
     ) -> None:
         self.center = np.asarray(center, dtype=float).reshape(3)
         n = np.asarray(normal, dtype=float).reshape(3)
-        n = n / np.linalg.norm(n)
+        length = float(np.linalg.norm(n))
+        if not (np.isfinite(length) and length > 1e-12):
+            raise ValueError(f"circular motion: normal {n.tolist()} has no direction; give a nonzero vector")
+        n = n / length
         helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         self._u = np.cross(n, helper)
         self._u /= np.linalg.norm(self._u)
