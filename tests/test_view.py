@@ -148,3 +148,24 @@ def test_replay_opens_no_socket_and_starts_no_process(replay: tuple[Path, dict],
     monkeypatch.setattr(subprocess, "Popen", refuse)
     assert main(["view", str(replay[0].parent), "--out", str(tmp_path / "offline.html")]) == 0
     assert (tmp_path / "offline.html").stat().st_size > 1_000_000
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium installed (Debian package 'chromium'; make test installs it)")
+def test_the_first_frame_shows_the_obstacle_where_it_is_before_the_slider_moves(replay: tuple[Path, dict]) -> None:
+    from playwright.sync_api import sync_playwright
+
+    from softprio.runs.recorder import load_run
+
+    arrays, _ = load_run(replay[0].parent / "run.npz")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=BROWSER_ARGS)
+        page = browser.new_page()
+        page.goto(replay[0].resolve().as_uri())
+        page.wait_for_function("typeof viewer !== 'undefined' && viewer.animator.duration > 0", timeout=90_000)
+        where = page.evaluate(
+            # in meshcat's frame (z up): the obstacle's own transform, below the root's y-up rotation
+            "(() => { const o = viewer.scene_tree.find(['meshcat', 'softprio', 'obstacles', 'ball']).object;"
+            " o.updateMatrix(); return [o.matrix.elements[12], o.matrix.elements[13], o.matrix.elements[14]]; })()"
+        )
+        browser.close()
+    np.testing.assert_allclose(where, arrays["obstacles"][0, 0], atol=1e-6)

@@ -203,6 +203,11 @@ def build_replay(run_dir: Path) -> str:
     pin.updateGeometryPlacements(model, data, vmodel, vdata)
     for geom, placement in zip(vmodel.geometryObjects, vdata.oMg, strict=True):
         root[geom.name].set_transform(placement.homogeneous)
+    # The obstacles and targets too: before the slider first moves, the still scene is this one.
+    for k, name in enumerate(meta["obstacles"]):
+        vis[f"softprio/obstacles/{name}"].set_transform(_translation(arrays["obstacles"][0, k]))
+    for k, name in enumerate(meta["targets"]):
+        vis[f"softprio/targets/{name}"].set_transform(_translation(arrays["targets"][0, k]))
     vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3, 0.9, 1.3])
     vis.set_animation(anim, play=False)
     html = vis.static_html()
