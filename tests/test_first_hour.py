@@ -121,3 +121,28 @@ def test_an_obstacle_motion_no_obstacle_can_have_is_one_named_line(motion, says)
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "world.obstacles.ball.motion" in proc.stderr and says in proc.stderr
+
+
+@pytest.mark.parametrize("robot", ["ur10", "xarm7"])
+def test_softprio_new_writes_a_starter_scene_that_runs_to_its_goal(robot, tmp_path):
+    import json
+
+    exe = Path(sys.executable).with_name("softprio")
+    out = tmp_path / "starter.yaml"
+    made = subprocess.run([str(exe), "new", robot, "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert made.returncode == 0, made.stderr
+    assert out.read_text().startswith("# Written by `softprio new")
+    again = subprocess.run([str(exe), "new", robot, "--out", str(out)], capture_output=True, text=True)
+    assert again.returncode == 2 and "--force" in again.stderr  # an existing file is not replaced silently
+    ran = subprocess.run([str(exe), "run", str(out), "--out", str(tmp_path / "run"), "--no-figures", "--quiet"],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert next(iter(s["objectives"].values()))["final_error"] <= 0.005
+    assert s["min_margin_m"] >= -1e-3 and s["mesh"]["min_margin_m"] >= -1e-3
+
+
+def test_softprio_new_refuses_a_floating_base_in_one_line():
+    exe = Path(sys.executable).with_name("softprio")
+    proc = subprocess.run([str(exe), "new", "solo12", "--out", "/nonexistent/x.yaml"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "floating base" in proc.stderr and proc.stderr.count("\n") == 1

@@ -172,6 +172,21 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_new(args: argparse.Namespace) -> int:
+    from softprio.runs.recorder import atomic_write_text
+    from softprio.scaffold import starter_scenario, starter_yaml
+
+    out = Path(args.out or f"{safe_name(args.robot)}-starter.yaml")
+    if out.exists() and not args.force:
+        raise SoftprioError(f"{out} exists; pass --force to replace it")
+    scene, check = starter_scenario(args.robot, args.frame, args.seed)
+    command = f"softprio new {args.robot}" + (f" --frame {args.frame}" if args.frame else "") + f" --seed {args.seed}"
+    atomic_write_text(out, starter_yaml(scene, check, command))
+    print(f"wrote {out}: {check['final_distance_m'] * 1000:.1f} mm from the goal in its check run, worst margin "
+          f"{check['worst_margin_m'] * 1000:+.1f} mm; run it with: softprio run {out}")  # fmt: skip
+    return 0
+
+
 def _cmd_franky_sim(args: argparse.Namespace) -> int:
     from softprio.connection.frankysim import serve
 
@@ -316,6 +331,14 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--frame", help="the frame to place at --q (default: the last frame, usually the tool)")
     rob.add_argument("--json", action="store_true", help="print it as JSON")
     rob.set_defaults(func=_cmd_robot)
+
+    new = sub.add_parser("new", help="write a runnable starter scenario for a robot, checked by running it first")
+    new.add_argument("robot", help="robot name (softprio.available_robots())")
+    new.add_argument("--frame", help="the tool frame (default: the last frame)")
+    new.add_argument("--out", help="YAML file to write (default ROBOT-starter.yaml)")
+    new.add_argument("--seed", type=int, default=0, help="which start, goal and ball are drawn")
+    new.add_argument("--force", action="store_true", help="replace an existing file")
+    new.set_defaults(func=_cmd_new)
 
     sim = sub.add_parser("franky-sim", help="serve a simulated Franka FR3 (franky-sim) for --robot franka:HOST")
     sim.add_argument("--host", default="127.0.0.1", help="loopback address to serve on")

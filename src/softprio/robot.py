@@ -203,6 +203,9 @@ class Robot:
         #: Joints of the full model fixed by ``from_name(locked_joints=...)``: name → the
         #: position [rad or m] it is fixed at (None for multi-DoF joints such as a free flyer).
         self.locked_joints: dict[str, float | None] = {}
+        #: The model's reference configuration (nq): the SRDF's for example-robot-data robots,
+        #: the neutral one otherwise.
+        self.reference_posture = pin.neutral(model)
         self._tracked: dict[str, int] = {}
         self._frame_ids: list[int] = []
         self._zero = np.zeros(model.nv)
@@ -260,13 +263,20 @@ class Robot:
             for jid in sorted(set(ids)):
                 joint = model.joints[jid]
                 locked[model.names[jid]] = float(q_ref[joint.idx_q]) if joint.nq == 1 else None
+            full = model
             model, (collision, visual) = pin.buildReducedModel(model, [collision, visual], sorted(set(ids)), q_ref)
             robot = cls(model, name, acceleration_limit, visual, collision, urdf_path)
             robot.locked_joints = locked
+            robot.reference_posture = np.concatenate([
+                q_ref[full.joints[full.getJointId(n)].idx_q :][: model.joints[j].nq]
+                for j, n in enumerate(model.names) if j > 0
+            ]) if model.nq else np.zeros(0)  # fmt: skip
             return robot
         else:  # the cached model is shared; each Robot may change its own (e.g. joint damping)
             model = pin.Model(model)
-        return cls(model, name, acceleration_limit, visual, collision, urdf_path)
+        robot = cls(model, name, acceleration_limit, visual, collision, urdf_path)
+        robot.reference_posture = np.array(q_ref, dtype=float)
+        return robot
 
     @classmethod
     def from_urdf(
