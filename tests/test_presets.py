@@ -83,3 +83,10 @@ def test_a_preset_fills_only_what_the_scene_leaves_out():
     assert mine.safety.recover is False and mine.safety.escape is True
     with pytest.raises(ScenarioError, match="preset"):
         validate({**scene, "preset": "fast"})
+
+
+def test_a_scene_without_a_posture_task_gets_the_preset_without_the_recovery():
+    scene = new_user_scene(*ARMS[0])
+    scene["tasks"] = scene["tasks"][:1]
+    sc = validate(scene)
+    assert sc.safety.escape and sc.tuner.smoothing_rule == "relative" and not sc.safety.recover

@@ -167,7 +167,14 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     from softprio.robot import Robot
     from softprio.robot_info import describe, text
 
-    info = describe(Robot.from_name(args.name), args.q, args.frame)
+    path = Path(args.name)
+    if path.suffix.lower() == ".urdf":
+        robot = Robot.from_urdf(path)
+    elif path.suffix.lower() in (".xml", ".mjcf"):
+        robot = Robot.from_mjcf(path)
+    else:
+        robot = Robot.from_name(args.name)
+    info = describe(robot, args.q, args.frame)
     print(json.dumps(info, indent=2) if args.json else text(info))
     return 0
 
@@ -326,7 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     ).set_defaults(func=_cmd_compile)
 
     rob = sub.add_parser("robot", help="a robot's joints, limits and frames; where a frame is at a posture")
-    rob.add_argument("name", help="robot name (softprio.available_robots())")
+    rob.add_argument("name", help="robot name (softprio.available_robots()), or a .urdf or MJCF (.xml) file")
     rob.add_argument("--q", type=float, nargs="+", metavar="RAD", help="joint positions of a posture [rad]")
     rob.add_argument("--frame", help="the frame to place at --q (default: the last frame, usually the tool)")
     rob.add_argument("--json", action="store_true", help="print it as JSON")

@@ -304,6 +304,59 @@ class Robot:
             raise UnknownRobotError(f"{urdf}: not a valid URDF ({detail or failure})") from None
         return cls(model, urdf.stem, acceleration_limit, visual, collision, str(urdf))
 
+    @classmethod
+    def from_urdf_string(
+        cls,
+        text: str,
+        package_dirs: list[str | Path] | None = None,
+        acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+    ) -> Robot:
+        """Load a fixed-base robot from URDF text; mesh paths (``package://`` or relative) are
+        looked up in ``package_dirs``. The robot has no URDF file, so the MuJoCo plant cannot
+        build it (write the text to a file and use :meth:`from_urdf` for that)."""
+        dirs = [str(d) for d in package_dirs or []]
+        for d in dirs:
+            if not Path(d).is_dir():
+                raise UnknownRobotError(f"package folder not found: {d}")
+        with _c_stderr_captured() as parser_messages:
+            try:
+                model = pin.buildModelFromXML(text)
+                collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, package_dirs=dirs)
+                visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, package_dirs=dirs)
+            except (ValueError, RuntimeError) as exc:
+                failure = exc
+            else:
+                failure = None
+        if failure is not None:
+            detail = " ".join(parser_messages().split())
+            raise UnknownRobotError(f"URDF text: not a valid URDF ({detail or failure})") from None
+        return cls(model, model.name or "urdf", acceleration_limit, visual, collision, None)
+
+    @classmethod
+    def from_mjcf(
+        cls,
+        mjcf: str | Path,
+        acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+    ) -> Robot:
+        """Load a fixed-base robot from a MuJoCo MJCF file (Pinocchio's MJCF parser: joints,
+        inertias, and its geoms as collision and visual geometry). The MuJoCo plant builds robots
+        from URDF only."""
+        mjcf = Path(mjcf)
+        if not mjcf.is_file():
+            raise UnknownRobotError(f"MJCF file not found: {mjcf}")
+        with _c_stderr_captured() as parser_messages:
+            try:
+                # Pinocchio 3.x: (model, collision, visual); 4.x adds the MJCF's constraints second.
+                model, *_, collision, visual = pin.buildModelsFromMJCF(str(mjcf))
+            except (ValueError, RuntimeError) as exc:
+                failure = exc
+            else:
+                failure = None
+        if failure is not None:
+            detail = " ".join(parser_messages().split())
+            raise UnknownRobotError(f"{mjcf}: not a valid MJCF model ({detail or failure})") from None
+        return cls(model, mjcf.stem, acceleration_limit, visual, collision, None)
+
     # ------------------------------------------------------------------ frames
     @property
     def nv(self) -> int:

@@ -72,6 +72,11 @@ def build_robot(spec: s.RobotSpec) -> Robot:
     """The scenario's robot."""
     if spec.urdf is not None:
         robot = Robot.from_urdf(spec.urdf, spec.mesh_dir, np.asarray(spec.acceleration_limit))
+    elif spec.urdf_string is not None:
+        dirs = [spec.mesh_dir] if spec.mesh_dir else []
+        robot = Robot.from_urdf_string(spec.urdf_string, dirs, np.asarray(spec.acceleration_limit))
+    elif spec.mjcf is not None:
+        robot = Robot.from_mjcf(spec.mjcf, np.asarray(spec.acceleration_limit))
     else:
         robot = Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit), spec.locked_joints or None)
     if spec.joint_damping is not None:

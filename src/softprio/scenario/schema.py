@@ -28,10 +28,13 @@ class Strict(BaseModel):
 
 # ----------------------------------------------------------------------------- robot
 class RobotSpec(Strict):
-    """Either ``name`` (example-robot-data) or ``urdf`` (+ optional ``mesh_dir``)."""
+    """One of ``name`` (example-robot-data, or fr3), ``urdf`` (a file, + optional ``mesh_dir``),
+    ``urdf_string`` (URDF text, meshes looked up in ``mesh_dir``) or ``mjcf`` (a MuJoCo file)."""
 
     name: str | None = "ur5"
     urdf: str | None = None
+    urdf_string: str | None = Field(None, description="URDF text (its meshes looked up in mesh_dir)")
+    mjcf: str | None = Field(None, description="a MuJoCo MJCF file (kinematic plant only)")
     mesh_dir: str | None = None
     acceleration_limit: float | list[float] = Field(10.0, description="[rad/s²]")
     locked_joints: list[str] = Field(
@@ -43,10 +46,13 @@ class RobotSpec(Strict):
 
     @model_validator(mode="after")
     def _one_source(self) -> RobotSpec:
-        if self.urdf is not None:
+        files = [k for k in ("urdf", "urdf_string", "mjcf") if getattr(self, k) is not None]
+        if len(files) > 1:
+            raise ValueError(f"give one robot source, not {' and '.join(files)}")
+        if files:
             self.name = None
-        if self.name is None and self.urdf is None:
-            raise ValueError("give robot.name or robot.urdf")
+        if self.name is None and not files:
+            raise ValueError("give robot.name, robot.urdf, robot.urdf_string or robot.mjcf")
         return self
 
 
@@ -584,9 +590,10 @@ class ConnectionSpec(Strict):
 
 #: What each preset sets where a scenario leaves a field out (block, field) → value. ``paper``
 #: is the method as printed (the schema's own defaults); ``improved`` adds softprio's relative
-#: α smoothing, escape authority, sliding columns, stall recovery and variable damping near
-#: singularities. Measured on arms no built-in scene uses (a UR10 and an xArm7 reaching past a
-#: ball, tool point and every mesh protected, nothing else set): the paper's defaults stalled
+#: α smoothing, escape authority, sliding columns, stall recovery (in a scene with a posture
+#: task, the one it redirects) and variable damping near singularities. Measured on arms no
+#: built-in scene uses (a UR10 and an xArm7 reaching past a ball, tool point and every mesh
+#: protected, nothing else set): the paper's defaults stalled
 #: 483 and 389 mm short at the ball's boundary, the improved ones reached the goal (0.0 mm, +0.2
 #: and +0.3 mm of clearance, 4.9 and 4.4 s; tests/test_presets.py).
 PRESETS: dict[str, dict[tuple[str, str], object]] = {
@@ -636,7 +643,11 @@ class Scenario(Strict):
         if preset not in PRESETS:
             return raw  # the field's own validation names it
         raw = dict(raw)
+        tasks = raw.get("tasks")
+        posture = isinstance(tasks, list) and any(isinstance(t, dict) and t.get("type") == "posture" for t in tasks)
         for (block, key), value in PRESETS[preset].items():
+            if (block, key) == ("safety", "recover") and not posture:
+                continue  # the recovery redirects a posture task: without one it stays off
             section = raw.get(block, {})
             if isinstance(section, dict) and key not in section:
                 raw[block] = {**section, key: value}

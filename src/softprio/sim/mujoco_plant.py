@@ -151,7 +151,8 @@ class MujocoPlant:
     ) -> None:
         mujoco = self._mj = _mujoco()
         if robot.urdf_path is None:
-            raise SoftprioError(f"MuJoCo plant: robot {robot.name!r} was not loaded from a URDF")
+            raise SoftprioError(f"MuJoCo plant: robot {robot.name!r} was not loaded from a URDF file (an MJCF file or "
+                                "URDF text): give robot.urdf a file")  # fmt: skip
         if robot.continuous.size:
             names = [robot.joint_names[j] for j in robot.continuous]
             raise SoftprioError(
