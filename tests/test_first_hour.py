@@ -146,3 +146,20 @@ def test_softprio_new_refuses_a_floating_base_in_one_line():
     exe = Path(sys.executable).with_name("softprio")
     proc = subprocess.run([str(exe), "new", "solo12", "--out", "/nonexistent/x.yaml"], capture_output=True, text=True)
     assert proc.returncode == 2 and "floating base" in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_a_figure_of_a_whole_robot_draws_one_line_per_obstacle_and_keeps_the_legend_off_the_curves(monkeypatch):
+    from softprio.runs import figures, run_episode
+
+    figs = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: figs.append(fig))
+    result = run_episode(load_scenario("talos-static", ["control.duration=0.5"]))
+    figures.plot_objectives(result.arrays, result.meta, Path("unused.png"))
+    ax = figs[0].axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    rows = sum(c["type"] in ("clearance", "collision_clearance") for c in result.meta["constraints"])
+    assert rows > 20 and len(labels) <= 9  # 3 objectives, 4 distance lines, 1 safety distance (shared)
+    assert any("closest of 17" in s for s in labels)
+    figs[0].canvas.draw()
+    legend, axes = ax.get_legend().get_window_extent(), ax.get_window_extent()
+    assert legend.x0 >= axes.x1  # beside the axes, not over the curves

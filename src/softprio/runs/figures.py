@@ -15,6 +15,9 @@ import numpy as np
 from softprio.objectives.base import CLEARANCE_KINDS
 from softprio.runs.recorder import atomic_write_bytes
 
+#: Clearance rows drawn one line each; beyond, one line per kind, obstacle and safety distance.
+ROWS_DRAWN = 4
+
 
 def _save(fig: plt.Figure, path: Path) -> None:
     import io
@@ -56,23 +59,40 @@ def objectives_ylim(runs: list[tuple[dict[str, np.ndarray], dict]]) -> tuple[flo
 def plot_objectives(
     arrays: dict[str, np.ndarray], meta: dict, path: Path, ylim: tuple[float, float] | None = None
 ) -> None:
-    """Objective errors and each clearance distance against its safety bound."""
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    """Objective errors and each clearance distance against its safety bound. With more than
+    :data:`ROWS_DRAWN` clearance rows (a whole robot's meshes), the rows of one kind, obstacle and
+    safety distance are drawn as one line, their closest at each tick; the legend then sits
+    beside the axes."""
+    clearances = [(j, c) for j, c in enumerate(meta["constraints"]) if c["type"] in CLEARANCE_KINDS]
+    grouped = len(clearances) > ROWS_DRAWN
+    fig, ax = plt.subplots(figsize=(9.5 if grouped else 7, 3.6))
     t = arrays["t"]
     for j, o in enumerate(meta["objectives"]):
         label = f"{o['name']} (g+1)" if o["type"] in ("axis_alignment", "gaze_alignment") else f"{o['name']} [m]"
         ax.plot(t, arrays["objective_error"][:, j], label=label, lw=1.2)
-    for j, c in enumerate(meta["constraints"]):
-        if c["type"] in CLEARANCE_KINDS:
-            safety = -c["bound"]
-            ax.plot(t, safety + arrays["margin_true"][:, j], label=f"{c['name']} distance [m]", lw=1.4)
+    lines: dict[tuple, list[int]] = {}
+    for j, c in clearances:
+        key = (c["type"], c.get("obstacle"), -c["bound"]) if grouped else (c["name"], None, -c["bound"])
+        lines.setdefault(key, []).append(j)
+    bounds_drawn: set[float] = set()
+    for (what, obstacle, safety), rows in lines.items():
+        distance = safety + arrays["margin_true"][:, rows].min(axis=1)
+        name = what
+        if grouped:
+            name = f"{what} {obstacle or 'pairs'}" + (f", closest of {len(rows)}" if len(rows) > 1 else "")
+        ax.plot(t, distance, label=f"{name} distance [m]", lw=1.4)
+        if safety not in bounds_drawn:
+            bounds_drawn.add(safety)
             ax.axhline(safety, color="k", ls="--", lw=1, label=f"safety distance {safety:.3f} m")
     ax.set(
         xlabel="time [s]", ylabel="value", title=f"{meta['scenario']} — {meta['method']}: objectives and constraints"
     )
     if ylim is not None:
         ax.set_ylim(*ylim)
-    ax.legend(loc="best", fontsize=8)
+    if grouped:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    else:
+        ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     _save(fig, path)
