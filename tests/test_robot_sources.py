@@ -94,3 +94,50 @@ def test_softprio_robot_reads_a_urdf_or_mjcf_file(tmp_path):
         proc = subprocess.run([str(exe), "robot", str(tmp_path / name), "--q", "0.1", "0.2", "0.3", "--frame", "tip"],
                               capture_output=True, text=True)  # fmt: skip
         assert proc.returncode == 0 and "j1" in proc.stdout and "tip at q" in proc.stdout, proc.stderr
+
+
+def test_a_robot_descriptions_name_loads_from_a_prepared_cache(tmp_path, monkeypatch):
+    """robot_descriptions clones a description's repository at first use; there is no network
+    here, so the test makes the repository itself (a local git repository holding a URDF where
+    z1_description expects it) and points robot_descriptions' table at it: the real clone, into
+    a cache folder of the test's, then the real module's paths."""
+    pytest.importorskip("robot_descriptions")
+    pytest.importorskip("git")
+    import importlib
+
+    from git import Repo
+    from robot_descriptions import _repositories
+
+    source = tmp_path / "unitree_ros"
+    urdf = source / "robots" / "z1_description" / "xacro" / "z1.urdf"
+    urdf.parent.mkdir(parents=True)
+    urdf.write_text(URDF)
+    repo = Repo.init(source)
+    repo.index.add([str(urdf.relative_to(source))])
+    commit = repo.index.commit("a URDF where z1_description looks for it").hexsha
+    monkeypatch.setitem(_repositories.REPOSITORIES, "unitree_ros",
+                        _repositories.Repository(cache_path="unitree_ros", commit=commit, url=source.as_uri()))  # fmt: skip
+    monkeypatch.setenv("ROBOT_DESCRIPTIONS_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delitem(sys.modules, "robot_descriptions.z1_description", raising=False)
+    robot = Robot.from_description("z1_description")
+    assert robot.joint_names == ["j1", "j2", "j3"]
+    assert (tmp_path / "cache" / "unitree_ros" / "robots" / "z1_description" / "xacro" / "z1.urdf").is_file()
+    s = run_episode(validate(scene({"description": "z1_description"}))).summary
+    assert s["ticks"] == 100
+    importlib.invalidate_caches()
+    with pytest.raises(SoftprioError, match="has no 'nope_description'"):
+        Robot.from_description("nope_description")
+
+
+def test_a_description_that_cannot_be_fetched_is_one_named_line(tmp_path, monkeypatch):
+    pytest.importorskip("robot_descriptions")
+    from robot_descriptions import _repositories
+
+    gone = (tmp_path / "nowhere").as_uri()
+    monkeypatch.setitem(_repositories.REPOSITORIES, "unitree_ros",
+                        _repositories.Repository(cache_path="unitree_ros", commit="0" * 40, url=gone))  # fmt: skip
+    monkeypatch.setenv("ROBOT_DESCRIPTIONS_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delitem(sys.modules, "robot_descriptions.z1_description", raising=False)
+    with pytest.raises(SoftprioError, match=r"could not fetch 'z1_description'.*ROBOT_DESCRIPTIONS_CACHE") as err:
+        Robot.from_description("z1_description")
+    assert "\n" not in str(err.value)

@@ -305,6 +305,40 @@ class Robot:
         return cls(model, urdf.stem, acceleration_limit, visual, collision, str(urdf))
 
     @classmethod
+    def from_description(
+        cls,
+        name: str,
+        acceleration_limit: float | np.ndarray = DEFAULT_ACCELERATION_LIMIT,
+    ) -> Robot:
+        """A robot of the ``robot_descriptions`` package by module name (``z1_description``,
+        ``panda_description``, ...): its URDF (``package://`` paths resolved in the package's
+        folder), or its MJCF when it has only that. robot_descriptions clones the description's
+        repository into its cache (``ROBOT_DESCRIPTIONS_CACHE``, default ~/.cache/robot_descriptions)
+        at first use: that needs the network once, or a cache prepared beforehand."""
+        import importlib
+        import importlib.util
+
+        if importlib.util.find_spec("robot_descriptions") is None:
+            raise UnknownRobotError(f"robot description {name!r}: needs robot_descriptions: pip install "
+                                    "'softprio[descriptions]'")  # fmt: skip
+        if importlib.util.find_spec(f"robot_descriptions.{name}") is None:
+            raise UnknownRobotError(f"robot_descriptions has no {name!r} (module names end in _description)")
+        try:
+            module = importlib.import_module(f"robot_descriptions.{name}")
+        except Exception as exc:  # its clone failed (git, network): said in one line
+            raise UnknownRobotError(f"robot_descriptions could not fetch {name!r} ({type(exc).__name__}: "
+                                    f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}); it clones the "
+                                    "description's repository at first use: network once, or a cache prepared in "
+                                    "ROBOT_DESCRIPTIONS_CACHE") from None  # fmt: skip
+        urdf, mjcf = getattr(module, "URDF_PATH", None), getattr(module, "MJCF_PATH", None)
+        if urdf:
+            package = getattr(module, "PACKAGE_PATH", str(Path(urdf).parent))
+            return cls.from_urdf(urdf, Path(package).parent, acceleration_limit)
+        if mjcf:
+            return cls.from_mjcf(mjcf, acceleration_limit)
+        raise UnknownRobotError(f"robot_descriptions.{name} has neither a URDF nor an MJCF (a xacro only?)")
+
+    @classmethod
     def from_urdf_string(
         cls,
         text: str,

@@ -77,6 +77,8 @@ def build_robot(spec: s.RobotSpec) -> Robot:
         robot = Robot.from_urdf_string(spec.urdf_string, dirs, np.asarray(spec.acceleration_limit))
     elif spec.mjcf is not None:
         robot = Robot.from_mjcf(spec.mjcf, np.asarray(spec.acceleration_limit))
+    elif spec.description is not None:
+        robot = Robot.from_description(spec.description, np.asarray(spec.acceleration_limit))
     else:
         robot = Robot.from_name(spec.name or "", np.asarray(spec.acceleration_limit), spec.locked_joints or None)
     if spec.joint_damping is not None:

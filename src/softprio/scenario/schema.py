@@ -35,6 +35,9 @@ class RobotSpec(Strict):
     urdf: str | None = None
     urdf_string: str | None = Field(None, description="URDF text (its meshes looked up in mesh_dir)")
     mjcf: str | None = Field(None, description="a MuJoCo MJCF file (kinematic plant only)")
+    description: str | None = Field(
+        None, description="a robot_descriptions module, e.g. z1_description (cloned into its cache at first use)"
+    )
     mesh_dir: str | None = None
     acceleration_limit: float | list[float] = Field(10.0, description="[rad/s²]")
     locked_joints: list[str] = Field(
@@ -46,13 +49,13 @@ class RobotSpec(Strict):
 
     @model_validator(mode="after")
     def _one_source(self) -> RobotSpec:
-        files = [k for k in ("urdf", "urdf_string", "mjcf") if getattr(self, k) is not None]
+        files = [k for k in ("urdf", "urdf_string", "mjcf", "description") if getattr(self, k) is not None]
         if len(files) > 1:
             raise ValueError(f"give one robot source, not {' and '.join(files)}")
         if files:
             self.name = None
         if self.name is None and not files:
-            raise ValueError("give robot.name, robot.urdf, robot.urdf_string or robot.mjcf")
+            raise ValueError("give robot.name, robot.urdf, robot.urdf_string, robot.mjcf or robot.description")
         return self
 
 
