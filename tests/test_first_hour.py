@@ -163,3 +163,40 @@ def test_a_figure_of_a_whole_robot_draws_one_line_per_obstacle_and_keeps_the_leg
     figs[0].canvas.draw()
     legend, axes = ax.get_legend().get_window_extent(), ax.get_window_extent()
     assert legend.x0 >= axes.x1  # beside the axes, not over the curves
+
+
+def test_a_pose_target_has_one_source_and_a_new_one_mid_run_is_followed_on_both_paths():
+    """The README's pose scene: the objective follows the task's rotation; turning the task's
+    target mid-run turns the tool there (it stayed at the old yaw when the objective kept its own),
+    on the reference and the compiled tick alike."""
+    import pinocchio as pin
+
+    from softprio.fast import compile_controller
+    from softprio.objectives import PoseDistance
+
+    rpy = [np.pi, 0.0, 0.0]
+    overrides = [f"tasks=[{{type: pose, name: pose, frame: tool0, target: goal, rpy: {rpy}}}, "
+                 "{type: damping, name: damping}]",
+                 "objectives=[{type: pose_distance, frame: tool0, target: goal, weight: 1.0}]",
+                 "constraints=[]", "control.duration=8.0"]  # fmt: skip
+    finals = []
+    for implementation in ("reference", "compiled"):
+        ep = build_episode(load_scenario("paper-static", overrides))
+        fn = ep.controller.objectives[0].function
+        assert isinstance(fn, PoseDistance) and fn._task is ep.controller.tasks[0]
+        scene = ep.world.scene(0.0)
+        ctrl = ep.controller if implementation == "reference" else compile_controller(ep.controller, scene)
+        for k in range(800):
+            if k == 300:
+                ep.controller.tasks[0].set_target(rpy=(np.pi, 0.0, np.pi / 2))  # the task only
+            out = ctrl.tick(ep.plant.q, ep.plant.v, scene)
+            ep.plant.step(out.command)
+        np.testing.assert_allclose(fn.target_rotation, pin.rpy.rpyToMatrix(np.pi, 0.0, np.pi / 2))
+        R = ep.robot.frame_placement(ep.plant.q, "tool0").rotation
+        yaw = pin.rpy.matrixToRpy(R)[2]
+        finals.append(ep.plant.q.copy())
+        assert abs(abs(yaw) - np.pi / 2) < 0.02, f"{implementation}: yaw {yaw:.3f}"
+    np.testing.assert_allclose(finals[0], finals[1], atol=1e-6)
+    with pytest.raises(ScenarioError, match="leave out its rpy"):
+        build_episode(load_scenario("paper-static", [*overrides[:1], "objectives=[{type: pose_distance, frame: tool0, "
+                                                     "target: goal, rpy: [0, 0, 0]}]", "constraints=[]"]))  # fmt: skip

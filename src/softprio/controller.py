@@ -138,6 +138,20 @@ def _check_axis_conventions(tasks: list[Task], objectives: list[Objective]) -> N
                     )
 
 
+def _link_pose_targets(tasks: list[Task], objectives: list[Objective]) -> None:
+    """A pose objective follows the pose task of its frame and target (one source for the target
+    rotation), when there is exactly one such task."""
+    from softprio.objectives import PoseDistance
+    from softprio.tasks import FramePoseTask
+
+    for o in objectives:
+        fn = o.function
+        if isinstance(fn, PoseDistance):
+            same = [t for t in tasks if isinstance(t, FramePoseTask) and (t.frame, t.target) == (fn.frame, fn.target)]
+            if len(same) == 1:
+                fn.follow(same[0])
+
+
 def check_joint_state(robot: Robot, q: np.ndarray, v: np.ndarray) -> None:
     """Raise :class:`MeasurementError` naming what is wrong with a measured joint state: its
     sizes (q: nq, q̇: nv) or its non-finite joints."""
@@ -196,6 +210,7 @@ class SoftPriorityController:
             raise ValueError(f"task names must be unique, got {names}")
         self.robot = robot
         _check_axis_conventions(tasks, objectives)
+        _link_pose_targets(tasks, objectives)
         self.tasks = tasks
         self.objectives = objectives
         self.constraints = constraints

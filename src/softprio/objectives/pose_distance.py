@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -12,6 +12,9 @@ from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.params import LiveParameters
 from softprio.robot import Robot
 from softprio.scene import Scene
+
+if TYPE_CHECKING:
+    from softprio.tasks import FramePoseTask
 
 
 class PoseDistance(GlobalFunction, LiveParameters):
@@ -23,6 +26,10 @@ class PoseDistance(GlobalFunction, LiveParameters):
     ∂g/∂q adds to the position part (as :class:`TargetDistance`) ρ (e/θ)ᵀ Jlog₃ R_eᵀ J_ω (norm)
     or ρ² eᵀ Jlog₃ R_eᵀ J_ω (half-squared), e = log₃(R R*ᵀ); ∂g/∂t is the moving target's. The
     reported error is ‖p − p*‖ + ρ θ [m] in both forms. Lowest value 0, at the target pose.
+
+    One source of truth for a pose: :meth:`follow` a :class:`~softprio.tasks.FramePoseTask` of the
+    same frame and target (the controller links them by itself), and the objective's
+    ``target_rotation`` is the task's: reading it gives the task's, assigning it sets the task's.
     """
 
     _rotations = ("target_rotation",)
@@ -45,7 +52,27 @@ class PoseDistance(GlobalFunction, LiveParameters):
         self.name = name or f"pose_{frame}_{target}"
         self.frame, self.target, self.form = frame, target, form
         self.angle_scale = float(angle_scale)
+        self._task = None
         self.target_rotation = rotation  # checked as a rotation on every assignment (_rotations)
+
+    @property
+    def target_rotation(self) -> np.ndarray:
+        """R* (world frame): the followed task's when there is one."""
+        return self._task.target_rotation if self._task is not None else self._rotation
+
+    @target_rotation.setter
+    def target_rotation(self, value: np.ndarray) -> None:
+        if self._task is not None:
+            self._task.target_rotation = value
+        else:
+            self._rotation = value
+
+    def follow(self, task: FramePoseTask) -> None:
+        """Take the target rotation from ``task`` (same frame and target) from now on."""
+        if (task.frame, task.target) != (self.frame, self.target):
+            raise ValueError(f"{self.name}: cannot follow task {task.name!r}: it moves {task.frame!r} to "
+                             f"{task.target!r}, this objective {self.frame!r} to {self.target!r}")  # fmt: skip
+        self._task = task
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._k = robot.track(self.frame)

@@ -68,6 +68,23 @@ class Episode:
     sensor: SceneSensor
 
 
+def _check_pose_targets(scenario: s.Scenario) -> None:
+    """A pose objective with a pose task of its frame and target follows the task's rotation: its
+    own rpy must be left out or equal the task's; without such a task it needs one."""
+    for i, o in enumerate(scenario.objectives):
+        if not isinstance(o, s.PoseDistanceSpec):
+            continue
+        same = [t for t in scenario.tasks if isinstance(t, s.PoseSpec) and (t.frame, t.target) == (o.frame, o.target)]
+        where = f"objectives.{i}"
+        if len(same) == 1 and o.rpy is not None and not np.allclose(o.rpy, same[0].rpy):
+            raise ScenarioError(f"{where}: pose_distance on {o.frame!r} → {o.target!r} follows task "
+                                f"{same[0].name!r}, whose rpy is {same[0].rpy}; leave out its rpy {o.rpy} (one "
+                                "target, one place)")  # fmt: skip
+        if len(same) != 1 and o.rpy is None:
+            raise ScenarioError(f"{where}: pose_distance needs rpy (no single pose task on {o.frame!r} → "
+                                f"{o.target!r} to follow)")  # fmt: skip
+
+
 def build_robot(spec: s.RobotSpec) -> Robot:
     """The scenario's robot."""
     if spec.urdf is not None:
@@ -150,8 +167,8 @@ def build_function(
     | s.PoseDistanceSpec,
 ) -> TargetDistance | AxisAlignment | Clearance | SegmentClearance | GazeAlignment | PoseDistance:
     """A global function g from its spec."""
-    if isinstance(spec, s.PoseDistanceSpec):
-        rot = pin.rpy.rpyToMatrix(*spec.rpy)
+    if isinstance(spec, s.PoseDistanceSpec):  # without rpy it follows its pose task (checked by the builder)
+        rot = pin.rpy.rpyToMatrix(*spec.rpy) if spec.rpy is not None else np.eye(3)
         return PoseDistance(spec.frame, spec.target, rot, spec.angle_scale, spec.form)
     if isinstance(spec, s.GazeAlignmentSpec):
         return GazeAlignment(spec.frame, spec.axis, spec.target)
@@ -251,6 +268,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
     for task in tasks:  # variable damping of every damped-least-squares inverse
         task.damping_max = scenario.control.singular_damping
         task.singular_threshold = scenario.control.singular_threshold
+    _check_pose_targets(scenario)
     objectives = [Objective(build_function(o), o.weight, o.tolerance) for o in scenario.objectives]
     constraints: list[Constraint] = []
     for i, c in enumerate(scenario.constraints):

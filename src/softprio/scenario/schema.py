@@ -341,7 +341,9 @@ class PoseDistanceSpec(Strict):
     type: Literal["pose_distance"]
     frame: str
     target: str = Field(description="the target point p*")
-    rpy: Vec3 = Field(description="target roll-pitch-yaw in world [rad]")
+    rpy: Vec3 | None = Field(
+        None, description="target roll-pitch-yaw in world [rad]; leave out to follow the pose task of this frame"
+    )
     angle_scale: float = Field(
         0.1, gt=0, description="ρ [m/rad]: the length one radian of orientation error counts for"
     )

@@ -44,6 +44,14 @@ class FramePoseTask(Task):
         """R* from roll-pitch-yaw [rad] (world frame, as the scenario's ``rpy``)."""
         self.target_rotation = pin.rpy.rpyToMatrix(roll, pitch, yaw)
 
+    def set_target(self, rotation: np.ndarray | None = None, rpy: tuple[float, float, float] | None = None) -> None:
+        """The target orientation, as a 3×3 rotation or roll-pitch-yaw [rad] (world frame); live on
+        both tick paths, and followed by a pose objective on the same frame and target. The target
+        position is the scene target ``target``: it moves through the measured scene."""
+        if (rotation is None) == (rpy is None):
+            raise ValueError(f"task {self.name!r}: give set_target a rotation or an rpy, one of them")
+        self.target_rotation = rotation if rotation is not None else pin.rpy.rpyToMatrix(*rpy)
+
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._bind_frame_and_target(robot, scene, self.frame, self.target)
 
