@@ -14,13 +14,14 @@ EXPECTED = {
     "moving_target.py": "from the moving goal",
     "campaign_from_python.py": "qp-improved",
     "robot_loop.py": "deadline misses",
+    "live_view.py": "frames drawn",
 }
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("script", sorted(p.name for p in EXAMPLES.glob("*.py")))
 def test_example_runs(script, tmp_path):
-    args = [str(tmp_path / "campaign")] if script == "campaign_from_python.py" else []
+    args = {"campaign_from_python.py": [str(tmp_path / "campaign")], "live_view.py": ["0"]}.get(script, [])
     proc = subprocess.run([sys.executable, str(EXAMPLES / script), *args], capture_output=True, text=True, timeout=600,
                           cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]

@@ -76,14 +76,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     writable_folder(out)  # before the simulation, not after it
     if args.reachability is not None and not all(x > 0 for x in args.reachability):
         raise SoftprioError(f"--reachability needs two tolerances > 0 (m, alignment), got {args.reachability}")
-    if scenario.connection.type == "simulation":
-        result = run_episode(scenario, progress=not args.quiet)
-    else:
-        from softprio.realtime.session import run_connected
+    live = None
+    if args.live is not None:
+        from softprio.live import for_episode
+        from softprio.scenario import build_episode
 
-        print(f"running {scenario.name} on {_where(scenario)} at {1 / scenario.control.dt:.0f} Hz "
-              f"for {scenario.control.duration:g} s", flush=True)  # fmt: skip
-        result = run_connected(scenario)
+        live = for_episode(build_episode(scenario), args.live)
+        print(f"live view: {live.url}", flush=True)
+    try:
+        if scenario.connection.type == "simulation":
+            result = run_episode(scenario, progress=not args.quiet and live is None, live=live)
+        else:
+            from softprio.realtime.session import run_connected
+
+            print(f"running {scenario.name} on {_where(scenario)} at {1 / scenario.control.dt:.0f} Hz "
+                  f"for {scenario.control.duration:g} s", flush=True)  # fmt: skip
+            result = run_connected(scenario, live=live)
+    finally:
+        if live is not None:
+            live.close()
     if args.reachability is not None:
         result.summary["goal"]["posture_search"] = _posture_search(scenario, *args.reachability)
     write_run(result, scenario, out, figures=not args.no_figures)
@@ -303,6 +314,14 @@ def build_parser() -> argparse.ArgumentParser:
         "(softprio's own plant at wall-clock rate); sets the scenario's connection block",
     )
     run.add_argument("--move-to-start", action="store_true", help="with --robot: move to start.q first")
+    run.add_argument(
+        "--live",
+        type=int,
+        nargs="?",
+        const=8080,
+        metavar="PORT",
+        help="show the run live in the browser at http://127.0.0.1:PORT (viser; default 8080) while it goes",
+    )
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--json", action="store_true", help="also print summary.json")
     run.add_argument("--quiet", action="store_true", help="no progress bar")

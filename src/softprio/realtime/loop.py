@@ -31,7 +31,9 @@ import dataclasses
 import math
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -53,6 +55,10 @@ from softprio.runs.runner import (
     true_margins,
 )
 from softprio.scenario import Scenario, build_episode
+
+if TYPE_CHECKING:
+    from softprio.controller import Controller
+    from softprio.live import LiveView
 
 #: Phases of a recorded period (column ``phase``).
 CONTROL, SAFE_COMMAND, STOPPING = 0, 1, 2
@@ -135,7 +141,9 @@ def _check_start(q_measured: np.ndarray, q_start: np.ndarray, tolerance: float, 
 class _Loop:
     """One run's loop state: the episode, the connection, the recorder and the counters."""
 
-    def __init__(self, scenario: Scenario, connection: RobotConnection, settings: LoopSettings, wrap) -> None:
+    def __init__(self, scenario: Scenario, connection: RobotConnection, settings: LoopSettings,
+                 wrap: Callable[[Controller], Controller] | None, live: LiveView | None = None) -> None:  # fmt: skip
+        self.live = live
         self.settings, self.connection = settings, connection
         ep = build_episode(scenario)
         self.ep, robot, base = ep, ep.robot, ep.controller
@@ -325,6 +333,8 @@ class _Loop:
                 io += time.monotonic() - sent
                 self.last_out = out
                 self.record(t, out, SAFE_COMMAND if miss else CONTROL, command, release, start, io, miss)
+                if self.live is not None:
+                    self.live.offer(t, self.q, out.alpha, scene)
                 if consecutive >= s.max_misses:
                     raise Fault("deadline", f"{consecutive} consecutive ticks missed their deadline of "
                                             f"{deadline * 1e3:.2f} ms")  # fmt: skip
@@ -380,7 +390,8 @@ def run_on_robot(
     scenario: Scenario,
     connection: RobotConnection,
     settings: LoopSettings | None = None,
-    wrap=None,
+    wrap: Callable[[Controller], Controller] | None = None,
+    live: LiveView | None = None,
 ) -> RunResult:
     """Run ``scenario``'s controller on ``connection`` for the scenario's duration at 1/control.dt.
 
@@ -391,7 +402,7 @@ def run_on_robot(
     the robot does not take (:class:`ScenarioError`).
     """
     settings = settings or LoopSettings()
-    loop = _Loop(scenario, connection, settings, wrap)
+    loop = _Loop(scenario, connection, settings, wrap, live)
     notes = list(getattr(connection, "notes", [])) + apply_process_settings(settings.cpus, settings.fifo_priority)
     with gc_frozen(), warnings.catch_warnings():
         warnings.simplefilter("ignore", SoftprioWarning)  # the summary counts relaxed and fallback ticks
@@ -403,6 +414,8 @@ def run_on_robot(
     summary["loop"] = _loop_summary(loop, arrays, notes)
     summary["fault"] = None if fault is None else {"kind": fault.kind, "at_s": loop.t, "message": str(fault), **stop}
     summary["scene_source"] = SCENE_SOURCE
+    if live is not None:
+        summary["live"] = live.summary()
     return RunResult(arrays, meta, summary)
 
 

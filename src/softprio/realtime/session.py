@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from softprio.connection.base import RobotConnection
 from softprio.realtime.loop import LoopSettings, run_on_robot
 from softprio.runs.runner import RunResult
 from softprio.scenario import Scenario, build_episode
 from softprio.scenario.schema import ConnectionSpec
+
+if TYPE_CHECKING:
+    from softprio.controller import Controller
+    from softprio.live import LiveView
 
 
 def loop_settings(spec: ConnectionSpec) -> LoopSettings:
@@ -40,7 +46,12 @@ def open_connection(scenario: Scenario) -> RobotConnection:
     return HostedConnection(spec.type, spec.host or "", options, watchdog=spec.watchdog, cpus=spec.host_cpus)
 
 
-def run_connected(scenario: Scenario, wrap=None) -> RunResult:
-    """Open the scenario's connection, run its controller there in the real-time loop, close it."""
+def run_connected(
+    scenario: Scenario,
+    wrap: Callable[[Controller], Controller] | None = None,
+    live: LiveView | None = None,
+) -> RunResult:
+    """Open the scenario's connection, run its controller there in the real-time loop, close it
+    (``wrap``: a test's fault injection around the controller; ``live``: a live view)."""
     with open_connection(scenario) as connection:
-        return run_on_robot(scenario, connection, loop_settings(scenario.connection), wrap)
+        return run_on_robot(scenario, connection, loop_settings(scenario.connection), wrap, live)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -18,6 +19,9 @@ from softprio.runs.recorder import Recorder, atomic_write_text, current_umask, s
 from softprio.scenario import Scenario, build_episode, dump
 from softprio.scenario.build import Episode
 from softprio.tuners import WeightTuner
+
+if TYPE_CHECKING:
+    from softprio.live import LiveView
 
 
 @dataclass
@@ -408,7 +412,8 @@ def select_implementation(ep: Episode) -> tuple[Controller, str]:
 
 
 def run_episode(
-    scenario: Scenario, progress: bool = False, tuner: WeightTuner | None = None, checks: bool = True
+    scenario: Scenario, progress: bool = False, tuner: WeightTuner | None = None, checks: bool = True,
+    live: LiveView | None = None,
 ) -> RunResult:
     """Simulate the scenario for its duration (with ``tuner`` instead of the scenario's, if
     given); raises on a bad start or bad input. ``checks=False`` skips the post-run checks
@@ -477,6 +482,8 @@ def run_episode(
                 values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque,
                            "physics_time": plant.period_time}  # fmt: skip
             rec.record(t, q, v, out, margins, None, None, values, errors)
+            if live is not None:
+                live.offer(t, q, out.alpha, seen)
             if progress:
                 bar.update()
     bar.close()
@@ -504,6 +511,8 @@ def run_episode(
     meta["goal"] = goal_reachability(ep, world.scene(ticks * dt))
     summary = summarize(arrays, meta)
     summary["joint_limits"] = joint_limit_excursion(ep.robot, arrays["q"])
+    if live is not None:
+        summary["live"] = live.summary()
     return RunResult(arrays, meta, summary)
 
 
