@@ -14,6 +14,11 @@ from softprio.errors import ScenarioError
 from softprio.scenario import build_episode, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+#: paper-static with a pose task (tool down) and a pose objective that names no rotation of its own.
+POSE_SCENE = ["tasks=[{type: pose, name: pose, frame: tool0, target: goal, rpy: [3.1416, 0.0, 0.0]}, "
+              "{type: damping, name: damping}]",
+              "objectives=[{type: pose_distance, frame: tool0, target: goal, weight: 1.0}]",
+              "constraints=[]", "control.duration=8.0"]  # fmt: skip
 
 
 @pytest.mark.parametrize("override, field, says", [
@@ -174,11 +179,7 @@ def test_a_pose_target_has_one_source_and_a_new_one_mid_run_is_followed_on_both_
     from softprio.fast import compile_controller
     from softprio.objectives import PoseDistance
 
-    rpy = [np.pi, 0.0, 0.0]
-    overrides = [f"tasks=[{{type: pose, name: pose, frame: tool0, target: goal, rpy: {rpy}}}, "
-                 "{type: damping, name: damping}]",
-                 "objectives=[{type: pose_distance, frame: tool0, target: goal, weight: 1.0}]",
-                 "constraints=[]", "control.duration=8.0"]  # fmt: skip
+    overrides = POSE_SCENE
     finals = []
     for implementation in ("reference", "compiled"):
         ep = build_episode(load_scenario("paper-static", overrides))
@@ -200,3 +201,34 @@ def test_a_pose_target_has_one_source_and_a_new_one_mid_run_is_followed_on_both_
     with pytest.raises(ScenarioError, match="leave out its rpy"):
         build_episode(load_scenario("paper-static", [*overrides[:1], "objectives=[{type: pose_distance, frame: tool0, "
                                                      "target: goal, rpy: [0, 0, 0]}]", "constraints=[]"]))  # fmt: skip
+
+
+def test_a_pose_task_set_to_an_se3_pose_mid_run_takes_the_tool_there_on_both_paths():
+    import pinocchio as pin
+
+    from softprio.fast import compile_controller
+
+    overrides = POSE_SCENE
+    finals = []
+    for implementation in ("reference", "compiled"):
+        ep = build_episode(load_scenario("paper-static", overrides))
+        task = ep.controller.tasks[0]
+        scene = ep.world.scene(0.0)
+        goal = scene.targets["goal"][0] + np.array([-0.05, 0.1, 0.05])
+        new = pin.SE3(pin.rpy.rpyToMatrix(np.pi, 0.0, np.pi / 2), goal)
+        ctrl = ep.controller if implementation == "reference" else compile_controller(ep.controller, scene)
+        for k in range(800):
+            if k == 300:
+                task.set_target(pose=new)
+            out = ctrl.tick(ep.plant.q, ep.plant.v, scene)  # the scene still has the old goal
+            ep.plant.step(out.command)
+        tool = ep.robot.frame_placement(ep.plant.q, "tool0")
+        assert np.linalg.norm(tool.translation - goal) < 0.005, implementation
+        assert np.linalg.norm(pin.log3(tool.rotation @ new.rotation.T)) < 0.02, implementation
+        assert out.objective_errors[0] < 0.01  # the objective measures against the held pose too
+        finals.append(ep.plant.q.copy())
+        task.release_target()
+        assert ep.controller.held_targets(scene) is scene
+    np.testing.assert_allclose(finals[0], finals[1], atol=1e-6)
+    with pytest.raises(ValueError, match="3 finite numbers"):
+        task.set_target(position=[0.1, np.nan, 0.2])

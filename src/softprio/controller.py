@@ -235,6 +235,8 @@ class SoftPriorityController:
         self.alpha = np.ones(self.n_weights)
         self.columns = np.zeros((robot.nv, self.n_weights))
         self._last_scene: Scene | None = None
+        self._tasks_seen: list[Task] | None = None
+        self._pose_tasks: list[Task] = []
         self._bound = False
         self._forecast = None
         self.scene_fallbacks = 0
@@ -288,7 +290,20 @@ class SoftPriorityController:
             item.bind(self.robot, scene)
         self._bound = True
 
+    def held_targets(self, scene: Scene) -> Scene:
+        """``scene`` with the targets a task holds (``FramePoseTask.set_target`` with a position)
+        at their held positions; the scene itself when none is held."""
+        if self.tasks is not self._tasks_seen:  # the task list was swapped: look again for pose tasks
+            from softprio.tasks import FramePoseTask
+
+            self._tasks_seen, self._pose_tasks = self.tasks, [t for t in self.tasks if isinstance(t, FramePoseTask)]
+        if not self._pose_tasks:
+            return scene
+        held = {t.target: t.target_position for t in self._pose_tasks if t.target_position is not None}
+        return scene.with_targets(held) if held else scene
+
     def _checked_scene(self, scene: Scene) -> tuple[Scene, bool]:
+        scene = self.held_targets(scene)
         scene.check(*self.scene_names)
         if scene.is_finite():
             self._last_scene = scene

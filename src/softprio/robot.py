@@ -129,6 +129,22 @@ def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryM
     return wrapper.model, wrapper.visual_model, wrapper.collision_model, q_ref, str(urdf_path)
 
 
+def _parsed(what: str, parse):
+    """``parse()``, its parser's messages (printed by the C++ side to stderr) and errors turned
+    into one :class:`UnknownRobotError` line that starts with ``what``."""
+    with _c_stderr_captured() as parser_messages:
+        try:
+            result = parse()
+        except (ValueError, RuntimeError) as exc:
+            failure = exc
+        else:
+            failure = None
+    if failure is not None:
+        detail = " ".join(parser_messages().split())
+        raise UnknownRobotError(f"{what} ({detail or failure})") from None
+    return result
+
+
 def available_robots() -> list[str]:
     """Names accepted by :meth:`Robot.from_name`: example-robot-data's registry and ``fr3``
     (which needs franky-sim installed)."""
@@ -292,16 +308,8 @@ class Robot:
         if mesh_dir is not None and not Path(mesh_dir).is_dir():
             raise UnknownRobotError(f"mesh folder not found: {mesh_dir}")
         dirs = [str(mesh_dir)] if mesh_dir is not None else []
-        with _c_stderr_captured() as parser_messages:
-            try:
-                model, collision, visual = pin.buildModelsFromUrdf(str(urdf), dirs)
-            except (ValueError, RuntimeError) as exc:
-                failure = exc
-            else:
-                failure = None
-        if failure is not None:
-            detail = " ".join(parser_messages().split())
-            raise UnknownRobotError(f"{urdf}: not a valid URDF ({detail or failure})") from None
+        model, collision, visual = _parsed(f"{urdf}: not a valid URDF",
+                                           lambda: pin.buildModelsFromUrdf(str(urdf), dirs))  # fmt: skip
         return cls(model, urdf.stem, acceleration_limit, visual, collision, str(urdf))
 
     @classmethod
@@ -352,18 +360,12 @@ class Robot:
         for d in dirs:
             if not Path(d).is_dir():
                 raise UnknownRobotError(f"package folder not found: {d}")
-        with _c_stderr_captured() as parser_messages:
-            try:
-                model = pin.buildModelFromXML(text)
-                collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, package_dirs=dirs)
-                visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, package_dirs=dirs)
-            except (ValueError, RuntimeError) as exc:
-                failure = exc
-            else:
-                failure = None
-        if failure is not None:
-            detail = " ".join(parser_messages().split())
-            raise UnknownRobotError(f"URDF text: not a valid URDF ({detail or failure})") from None
+        def parse() -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+            model = pin.buildModelFromXML(text)
+            kinds = (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)
+            return model, *(pin.buildGeomFromUrdfString(model, text, k, package_dirs=dirs) for k in kinds)
+
+        model, collision, visual = _parsed("URDF text: not a valid URDF", parse)
         return cls(model, model.name or "urdf", acceleration_limit, visual, collision, None)
 
     @classmethod
@@ -378,17 +380,9 @@ class Robot:
         mjcf = Path(mjcf)
         if not mjcf.is_file():
             raise UnknownRobotError(f"MJCF file not found: {mjcf}")
-        with _c_stderr_captured() as parser_messages:
-            try:
-                # Pinocchio 3.x: (model, collision, visual); 4.x adds the MJCF's constraints second.
-                model, *_, collision, visual = pin.buildModelsFromMJCF(str(mjcf))
-            except (ValueError, RuntimeError) as exc:
-                failure = exc
-            else:
-                failure = None
-        if failure is not None:
-            detail = " ".join(parser_messages().split())
-            raise UnknownRobotError(f"{mjcf}: not a valid MJCF model ({detail or failure})") from None
+        # Pinocchio 3.x: (model, collision, visual); 4.x adds the MJCF's constraints second.
+        model, *_, collision, visual = _parsed(f"{mjcf}: not a valid MJCF model",
+                                               lambda: pin.buildModelsFromMJCF(str(mjcf)))  # fmt: skip
         return cls(model, mjcf.stem, acceleration_limit, visual, collision, None)
 
     # ------------------------------------------------------------------ frames

@@ -59,6 +59,13 @@ class Scene:
                     raise MeasurementError(f"{kind} {name!r}: position and velocity must each be 3 numbers [m], "
                                            f"[m/s]; got shapes {p.shape} and {v.shape}")  # fmt: skip
 
+    def with_targets(self, positions: dict[str, np.ndarray]) -> Scene:
+        """A copy with these targets held at these positions [m], at rest."""
+        targets = dict(self.targets)
+        for name, p in positions.items():
+            targets[name] = (np.asarray(p, dtype=float), np.zeros(3))
+        return Scene(targets, dict(self.obstacles))
+
     def is_finite(self) -> bool:
         """True when every position and velocity is finite."""
         arrays = [a for group in (self.targets, self.obstacles) for pair in group.values() for a in pair]

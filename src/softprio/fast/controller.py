@@ -528,6 +528,7 @@ class CompiledController:
         self._q = q
         if params.generation() != self._generation:
             self.refresh(scene)
+        scene = self.reference.held_targets(scene)
         self._load_scene(scene)
         self._kinematics(q, v)
         if self.external:

@@ -39,18 +39,45 @@ class FramePoseTask(Task):
         self.frame = frame
         self.target = target
         self.target_rotation = rotation  # checked as a rotation on every assignment (_rotations)
+        #: A position [m] set by :meth:`set_target` that holds the scene target there (None: the scene's).
+        self.target_position: np.ndarray | None = None
 
     def set_target_rotation(self, roll: float, pitch: float, yaw: float) -> None:
         """R* from roll-pitch-yaw [rad] (world frame, as the scenario's ``rpy``)."""
         self.target_rotation = pin.rpy.rpyToMatrix(roll, pitch, yaw)
 
-    def set_target(self, rotation: np.ndarray | None = None, rpy: tuple[float, float, float] | None = None) -> None:
-        """The target orientation, as a 3×3 rotation or roll-pitch-yaw [rad] (world frame); live on
-        both tick paths, and followed by a pose objective on the same frame and target. The target
-        position is the scene target ``target``: it moves through the measured scene."""
-        if (rotation is None) == (rpy is None):
-            raise ValueError(f"task {self.name!r}: give set_target a rotation or an rpy, one of them")
-        self.target_rotation = rotation if rotation is not None else pin.rpy.rpyToMatrix(*rpy)
+    def set_target(
+        self,
+        pose: pin.SE3 | None = None,
+        position: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,
+        rpy: tuple[float, float, float] | None = None,
+    ) -> None:
+        """A new target pose, world frame: an SE(3) ``pose``, or a ``position`` [m] and/or an
+        orientation (a 3×3 ``rotation`` or ``rpy`` [rad]). Live on both tick paths. A position
+        holds the scene target ``target`` there (at rest) for every consumer of that target, a
+        pose objective included, until :meth:`release_target`; without one, the target moves
+        through the measured scene. A pose objective on the same frame and target follows the
+        orientation."""
+        if pose is not None:
+            if position is not None or rotation is not None or rpy is not None:
+                raise ValueError(f"task {self.name!r}: give set_target a pose, or its parts, not both")
+            position, rotation = pose.translation, pose.rotation
+        if rotation is not None and rpy is not None:
+            raise ValueError(f"task {self.name!r}: give set_target a rotation or an rpy, not both")
+        if position is None and rotation is None and rpy is None:
+            raise ValueError(f"task {self.name!r}: set_target needs a pose, a position or an orientation")
+        if rotation is not None or rpy is not None:
+            self.target_rotation = rotation if rotation is not None else pin.rpy.rpyToMatrix(*rpy)
+        if position is not None:
+            p = np.asarray(position, dtype=float)
+            if p.shape != (3,) or not np.isfinite(p).all():
+                raise ValueError(f"task {self.name!r}: a target position is 3 finite numbers [m], got {position!r}")
+            self.target_position = p
+
+    def release_target(self) -> None:
+        """Let the target position follow the measured scene again."""
+        self.target_position = None
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._bind_frame_and_target(robot, scene, self.frame, self.target)
