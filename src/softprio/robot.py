@@ -11,9 +11,10 @@ import contextlib
 import fnmatch
 import functools
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -129,7 +130,10 @@ def _load_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryM
     return wrapper.model, wrapper.visual_model, wrapper.collision_model, q_ref, str(urdf_path)
 
 
-def _parsed(what: str, parse):
+_T = TypeVar("_T")
+
+
+def _parsed(what: str, parse: Callable[[], _T]) -> _T:
     """``parse()``, its parser's messages (printed by the C++ side to stderr) and errors turned
     into one :class:`UnknownRobotError` line that starts with ``what``."""
     with _c_stderr_captured() as parser_messages:
