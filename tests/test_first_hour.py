@@ -232,3 +232,13 @@ def test_a_pose_task_set_to_an_se3_pose_mid_run_takes_the_tool_there_on_both_pat
     np.testing.assert_allclose(finals[0], finals[1], atol=1e-6)
     with pytest.raises(ValueError, match="3 finite numbers"):
         task.set_target(position=[0.1, np.nan, 0.2])
+
+
+def test_a_world_motion_that_overflows_is_refused_before_the_run_naming_it():
+    from softprio import sim
+    from softprio.sim.world import World
+
+    world = World({}, {"ball": sim.Obstacle(sim.LinearMotion([0.5, 0.0, 0.4], [1.0e308, 1.0e308, 0.0]))})
+    with pytest.raises(ScenarioError, match=r"world.obstacles.ball: its motion is not finite from t = 0.010 s"):
+        world.check_motions(1.0, 0.01)
+    World({}, {"ball": sim.Obstacle(sim.LinearMotion([0.5, 0.0, 0.4], [0.1, 0.0, 0.0]))}).check_motions(1.0, 0.01)

@@ -146,6 +146,7 @@ class _Loop:
         self.live = live
         self.settings, self.connection = settings, connection
         ep = build_episode(scenario)
+        ep.world.check_motions(scenario.control.duration, ep.controller.dt)
         self.ep, robot, base = ep, ep.robot, ep.controller
         if connection.dof != robot.nv:
             raise ScenarioError(f"{connection.name} has {connection.dof} joints; robot {robot.name!r} has {robot.nv}")

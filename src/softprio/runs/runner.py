@@ -421,6 +421,7 @@ def run_episode(
     reachability) and
     the summary (left empty): for fitness evaluations that read only the recorded arrays."""
     ep = build_episode(scenario)
+    ep.world.check_motions(scenario.control.duration, ep.controller.dt)
     if tuner is not None:
         ep.controller.tuner = tuner
     plant, sensor, world = ep.plant, ep.sensor, ep.world

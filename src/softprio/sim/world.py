@@ -172,6 +172,26 @@ class World:
             {k: o.motion.positions(ts) for k, o in self.obstacles.items()},
         )
 
+    def check_motions(self, duration: float, dt: float) -> None:
+        """Raise :class:`~softprio.errors.ScenarioError` naming the first target or obstacle whose
+        position or speed over ``[0, duration]`` is not finite (a motion no object can have):
+        nothing would be safe to compute from it."""
+        from softprio.errors import ScenarioError
+
+        ts = np.arange(round(duration / dt) + 1) * dt
+        targets, obstacles = self.trajectories(ts)
+        for kind, group in (("target", targets), ("obstacle", obstacles)):
+            for name, p in group.items():
+                with np.errstate(over="ignore", invalid="ignore"):
+                    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / dt if len(p) > 1 else np.zeros(0)
+                bad = ~np.isfinite(p).all(axis=1)
+                bad[1:] |= ~np.isfinite(speed)
+                if bad.any():
+                    k = int(np.argmax(bad))
+                    raise ScenarioError(f"world.{kind}s.{name}: its motion is not finite from t = {ts[k]:.3f} s "
+                                        "(a position or speed that overflows); give it one an object can "
+                                        "have")  # fmt: skip
+
     def scene(self, t: float) -> Scene:
         """The true scene at time t (a new, mutable Scene)."""
         return Scene(
