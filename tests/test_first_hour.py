@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from importlib import resources
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from softprio.errors import ScenarioError
 from softprio.scenario import build_episode, load_scenario
@@ -165,9 +167,12 @@ def test_a_figure_of_a_whole_robot_draws_one_line_per_obstacle_and_keeps_the_leg
     rows = sum(c["type"] in ("clearance", "collision_clearance") for c in result.meta["constraints"])
     assert rows > 20 and len(labels) <= 9  # 3 objectives, 4 distance lines, 1 safety distance (shared)
     assert any("closest of 17" in s for s in labels)
-    figs[0].canvas.draw()
-    legend, axes = ax.get_legend().get_window_extent(), ax.get_window_extent()
-    assert legend.x0 >= axes.x1  # beside the axes, not over the curves
+    figures.plot_alpha(result.arrays, result.meta, Path("unused.png"))
+    assert len(result.meta["tasks"]) > 8
+    for fig in figs:  # both figures: the legend beside the axes, not over the curves
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
 
 
 def test_a_pose_target_has_one_source_and_a_new_one_mid_run_is_followed_on_both_paths():
@@ -242,3 +247,21 @@ def test_a_world_motion_that_overflows_is_refused_before_the_run_naming_it():
     with pytest.raises(ScenarioError, match=r"world.obstacles.ball: its motion is not finite from t = 0.010 s"):
         world.check_motions(1.0, 0.01)
     World({}, {"ball": sim.Obstacle(sim.LinearMotion([0.5, 0.0, 0.4], [0.1, 0.0, 0.0]))}).check_motions(1.0, 0.01)
+
+
+def test_a_model_without_collision_geometry_is_one_line_when_meshes_are_protected(tmp_path):
+    from test_robot_sources import URDF  # pytest puts tests/ on the path
+
+    bare = tmp_path / "bare.urdf"
+    bare.write_text(re.sub(r"<collision>.*?</collision>", "", URDF, flags=re.S))
+    exe = Path(sys.executable).with_name("softprio")
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(yaml.safe_dump({
+        "robot": {"urdf": str(bare)}, "start": {"q": [0.3, 0.6, 0.6]},
+        "world": {"obstacles": {"ball": {"motion": {"type": "static", "position": [0.5, 0.3, 0.0]}}}},
+        "tasks": [{"type": "posture", "name": "rest", "q": [0.3, 0.6, 0.6]}],
+        "constraints": [{"type": "collision_clearance", "obstacle": "ball", "measure_from": "centre",
+                         "safety_distance": 0.1}],
+    }))  # fmt: skip
+    proc = subprocess.run([str(exe), "run", str(scene)], capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "no collision geometry" in proc.stderr, proc.stderr

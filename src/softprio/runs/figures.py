@@ -29,17 +29,26 @@ def _save(fig: plt.Figure, path: Path) -> None:
 
 
 def plot_alpha(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
-    """α_i(t) of every task, on [−0.05, 1.05]."""
-    fig, ax = plt.subplots(figsize=(7, 3.2))
-    for i, name in enumerate(meta["tasks"]):
-        ax.plot(arrays["t"], arrays["alpha"][:, i], label=name, lw=1.2)
+    """α_i(t) of every task, on [−0.05, 1.05]. With more than :data:`ROWS_DRAWN` × 2 weights
+    (a humanoid's tasks and their sliding columns) the legend sits beside the axes and the
+    sliding columns are dashed."""
+    names = meta["tasks"]
+    crowded = len(names) > 2 * ROWS_DRAWN
+    fig, ax = plt.subplots(figsize=(10 if crowded else 7, 4.2 if crowded else 3.2))
+    colours = plt.get_cmap("tab20").colors
+    for i, name in enumerate(names):
+        style = {"color": colours[i % len(colours)], "ls": "--" if "~" in name else "-"} if crowded else {}
+        ax.plot(arrays["t"], arrays["alpha"][:, i], label=name, lw=1.2, **style)
     ax.set(
         xlabel="time [s]",
         ylabel="task priority α",
         ylim=(-0.05, 1.05),
         title=f"{meta['scenario']} — {meta['method']}: task priorities",
     )
-    ax.legend(loc="best", fontsize=8)
+    if crowded:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    else:
+        ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     _save(fig, path)
