@@ -86,7 +86,10 @@ def hosts_alive(address: str) -> list[int]:
 
 def test_fr3_static_reaches_the_goal_on_franky_sim_with_every_mesh_clear(franky_sim, tmp_path):
     out = tmp_path / "run"
-    proc = softprio("run", "fr3-static", "--robot", f"franka:{franky_sim.host}", "--out", str(out), "--no-figures")
+    # 10 s of wall time: franky-sim steps slower than the wall clock on a loaded 2-core machine (0.4-0.9×
+    # seen), and the scene needs about 3.5 s of the robot's own time to converge.
+    proc = softprio("run", "fr3-static", "--robot", f"franka:{franky_sim.host}", "--out", str(out), "--no-figures",
+                    "--duration", "10")  # fmt: skip
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -117,7 +120,7 @@ def test_sigkill_of_the_controller_mid_motion_brings_the_arm_to_rest(franky_sim,
     before = s[(s[:, 0] > killed - 0.05) & (s[:, 0] <= killed)]
     after = s[s[:, 0] > killed + 0.2]
     assert before[:, 1].max() > 0.1, "it was moving when the controller was killed"
-    assert len(after) > 500, "franky-sim kept stepping"
+    assert len(after) > 200, "franky-sim kept stepping"  # 800 at real time; slower on a loaded machine
     assert after[:, 1].max() < 0.01, f"still moving at {after[:, 1].max():.3f} rad/s 0.2 s after the kill"
     time.sleep(1.0)
     assert not hosts_alive(franky_sim.host), "the host process outlived its controller"
@@ -149,9 +152,9 @@ def test_a_50_ms_stall_in_the_tick_sends_the_safe_command_and_the_host_brakes(fr
     assert loop["safe_commands"] >= 1 and loop["deadline_misses"] >= 1
     assert loop["skipped_slots"] >= 20  # 50 ms at 500 Hz
     assert loop["host"]["watchdog_brakes"] >= 1  # 10 ms without a command during the stall
-    assert loop["host"]["stale_commands"] == 0  # the late tick's command was never sent
-    k = int(np.flatnonzero(result.arrays["deadline_miss"])[0])
     a = result.arrays
+    k = int(np.flatnonzero(a["deadline_miss"])[0])
+    assert a["phase"][k] == 1  # SAFE_COMMAND: the late tick's own command was never sent
     assert np.abs(a["sent"][k]).max() <= np.abs(a["sent"][k - 1]).max()  # it brakes, never speeds up
 
 

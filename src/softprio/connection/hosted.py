@@ -117,7 +117,7 @@ class HostedConnection(RobotConnection):
         pending = self._sock.recv(4096) if self._poller.poll(0) else None
         if pending is not None:  # the host only speaks unasked to say why it is ending
             self._fail(pending if pending else bytes([wire.LOST]) + b"the host process closed the connection")
-        fields = self._board.read()
+        fields = self._board.read(REPLY_TIMEOUT)
         now = time.monotonic()
         if fields is None or now - fields[0] > REPLY_TIMEOUT:
             code = self._proc.poll()

@@ -6,7 +6,9 @@ pickled on the control path. Joint vectors travel as ``MAX_DOF`` doubles.
 
 from __future__ import annotations
 
+import os
 import struct
+import time
 
 import numpy as np
 
@@ -93,17 +95,23 @@ class StateBoard:
         b[8 + MAX_DOF : 8 + MAX_DOF + n] = v
         b[0] += 1.0
 
-    def read(self) -> np.ndarray | None:
-        """A consistent copy of the fields after seq (None if nothing was ever written)."""
+    def read(self, timeout: float = 0.25) -> np.ndarray | None:
+        """A consistent copy of the fields after seq (None if nothing was ever written, or no
+        consistent copy within ``timeout`` [s]: the writer stuck mid-write)."""
         b = self.buf
-        for _ in range(1000):
+        end = None
+        while True:
             seq = b[0]
-            if seq % 2.0:
-                continue
-            copy = b[1:].copy()
-            if b[0] == seq:
-                return copy if seq > 0 else None
-        raise RuntimeError("the state board kept changing under the reader")
+            if not seq % 2.0:
+                copy = b[1:].copy()
+                if b[0] == seq:
+                    return copy if seq > 0 else None
+            # The writer was preempted mid-write (on a busy machine, for milliseconds): give it the
+            # CPU rather than spin against it.
+            end = end or time.monotonic() + timeout
+            if time.monotonic() > end:
+                return None
+            os.sched_yield()
 
     def close(self) -> None:
         self.buf = None  # type: ignore[assignment] - drop the view before the mapping goes

@@ -104,7 +104,7 @@ class LoopSettings:
     paced: bool = True
     deadline: float = 1.0
     max_misses: int = 10
-    expiry_periods: float = 3.0
+    expiry_periods: float = 5.0
     scene_hold_age: float = 0.05
     max_obstacle_speed: float = 0.25
     inflation_step: float = 0.01
@@ -318,7 +318,8 @@ class _Loop:
                     raise Fault("controller_exception", f"{type(exc).__name__}: {exc}") from exc
                 command = self.checked_command(out)
                 self.robot_time = state.robot_time
-                miss = time.monotonic() > release + deadline
+                # Unpaced (lock step) there is no wall clock to be late against.
+                miss = s.paced and time.monotonic() > release + deadline
                 if miss:  # too late to be this period's command: the safe one goes instead
                     consecutive += 1
                     self.counts["deadline_misses"] += 1
@@ -345,6 +346,8 @@ class _Loop:
             return Fault("connection_lost", str(exc))
         except RobotFaultError as exc:
             return Fault("robot_fault", str(exc))
+        except Exception as exc:  # the connection failed in a way it does not name: the run still ends cleanly
+            return Fault("connection_lost", f"{conn.name}: {type(exc).__name__}: {exc}")
 
     def safe_stop(self) -> dict:
         """Brake to rest within the acceleration limits, one period at a time, then hold; every
@@ -381,8 +384,9 @@ class _Loop:
                 if not np.any(self.v_brake) and plausible and float(np.abs(state.v).max()) < REST_SPEED:
                     break
             conn.hold()
-        except (ConnectionLostError, RobotFaultError) as exc:
-            return {"stopped": False, "braked_from_rad_s": v0, "stop_time_s": None, "error": str(exc)}
+        except Exception as exc:  # the stop could not be completed: say why, keep the periods recorded
+            return {"stopped": False, "braked_from_rad_s": v0, "stop_time_s": None,
+                    "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
         return {"stopped": True, "braked_from_rad_s": v0, "stop_time_s": time.monotonic() - began,
                 "final_speed_rad_s": float(np.abs(self.state.v).max())}  # fmt: skip
 
@@ -469,6 +473,13 @@ def command_to_state_latency(sent: np.ndarray, v: np.ndarray, period: float, mos
     return int(np.argmin(errors)) * period
 
 
+def _clock_rate(robot_time: np.ndarray, t: np.ndarray) -> float | None:
+    """The robot's clock against the loop's: 1 on hardware; a simulator on a busy machine runs slower."""
+    if len(t) < 2 or t[-1] <= t[0]:
+        return None
+    return float((robot_time[-1] - robot_time[0]) / (t[-1] - t[0]))
+
+
 def _loop_summary(loop: _Loop, arrays: dict, notes: list[str]) -> dict:
     control = arrays["phase"] != STOPPING
     period = loop.period
@@ -494,6 +505,7 @@ def _loop_summary(loop: _Loop, arrays: dict, notes: list[str]) -> dict:
         "io_time_us": _percentiles(arrays["io_time"][control]),
         "tick_time_us": _percentiles(arrays["tick_time"][control]),
         "command_to_state_latency_s": latency,
+        "robot_clock_rate": _clock_rate(arrays["robot_time"][control], arrays["t"][control]),
         "max_scene_age_s": float(arrays["scene_age"].max(initial=0.0)),
         "max_stale_inflation_m": float(arrays["stale_inflation"].max(initial=0.0)),
         "stale_ticks": int(np.sum(arrays["stale_inflation"][control] > 0)),

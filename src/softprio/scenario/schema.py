@@ -571,7 +571,7 @@ class ConnectionSpec(Strict):
     watchdog: float = Field(0.01, gt=0, description="[s] without a command before the host process brakes")
     deadline: float = Field(1.0, gt=0, le=1, description="fraction of the period by which a command must be sent")
     max_misses: int = Field(10, ge=1, description="consecutive deadline misses that end the run in a safe stop")
-    expiry_periods: float = Field(3.0, ge=1, description="periods a sent command stays valid at the robot")
+    expiry_periods: float = Field(5.0, ge=1, description="periods a sent command stays valid at the robot")
     scene_hold_age: float = Field(
         0.05, gt=0, description="[s] an older scene inflates every obstacle clearance by max_obstacle_speed × age"
     )
