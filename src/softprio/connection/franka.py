@@ -121,10 +121,6 @@ class FrankaDriver:
         motion = franky.JointMotion(np.asarray(q, dtype=float), relative_dynamics_factor=float(speed))
         self._call("moving to the start", lambda: self._robot.move(motion))
 
-    def settled(self) -> bool:
-        """Whether no motion is running any more."""
-        return bool(self._call("polling the motion", lambda: self._robot.poll_motion()))
-
     def stop(self) -> None:
         if self._robot is None:
             return
