@@ -367,7 +367,7 @@ def test_run_post_processing_matches_per_pair_queries_on_full_kinematics(ur5: Ro
     distance query per hull after the tick's full kinematics gives; update_placements leaves
     no gradient that could pass for a real one."""
     from softprio.geometry import Shape
-    from softprio.runs.runner import mesh_distances
+    from softprio.runs.checks import mesh_distances
 
     sc = load_scenario("paper-static-whole-arm", ["control.duration=0.3"])
     result = run_episode(sc)

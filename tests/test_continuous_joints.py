@@ -146,7 +146,7 @@ def test_mujoco_plant_names_the_continuous_joints() -> None:
 
 
 def test_joint_limit_excursion_is_measured_on_joint_positions(kinova: Robot) -> None:
-    from softprio.runs.runner import joint_limit_excursion
+    from softprio.runs.checks import joint_limit_excursion
 
     inside = kinova.configuration(np.array([3.1, 3.0, 1.0, -3.1, 2.0, 3.1]))
     beyond = kinova.configuration(np.array([3.1, kinova.limits.q_max[1] + 0.05, 1.0, -3.1, 2.0, 3.1]))

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from softprio.runs import run_episode
-from softprio.runs.mesh_check import joint_reach
-from softprio.runs.runner import (
+from softprio.runs.checks import (
     _mesh_queries,
     closest_mesh_distances,
     margins_between_ticks,
     margins_between_ticks_reference,
     mesh_distances,
 )
+from softprio.runs.mesh_check import joint_reach
 from softprio.scenario import build_episode, load_scenario
 from softprio.sim import CircularMotion, LinearMotion, RandomWaypointMotion, StaticMotion
 from softprio.sim.plant import KinematicPlant
@@ -58,7 +58,7 @@ def test_halfway_bound_holds_at_every_state(run) -> None:
     """m(t + Δt/2) ≥ m(t) − Σρ|Δθ| − ‖Δp_obstacle‖ (the bound that decides which halfway
     states are evaluated), on every recorded tick against the exact halfway margins."""
     result, ep = run
-    from softprio.runs.runner import _halfway_lower_bounds, _midpoints
+    from softprio.runs.checks import _halfway_lower_bounds, _midpoints
 
     low = _halfway_lower_bounds(ep, result.arrays, *_midpoints(ep, result.arrays))
     assert low is not None

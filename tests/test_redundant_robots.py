@@ -7,8 +7,8 @@ import json
 
 import pytest
 
+from softprio.runs import run_episode, write_run
 from softprio.runs.metrics import VIOLATION_TOLERANCE
-from softprio.runs.runner import run_episode, write_run
 from softprio.scenario import load_scenario
 
 SCENES = ["panda-static", "panda-moving-obstacle", "talos-static", "talos-moving-obstacle"]

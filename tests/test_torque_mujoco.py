@@ -14,7 +14,8 @@ from softprio.controller import SoftPriorityController
 from softprio.errors import ScenarioError, SoftprioError
 from softprio.objectives import Clearance, Constraint, Objective, SegmentClearance, TargetDistance
 from softprio.robot import Robot
-from softprio.runs.runner import mujoco_clearances, run_episode
+from softprio.runs import run_episode
+from softprio.runs.checks import mujoco_clearances
 from softprio.scenario import build_episode, load_scenario
 from softprio.sim.mujoco_plant import MujocoPlant
 from softprio.sim.world import Obstacle, StaticMotion, World

@@ -150,7 +150,7 @@ def _episode_table(seconds: float) -> Table:
         f"Target episode / tick ≤ {EPISODE_TARGET_RATIO}: {'met' if ratio <= EPISODE_TARGET_RATIO else 'NOT met'}; "
         "the loop adds the kinematic plant, the sensor model and the recorder to the tick; the post-run checks are "
         "the margins halfway between ticks and the mesh closest approach, each exact from the states a Lipschitz "
-        "bound cannot rule out (softprio.runs.runner.margins_between_ticks, softprio.runs.mesh_check). Medians of "
+        "bound cannot rule out (softprio.runs.checks.margins_between_ticks, softprio.runs.mesh_check). Medians of "
         f"{ROUNDS} interleaved rounds (episode, loop alone, tick alone on the episode's recorded states)."
     )
     return table
@@ -244,7 +244,7 @@ def _mujoco_table(quick: bool) -> Table:
         "placement, contact count; MujocoPlant.period_time): interleaved with each other both run slower than "
         "alone, and the difference between the two ratios is that, not glue. The episode adds to them the recorder, "
         "the sensor read and the post-run checks: MuJoCo's clearances replayed on the recorded states where a "
-        "Lipschitz bound cannot rule a tick out (softprio.runs.runner.mujoco_clearances) and the mesh closest "
+        "Lipschitz bound cannot rule a tick out (softprio.runs.checks.mujoco_clearances) and the mesh closest "
         f"approach. The scene's whole {scenario.control.duration:g} s episode; medians of {ROUNDS} interleaved "
         "rounds."
     )

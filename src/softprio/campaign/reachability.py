@@ -1,6 +1,6 @@
 """Which of a campaign's scenes have a reachable goal, judged for the whole robot.
 
-An episode's own check (:func:`softprio.runs.runner.goal_reachability`) only asks whether the
+An episode's own check (:func:`softprio.runs.checks.goal_reachability`) only asks whether the
 goal point lies inside a safety distance. Here a scene where *no* method succeeded gets a
 posture search (:func:`softprio.runs.reachability.posture_search`) with the campaign's success
 tolerances: a scene is counted unreachable only when no method reached its goal and the search

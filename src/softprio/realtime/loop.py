@@ -41,19 +41,17 @@ from softprio.connection.base import RobotConnection
 from softprio.errors import ConnectionLostError, RobotFaultError, ScenarioError, SoftprioWarning, StartStateError
 from softprio.realtime.clock import RateClock, apply_process_settings, gc_frozen
 from softprio.realtime.guard import Fault, Plausibility, brake_step, check_command, check_state, check_torque
-from softprio.runs.metrics import summarize
-from softprio.runs.recorder import Recorder
-from softprio.runs.runner import (
-    RunResult,
+from softprio.runs.checks import (
     centre_safety_distances,
     closest_mesh_distances,
-    episode_meta,
     goal_reachability,
     joint_limit_excursion,
-    select_implementation,
-    stack_positions,
     true_margins,
 )
+from softprio.runs.metrics import summarize
+from softprio.runs.output import RunResult, episode_meta
+from softprio.runs.recorder import Recorder
+from softprio.runs.runner import select_implementation, stack_positions
 from softprio.scenario import Scenario, build_episode
 
 if TYPE_CHECKING:

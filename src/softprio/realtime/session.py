@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from softprio.connection.base import RobotConnection
 from softprio.realtime.loop import LoopSettings, run_on_robot
-from softprio.runs.runner import RunResult
+from softprio.runs.output import RunResult
 from softprio.scenario import Scenario, build_episode
 from softprio.scenario.schema import ConnectionSpec
 

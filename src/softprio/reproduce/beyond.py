@@ -10,8 +10,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from softprio.runs import RunResult, run_episode, write_run
 from softprio.runs.figures import plot_alpha, plot_objectives, plot_worst_margin_comparison
-from softprio.runs.runner import RunResult, run_episode, write_run
 from softprio.scenario import load_scenario
 
 #: (scenario, title, quick duration [s]).

@@ -13,8 +13,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from softprio.runs import RunResult, run_episode, write_run
 from softprio.runs.metrics import stall_mask
-from softprio.runs.runner import RunResult, run_episode, write_run
 from softprio.scenario import load_scenario
 
 #: (key, title, scenario, overrides): episodes 2 of whole-arm-moving (camera off), 17 and 49 of

@@ -154,7 +154,7 @@ def summarize(arrays: dict[str, np.ndarray], meta: dict) -> dict:
 
 
 def _mesh_metrics(arrays: dict[str, np.ndarray], meta: dict) -> dict:
-    """The robot's collision hulls against each obstacle's centre (see runs.runner.mesh_distances):
+    """The robot's collision hulls against each obstacle's centre (see runs.checks.mesh_distances):
     the closest approach, and its margin to the largest centre-measured safety distance."""
     if "mesh_distance" not in arrays or not len(arrays["mesh_distance"]):
         return {"min_distance_to_centre_m": {}, "min_margin_m": None}
