@@ -75,3 +75,20 @@ def test_hqp_runs_the_whole_arm_and_torque_scenes_within_the_rows() -> None:
     torque = run_episode(load_scenario("ur5-static-torque", ["tuner.method=hqp", "control.duration=0.5"]))
     assert torque.summary["physics"]["min_margin_m"] > -1e-3
     assert torque.summary["torque"]["ticks_over_limit"] == 0
+
+
+def test_peers_are_built_by_method_name() -> None:
+    """Every scenario method that is not a tuner is a registered peer; the registry builds it
+    with the note a run records, and refuses a name it does not know."""
+    from typing import get_args
+
+    from softprio.errors import ScenarioError
+    from softprio.peers import PEERS, make_peer
+    from softprio.scenario.schema import TunerSpec
+
+    assert set(get_args(TunerSpec.model_fields["method"].annotation)) - set(PEERS) == {"qp", "fixed", "bo", "learned"}
+    ep = build_episode(load_scenario("paper-static", ["tuner.method=hqp"]))
+    peer, note = make_peer("hqp", ep.controller, ep.world)
+    assert isinstance(peer, HierarchyController) and note == "hqp (lexicographic DAQP cascade)"
+    with pytest.raises(ScenarioError, match="unknown peer method 'qp'"):
+        make_peer("qp", ep.controller, ep.world)

@@ -12,6 +12,7 @@ from tqdm import tqdm
 
 from softprio.controller import Controller
 from softprio.errors import SoftprioWarning, StartStateError
+from softprio.peers import PEERS, make_peer
 from softprio.runs.checks import (
     centre_safety_distances,
     closest_mesh_distances,
@@ -40,20 +41,8 @@ def stack_positions(positions: dict[str, np.ndarray], n: int) -> np.ndarray:
 def select_implementation(ep: Episode) -> tuple[Controller, str]:
     """The controller to tick (compiled or reference) and a note saying which and why."""
     wanted = ep.scenario.control.implementation
-    if ep.scenario.tuner.method == "pink":
-        from softprio.peers.pink_ik import PinkController
-
-        peer = PinkController(ep.controller, ep.world.scene(0.0))
-        return peer, f"pink {peer.version}"
-    if ep.scenario.tuner.method == "mink":
-        from softprio.peers.mink_ik import MinkController
-
-        peer = MinkController(ep.controller, ep.world.scene(0.0), ep.world)
-        return peer, f"mink {peer.version}"
-    if ep.scenario.tuner.method == "hqp":
-        from softprio.peers.hqp import HierarchyController
-
-        return HierarchyController(ep.controller, ep.world.scene(0.0)), "hqp (lexicographic DAQP cascade)"
+    if ep.scenario.tuner.method in PEERS:  # a peer controller in place of softprio's
+        return make_peer(ep.scenario.tuner.method, ep.controller, ep.world)
     if wanted == "reference":
         return ep.controller, "reference"
     from softprio.fast import NotCompilableError, compile_controller
