@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softprio.runs import recorder
-from softprio.runs.recorder import atomic_write_text, load_run, save_run
+from softprio import fileio
+from softprio.fileio import atomic_write_text
+from softprio.runs.recorder import load_run, save_run
 from softprio.sim import (
     CircularMotion,
     KinematicPlant,
@@ -127,7 +128,7 @@ def test_interrupted_write_leaves_old_file_and_no_partial(tmp_path: Path, monkey
     def crash(*_: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(recorder.os, "replace", crash)
+    monkeypatch.setattr(fileio.os, "replace", crash)
     with pytest.raises(KeyboardInterrupt):
         atomic_write_text(target, "new" * 1000)
     assert target.read_text() == "old"

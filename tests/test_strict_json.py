@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from softprio.fileio import strict, strict_json
 from softprio.runs import run_episode, write_run
-from softprio.runs.recorder import load_run, strict, strict_json
+from softprio.runs.recorder import load_run
 from softprio.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -107,7 +107,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"wrote {out}/ (run.npz, summary.json, scenario.yaml{'' if args.no_figures else ', alpha.png, objectives.png'})"
     )
     if args.json:
-        from softprio.runs.recorder import strict_json
+        from softprio.fileio import strict_json
 
         print(strict_json(result.summary))
     if "loop" in result.summary:
@@ -191,7 +191,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
 
 
 def _cmd_new(args: argparse.Namespace) -> int:
-    from softprio.runs.recorder import atomic_write_text
+    from softprio.fileio import atomic_write_text
     from softprio.scaffold import starter_scenario, starter_yaml
 
     out = Path(args.out or f"{safe_name(args.robot)}-starter.yaml")

@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from tqdm import tqdm
 
-from softprio.runs.recorder import atomic_write_text, strict_json
+from softprio.fileio import atomic_write_text, strict_json
 from softprio.scenario import Scenario
 from softprio.tuners.scheduled import ScheduledWeights, WeightSchedule
 

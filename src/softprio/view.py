@@ -22,8 +22,9 @@ import numpy as np
 import pinocchio as pin
 
 from softprio.errors import SoftprioError
+from softprio.fileio import atomic_write_text, strict_json
 from softprio.objectives.base import CLEARANCE_KINDS
-from softprio.runs.recorder import atomic_write_text, load_run, strict_json
+from softprio.runs.recorder import load_run
 
 ROBOT_PATH = "softprio/robot"
 COLOURS = {"obstacle": 0xD62728, "safety": 0xFF9896, "target": 0x2CA02C, "trail": 0x1F77B4}

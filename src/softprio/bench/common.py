@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprio.runs.recorder import atomic_write_text, strict_json
+from softprio.fileio import atomic_write_text, strict_json
 
 
 def machine() -> dict[str, str | int]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from softprio.runs.recorder import atomic_write_text
+from softprio.fileio import atomic_write_text
 
 #: Column order of the methods every campaign may compare (others follow, in the spec's order).
 CORE = ["fixed", "qp-faithful", "qp-improved-before", "qp-improved", "bo", "learned", "pink", "mink", "hqp"]

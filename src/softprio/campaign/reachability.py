@@ -18,7 +18,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from softprio.campaign.spec import CampaignSpec, episode_overrides
-from softprio.runs.recorder import atomic_write_text, strict_json
+from softprio.fileio import atomic_write_text, strict_json
 from softprio.scenario import Scenario, load_scenario
 
 #: Written in the campaign folder: per (method, episode) row, whether its goal counts as reachable.

@@ -23,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from softprio.campaign.spec import CampaignSpec, episode_overrides, episode_seed, learned_weights, training_overrides
-from softprio.runs.recorder import atomic_write_bytes, atomic_write_text, strict_json
+from softprio.fileio import atomic_write_bytes, atomic_write_text, strict_json
 
 
 def task_key(method: str, episode: int) -> str:

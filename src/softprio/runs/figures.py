@@ -12,8 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from softprio.fileio import atomic_write_bytes
 from softprio.objectives.base import CLEARANCE_KINDS
-from softprio.runs.recorder import atomic_write_bytes
 
 #: Clearance rows drawn one line each; beyond, one line per kind, obstacle and safety distance.
 ROWS_DRAWN = 4

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from softprio.runs.recorder import atomic_write_text, current_umask, save_run, strict_json
+from softprio.fileio import atomic_write_text, current_umask, strict_json
+from softprio.runs.recorder import save_run
 from softprio.scenario import Scenario, dump
 from softprio.scenario.build import Episode
 

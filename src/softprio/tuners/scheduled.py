@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from softprio.errors import ScenarioError
-from softprio.runs.recorder import atomic_write_text
+from softprio.fileio import atomic_write_text
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 
 
