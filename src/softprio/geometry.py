@@ -16,7 +16,7 @@ from __future__ import annotations
 import fnmatch
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import Literal, Protocol
 
 import coal
 import numpy as np
@@ -26,8 +26,19 @@ from numba import carray, farray, njit
 from softprio.errors import UnknownFrameError
 from softprio.inplace import as_float_pointer, read_placements
 
-if TYPE_CHECKING:
-    from softprio.robot import Robot
+
+class PlacedRobot(Protocol):
+    """What a :class:`CollisionModel` reads of its robot (a :class:`softprio.robot.Robot`): the
+    Pinocchio model and data whose joint placements the tick's kinematics pass fills, the URDF
+    collision model and a stamp that changes with every new state; a run's post-processing
+    moves it through ``model.robot.update_placements``."""
+
+    model: pin.Model
+    data: pin.Data
+    collision_model: pin.GeometryModel | None
+    stamp: int
+
+    def update_placements(self, q: np.ndarray, frames: bool = True) -> None: ...
 
 #: coal reports −DBL_MAX when EPA fails on a deep penetration (a link hull through a thin
 #: cylinder); such a query is replaced by the centre-to-centre estimate below, and counted.
@@ -129,7 +140,7 @@ class CollisionModel:
     tick's kinematics pass) and updates geometry placements at most once per state.
     """
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: PlacedRobot) -> None:
         model, data, collision_model = robot.model, robot.data, robot.collision_model
         self.robot, self.model, self.data = robot, model, data
         self._stamp = -1

@@ -14,15 +14,13 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, TypeVar
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
 
 from softprio.errors import UnknownFrameError, UnknownRobotError
-
-if TYPE_CHECKING:
-    from softprio.geometry import CollisionModel
+from softprio.geometry import CollisionModel
 
 #: Default joint acceleration limit [rad/s²]. The UR5 URDF has none; 10 rad/s² is below
 #: the UR e-Series' documented maximum joint acceleration and well above what the paper's
@@ -477,8 +475,6 @@ class Robot:
         if getattr(self, "_collision", None) is None:
             if self.collision_model is None or self.collision_model.ngeoms == 0:
                 raise UnknownFrameError(f"robot {self.name!r} has no collision geometry (load it with its meshes)")
-            from softprio.geometry import CollisionModel
-
             self._collision = CollisionModel(self)
         return self._collision
 
