@@ -10,10 +10,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from softprio.bench.common import machine
+from softprio.bench.table1 import measure as measure_table1
 from softprio.bench.table1 import table as table1_table
 from softprio.fileio import atomic_write_text
 from softprio.learning import LearningBudget, learn, save_learning
-from softprio.reproduce.table1 import measure as measure_table1
 from softprio.runs import RunResult, run_episode, write_run
 from softprio.runs.figures import objectives_ylim, plot_alpha, plot_comparison, plot_objectives
 from softprio.scenario import load_scenario
