@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint reproduce bench campaigns chromium clean
+.PHONY: install demo test lint reproduce bench campaigns tables chromium clean
 
 DEMO_STAMP := $(VENV)/.installed-demo
 
@@ -37,9 +37,11 @@ demo: $(DEMO_STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/softprio reproduce --out reproduction
+	$(BIN)/softprio tables
 
 bench: $(STAMP)
 	$(BIN)/softprio bench --out benchmarks/results
+	$(BIN)/softprio tables
 
 # Regenerates every committed campaign from scratch (a few hours on 2 cores: the learned baselines and BO dominate).
 CAMPAIGNS := static-placements static-placements-whole-arm torque-placements panda-placements \
@@ -47,6 +49,11 @@ CAMPAIGNS := static-placements static-placements-whole-arm torque-placements pan
 campaigns: $(STAMP)
 	for c in $(CAMPAIGNS); do $(BIN)/softprio campaign $$c --out campaigns/$$c --workers 2 --fresh --quiet || exit 1; done
 	$(BIN)/softprio campaign campaigns --overview
+	$(BIN)/softprio tables
+
+# Rewrites the measured tables of README.md and docs/ from the committed results (no run).
+tables: $(STAMP)
+	$(BIN)/softprio tables
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -278,6 +278,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tables(args: argparse.Namespace) -> int:
+    from softprio.doctables import stale
+
+    root = Path(args.root)
+    changed = stale(root, write=not args.check)
+    for path in changed:
+        print(f"{'out of date' if args.check else 'wrote'}: {path.relative_to(root)}")
+    if args.check and changed:
+        print("softprio tables: run `softprio tables` (or `make tables`) to rewrite them", file=sys.stderr)
+        return 1
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -426,6 +439,13 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     repro.add_argument("--quiet", action="store_true", help="no progress bar")
     repro.set_defaults(func=_cmd_reproduce)
+
+    tables = sub.add_parser(
+        "tables", help="rewrite the measured tables of README.md and docs/ from the committed results",
+    )  # fmt: skip
+    tables.add_argument("--check", action="store_true", help="write nothing; exit 1 if a table is out of date")
+    tables.add_argument("--root", default=".", help="the repository (default: the current folder)")
+    tables.set_defaults(func=_cmd_tables)
     return parser
 
 
