@@ -1,4 +1,4 @@
-"""The CLI commands, the README's Python example and its summary.json key table."""
+"""The CLI commands, the README's Python example and the summary.json key table of the docs."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from softprio.scenario import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+RUN_OUTPUTS = (ROOT / "docs" / "guide" / "run-outputs.md").read_text()
 
 
 def test_scenarios_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
@@ -136,7 +137,7 @@ def _keys(d: dict, prefix: str = "") -> set[str]:
 def test_every_summary_key_is_documented(tmp_path: Path, scenario: str) -> None:
     assert main(["run", scenario, "--duration", "0.1", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
-    documented = set(re.findall(r"`([A-Za-z_.*0-9]+)`", README))
+    documented = set(re.findall(r"`([A-Za-z_.*0-9]+)`", RUN_OUTPUTS))
     groups = {
         "constraints",
         "constraints.*",

@@ -11,6 +11,8 @@ from sphinx.cmd.build import build_main
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 GUIDES = sorted((DOCS / "guide").glob("*.md"))
+#: The pages with worked examples (reference pages may have none).
+EXAMPLES = [p for p in GUIDES if "```python\n" in p.read_text()]
 
 
 def test_docs_build_without_warnings(tmp_path: Path) -> None:
@@ -26,11 +28,10 @@ def test_every_guide_page_is_in_the_table_of_contents() -> None:
     assert all(f"guide/{p.stem}" in index for p in GUIDES)
 
 
-@pytest.mark.parametrize("page", GUIDES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("page", EXAMPLES, ids=lambda p: p.stem)
 def test_guide_example_runs(page: Path) -> None:
     """The page's Python blocks, run in order in one namespace (a later block may use an earlier one's names)."""
     blocks = re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
-    assert blocks
     namespace = {"__name__": "guide"}
     for block in blocks:
         exec(compile(block, str(page), "exec"), namespace)
