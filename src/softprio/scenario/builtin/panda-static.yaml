@@ -1,7 +1,7 @@
 # Franka Panda (7 DoF; the two finger joints locked) with 8 tasks: hand position, two hand
 # axes (pointing down, fixed yaw), whole-arm and shoulder postures, two repulsions and joint
 # damping. The hand reaches sideways and down past a static obstacle placed on the way
-# (the conflict is made by construction, as in the UR5 scenes; see the README, "Why the obstacle is not the authors'"): with fixed weights alpha = 1 the
+# (the conflict is made by construction, as in the UR5 scenes; see docs/guide/scenes.md, "Why the obstacle is not the authors'"): with fixed weights alpha = 1 the
 # postures stall the hand 0.35 m short, where its capsule is 5 cm inside the safety sphere.
 # Clearance is kept for the hand point and every collision mesh of the robot.
 name: panda-static

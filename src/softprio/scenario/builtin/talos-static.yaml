@@ -2,7 +2,7 @@
 # torso 2 + arms 2x7 + grippers 2 + head 2 = 20 DoF) with 10 tasks: both hands' positions and full
 # orientations (log3; a grasp orientation for each goal), a gaze at the left goal, torso and whole-body postures, two
 # repulsions and joint damping. Each hand reaches a goal past an obstacle placed under its
-# fixed-weight path (the conflict is made by construction, as in the UR5 scenes; see the README, "Why the obstacle is not the authors'"): with fixed weights
+# fixed-weight path (the conflict is made by construction, as in the UR5 scenes; see docs/guide/scenes.md, "Why the obstacle is not the authors'"): with fixed weights
 # alpha = 1 the postures hold the hands low, where the gripper meshes enter the 0.1 m safety
 # spheres. Clearance is kept for both hand points and every arm and gripper collision mesh; the
 # balls sit 4 cm further out than with the earlier capsules, whose start pose had the gripper

@@ -6,7 +6,7 @@
 # controller at 500 Hz, with gravity and 0.5 N·m·s/rad of viscous damping per joint; the
 # obstacle is a mocap sphere of 5 cm radius that the robot can physically hit.
 #
-# Conflict by construction (README, "Why the obstacle is not the authors'"): with example-robot-data frames the authors'
+# Conflict by construction (docs/guide/scenes.md, "Why the obstacle is not the authors'"): with example-robot-data frames the authors'
 # obstacle (0.3, -0.25, 0.19) m lies 4.7 cm outside the fixed-weight path, so there would be
 # nothing to tune. We start at the preferred posture q* (tool0 at (0.601, 0.011, 0.567) m)
 # and put the obstacle at (0.575, -0.2, 0.425) m, on the straight way to p*: with fixed
