@@ -48,7 +48,10 @@ def test_report_has_every_section(quick_report: Path) -> None:
     for scene in SCENES:
         assert (quick_report / f"compare-{scene}.png").is_file()
     assert text.count("| 2 |") >= 1 and "paper BO / QP" in text
-    assert len(re.findall(r"\| (reproduced|\*\*not reproduced\*\*) \|", text)) == 10
+    claims = text.split("## Claims", 1)[1].split("\n## ", 1)[0].splitlines()
+    rows = [ln for ln in claims if ln.startswith("| ") and not ln.startswith("| paper's claim")]
+    assert rows and all(re.search(r" \| (reproduced|\*\*not reproduced\*\*) \| \S", row) for row in rows)  # a verdict and evidence each
+    assert {row.split(" | ")[1] for row in rows} == {"faithful", "improved"} and any("(Table I)" in row for row in rows)
 
 
 def test_claims_are_computed_from_the_runs(quick_report: Path) -> None:
