@@ -14,9 +14,9 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
+from softprio.campaign.overview import CORE  # the campaign matrix's methods, in column order (the rest are variants)
+
 MARKER = re.compile(r"(<!-- table:([a-z0-9-]+) -->\n)(.*?)(<!-- /table -->)", re.S)
-#: Methods of the campaign matrix in the order of its columns (the rest are variants).
-CORE = ["fixed", "qp-faithful", "qp-improved-before", "qp-improved", "bo", "learned", "pink", "mink", "hqp"]
 #: The reproduction's safety variants (folder suffix), labelled by what they run.
 SAFETY_VARIANTS = {
     "before": "escape, sliding, recovery, variable damping off; absolute smoothing",
