@@ -142,12 +142,12 @@ def test_frame_placements_that_cannot_be_read_in_place_are_refused(monkeypatch: 
     """The kernel reads Pinocchio's data.oMf in place; if that read disagrees with Pinocchio
     (here: simulated by a reader that returns the identity), compiling is refused and auto
     falls back to the reference path, saying why."""
-    from softprio.fast import kernel
+    from softprio.fast import controller
 
     def identity(addresses, frame_h):
         frame_h[:] = np.eye(4)
 
-    monkeypatch.setattr(kernel, "read_placements", identity)
+    monkeypatch.setattr(controller, "read_placements", identity)
     ep = build_episode(load_scenario("paper-static"))
     with pytest.raises(NotCompilableError, match="in place"):
         compile_controller(ep.controller, ep.world.scene(0.0))
@@ -159,7 +159,7 @@ def test_compiled_log3_and_jlog3_match_pinocchio(rng: np.random.Generator) -> No
     """Random rotations, tiny ones and ones within 1e-3…1e-7 rad of a half turn."""
     import pinocchio as pin
 
-    from softprio.fast import kernel
+    from softprio import so3
 
     vectors = [rng.normal(size=3) * s for s in (1.0, 2.0, 1e-3, 1e-6, 1e-9) for _ in range(20)]
     for _ in range(20):
@@ -168,12 +168,12 @@ def test_compiled_log3_and_jlog3_match_pinocchio(rng: np.random.Generator) -> No
     for w_true in vectors:
         R = pin.exp3(w_true)
         w = np.zeros(3)
-        theta = kernel.log3(R, w)
+        theta = so3.log3(R, w)
         np.testing.assert_allclose(w, pin.log3(R), atol=1e-9)
         assert theta == pytest.approx(np.linalg.norm(pin.log3(R)), abs=1e-9)
         if theta < np.pi - 1e-4:  # Jlog3 grows as 1/(π − θ) at a half turn
             jl = np.zeros((3, 3))
-            kernel.jlog3(theta, w, jl)
+            so3.jlog3(theta, w, jl)
             np.testing.assert_allclose(jl, pin.Jlog3(R), atol=1e-8)
 
 
@@ -312,7 +312,7 @@ def test_compiled_cone_projection_is_the_reference_enumeration(rng: np.random.Ge
     enumeration of every active subset: random cones of 1 to MAX_ACTIVE rows in 3 to 7 joints,
     more rows than joints, nearly dependent rows (two links on one obstacle), and points inside,
     outside and on the cone's faces."""
-    from softprio.fast import kernel
+    from softprio.fast.sliding import cone_projection as compiled_projection
     from softprio.safety import MAX_ACTIVE, cone_projection
 
     for trial in range(1500):
@@ -322,6 +322,6 @@ def test_compiled_cone_projection_is_the_reference_enumeration(rng: np.random.Ge
             Gc[1] = Gc[0] * (1 + 1e-7)
         x = rng.normal(size=nv) if trial % 2 else Gc.T @ rng.uniform(-1.0, 1.0, size=k)
         got = np.zeros(nv)
-        kernel._cone_projection(Gc, x, got)
+        compiled_projection(Gc, x, got)
         want = cone_projection(Gc, x)
         assert np.abs(got - want).max() <= 1e-9 * (1.0 + np.abs(want).max()), (trial, k, nv)

@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import nnls
 
 from softprio.fast import compile_controller
-from softprio.fast.kernel import _cone_projection
+from softprio.fast.sliding import cone_projection as compiled_cone_projection
 from softprio.runs import run_episode
 from softprio.runs.metrics import stall_mask
 from softprio.safety import DESCENT, DescentTerm, SafetySettings, cone_projection, sliding_columns
@@ -37,7 +37,7 @@ def test_cone_projection_matches_nnls(seed: int) -> None:
         np.testing.assert_allclose(got, expected, atol=1e-6)
         assert (G @ got <= 1e-7).all()
         compiled = np.zeros(6)
-        _cone_projection(np.ascontiguousarray(G), x, compiled)
+        compiled_cone_projection(np.ascontiguousarray(G), x, compiled)
         np.testing.assert_allclose(compiled, got, atol=1e-12)
 
 

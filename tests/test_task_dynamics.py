@@ -174,7 +174,7 @@ def test_damping_brakes_exponentially(ur5: Robot) -> None:
 def test_variable_damping_matches_the_svd_form_and_the_compiled_inverse() -> None:
     """Near a singularity λ² = λ₀² + λ_max²(1 − σ²/ε²): checked against the SVD form of the damped
     inverse, Σ σ_i/(σ_i² + λ²) v_i u_iᵀ, and against the compiled tick's own inverse."""
-    from softprio.fast.kernel import _dls_column
+    from softprio.fast.dense import dls_column
     from softprio.linalg import damped_least_squares
 
     rng = np.random.default_rng(4)
@@ -191,7 +191,7 @@ def test_variable_damping_matches_the_svd_form_and_the_compiled_inverse() -> Non
         got = damped_least_squares(J, rhs, lam0, lam_max, eps)
         np.testing.assert_allclose(got, expected, atol=1e-10 * (1 + np.abs(expected).max()))
         out = np.zeros(6)
-        _dls_column(np.ascontiguousarray(J), m, rhs.copy(), lam0, lam_max, eps, out)
+        dls_column(np.ascontiguousarray(J), m, rhs.copy(), lam0, lam_max, eps, out)
         np.testing.assert_allclose(-out, got, atol=1e-12 * (1 + np.abs(got).max()))
         if S[-1] >= eps:  # away from singularities: the fixed damping, exactly
             np.testing.assert_allclose(got, damped_least_squares(J, rhs, lam0), atol=1e-14)

@@ -225,7 +225,8 @@ class SoftPriorityController:
         self.slide_indices = (
             sliding_task_indices(tasks, self.safety.slide_tasks, self.safety.slide_descent) if self.safety.slide else []
         )
-        self._circulation = circulation_vector(self.safety, robot.nv)
+        #: The circulation direction of the sliding columns (softprio.safety.circulation_vector).
+        self.circulation = circulation_vector(self.safety, robot.nv)
         #: The stall recovery (``safety.recover`` with a tuner that solves rows), else None.
         self.recovery = (
             StallRecovery(robot, tasks, objectives, constraints, dt, self.safety)
@@ -385,7 +386,7 @@ class SoftPriorityController:
                                       lead.damping)  # fmt: skip
             U[:, nt:], bonus = sliding_columns(
                 U[:, tasks], dt * (grad @ U[:, tasks]), gradients, enforced, inequality,
-                self.safety.slide_activation, self.safety.slide_circulation, self._circulation, descent,
+                self.safety.slide_activation, self.safety.slide_circulation, self.circulation, descent,
             )  # fmt: skip
         cost = dt * (grad @ U)
         if slide:

@@ -452,6 +452,17 @@ class Robot:
             raise UnknownFrameError(f"robot {self.name!r} has no joint {joint!r}; joints: {names}")
         return self.model.joints[self.model.getJointId(joint)].idx_v
 
+    @property
+    def tracked_frames(self) -> dict[str, int]:
+        """The frames :meth:`update` computes (:meth:`track`): name → slot index, in slot order."""
+        return dict(self._tracked)
+
+    @property
+    def circle_q(self) -> np.ndarray:
+        """Configuration indices of the continuous joints' cos θ entries (sin θ follows), in
+        the order of :attr:`continuous`."""
+        return self._circle_q
+
     def track(self, frame: str) -> int:
         """Ask :meth:`update` to compute this frame's kinematics; returns its slot index."""
         if frame not in self._tracked:
@@ -459,6 +470,11 @@ class Robot:
             self._tracked[frame] = len(self._frame_ids) - 1
             self._alloc()
         return self._tracked[frame]
+
+    @property
+    def tracked_frame_ids(self) -> list[int]:
+        """Pinocchio ids of the tracked frames, in slot order (:meth:`track`)."""
+        return list(self._frame_ids)
 
     def _alloc(self) -> None:
         n, nv = len(self._frame_ids), self.model.nv

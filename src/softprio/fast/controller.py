@@ -31,49 +31,54 @@ from softprio.controller import (
     note_status,
     warn_if_start_violates,
 )
+from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm
 from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
-from softprio.fast import daqp_native, kernel, warmup
+from softprio.fast import daqp_native, extension, inputs, kernel, layout, torque, warmup
+from softprio.inplace import read_placements
 from softprio.limits import joint_limit_rows
-from softprio.objectives import AxisAlignment, Clearance, GazeAlignment, SegmentClearance, TargetDistance
 from softprio.objectives.base import GlobalFunction
 from softprio.objectives.collision_clearance import FAR
 from softprio.scene import Scene
-from softprio.tasks import (
-    AxisAlignmentTask,
-    FramePoseTask,
-    FramePositionTask,
-    GazeTask,
-    JointDampingTask,
-    OrientationTask,
-    PostureTask,
-    RepulsionTask,
-)
+from softprio.tasks import PostureTask, Task
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
-def _encode_function(
-    fn: GlobalFunction, targets: list[str], obstacles: list[str], slot: dict[str, int], external: list
-):
-    """The kernel's encoding of a global function; one without a compiled form is appended to
-    ``external`` and encoded as FUN_EXTERNAL (evaluated in Python each tick)."""
-    if type(fn) not in NATIVE_FUNCTIONS:
+class _Slots:
+    """Names to the kernel's indices (:class:`softprio.encoding.Slots`)."""
+
+    def __init__(self, robot, targets: list[str], obstacles: list[str]) -> None:
+        self._robot, self._targets, self._obstacles = robot, targets, obstacles
+        self.nv = robot.nv
+
+    def frame(self, name: str) -> int:
+        return self._robot.track(name)
+
+    def target(self, name: str) -> int:
+        return self._targets.index(name)
+
+    def obstacle(self, name: str) -> int:
+        return self._obstacles.index(name)
+
+
+def _task_form(task: Task, slots: _Slots) -> tuple[CompiledForm, int]:
+    """A task's compiled form and, for a user's own (kind USER), its rows' adapter address."""
+    form = task.compiled_form(slots)
+    if form is None:
+        raise NotCompilableError(
+            f"task {task.name!r} ({type(task).__name__}) has no compiled form: give it compiled_form() and a "
+            "compiled rows function (docs: Extending softprio)"
+        )
+    return form, (extension.task_address(type(task)) if form.kind == USER else 0)
+
+
+def _function_form(fn: GlobalFunction, slots: _Slots, external: list) -> tuple[CompiledForm, int]:
+    """A global function's compiled form and its value's adapter address (a user's own); one
+    without a compiled form is appended to ``external`` and evaluated in Python each tick."""
+    form = fn.compiled_form(slots)
+    if form is None:
         external.append(fn)
-        return (kernel.FUN_EXTERNAL, 0, len(external) - 1, 0), 0.0, (0.0, 0.0, 0.0)
-    if isinstance(fn, TargetDistance):
-        form = 0.0 if fn.form == "norm" else 1.0
-        return (kernel.FUN_DISTANCE, slot[fn.frame], targets.index(fn.target), 0), form, (0.0, 0.0, 0.0)
-    if isinstance(fn, AxisAlignment):
-        return (kernel.FUN_ALIGNMENT, slot[fn.frame], 0, fn.axis), 0.0, tuple(fn.direction)
-    if isinstance(fn, GazeAlignment):
-        return (kernel.FUN_GAZE, slot[fn.frame], targets.index(fn.target), fn.axis), 0.0, (0.0, 0.0, 0.0)
-    if isinstance(fn, SegmentClearance):
-        ints = (kernel.FUN_SEGMENT, slot[fn.frame_a], obstacles.index(fn.obstacle), slot[fn.frame_b])
-        return ints, 0.0, (fn.radius, 0.0, 0.0)
-    return (kernel.FUN_CLEARANCE, slot[fn.frame], obstacles.index(fn.obstacle), 0), 0.0, (0.0, 0.0, 0.0)
-
-
-#: Global functions the kernel evaluates itself; every other one is evaluated in Python.
-NATIVE_FUNCTIONS = (TargetDistance, AxisAlignment, GazeAlignment, SegmentClearance, Clearance)
+        return CompiledForm(kernel.EXTERNAL, 0, len(external) - 1), 0
+    return form, (extension.function_address(type(fn)) if form.kind == USER else 0)
 
 
 class CompiledController:
@@ -122,58 +127,35 @@ class CompiledController:
         #: (w, q_g) the kernel reads each tick.
         self.recovery = ctrl.recovery
         self._rec = ctrl.recovery.goal if ctrl.recovery is not None else np.zeros(1 + nv)
-        self.task_i = np.zeros((n_tasks, 4), dtype=np.int64)
-        self.task_f = np.zeros((n_tasks, kernel.TASK_F))
-        self.post_ref = np.zeros((n_tasks, nv))
-        self.post_mask = np.zeros((n_tasks, nv))
-        for i, task in enumerate(ctrl.tasks):
-            self.task_f[i, :3] = task.kp, task.kd, task.damping
-            self.task_f[i, 16:18] = task.damping_max, task.singular_threshold
-            if isinstance(task, FramePositionTask):
-                self.task_i[i] = kernel.TASK_POSITION, slot[task.frame], self.targets.index(task.target), 0
-            elif isinstance(task, AxisAlignmentTask):
-                self.task_i[i] = kernel.TASK_AXIS, slot[task.frame], 0, task.axis
-                self.task_f[i, 4:7] = task.direction
-            elif isinstance(task, PostureTask):
-                self.task_i[i, 0] = kernel.TASK_POSTURE
-                self.post_ref[i], self.post_mask[i] = task.reference, task.mask
-            elif isinstance(task, RepulsionTask):
-                self.task_i[i] = kernel.TASK_REPULSION, slot[task.frame], self.obstacles.index(task.obstacle), 0
-                self.task_f[i, 3] = task.distance
-            elif isinstance(task, JointDampingTask):
-                self.task_i[i, 0] = kernel.TASK_DAMPING
-            elif isinstance(task, OrientationTask):
-                self.task_i[i] = kernel.TASK_ORIENTATION, slot[task.frame], 0, 0
-                self.task_f[i, 7:16] = task.target_rotation.ravel()
-            elif isinstance(task, FramePoseTask):
-                self.task_i[i] = kernel.TASK_POSE, slot[task.frame], self.targets.index(task.target), 0
-                self.task_f[i, 7:16] = task.target_rotation.ravel()
-            elif isinstance(task, GazeTask):
-                self.task_i[i] = kernel.TASK_GAZE, slot[task.frame], self.targets.index(task.target), task.axis
-            else:
-                raise NotCompilableError(f"task {task.name!r} ({type(task).__name__}) has no compiled implementation")
+        slots = _Slots(robot, self.targets, self.obstacles)
+        task_forms = [_task_form(task, slots) for task in ctrl.tasks]
+        #: Per task, (kind, frame, index, axis, address) and its floats (layout.task_floats).
+        self.task_i = np.array([layout.form_ints(f, a) for f, a in task_forms], dtype=np.int64).reshape(-1, INTS)
+        self._tpar = [layout.task_floats(t, f) for t, (f, _) in zip(ctrl.tasks, task_forms, strict=True)]
+        #: Posture tasks' references within their floats, moved by whole turns on continuous joints.
+        self._posture_refs = [i for i, t in enumerate(ctrl.tasks) if isinstance(t, PostureTask)]
         no, nc = len(ctrl.objectives), len(ctrl.constraints)
         external: list[GlobalFunction] = []
-        self.obj_i, self.obj_f = np.zeros((no, 4), dtype=np.int64), np.zeros((no, 8))
-        for j, o in enumerate(ctrl.objectives):
-            ints, form, nd = _encode_function(o.function, self.targets, self.obstacles, slot, external)
-            lowest = o.function.lowest
-            goal = (0.0, 0.0) if lowest is None else (lowest, 1.0)
-            self.obj_i[j], self.obj_f[j] = ints, (o.weight, form, *goal, *nd, o.tolerance)
-        self.con_i, self.con_f = np.zeros((nc, 4), dtype=np.int64), np.zeros((nc, 8))
+        fun_forms = [_function_form(o.function, slots, external) for o in ctrl.objectives]
+        self.obj_f = np.array([(o.weight, *((0.0, 0.0) if o.function.lowest is None else (o.function.lowest, 1.0)),
+                                o.tolerance) for o in ctrl.objectives], dtype=float).reshape(no, 4)  # fmt: skip
         ext_constraints: dict[int, object] = {}
         ext_rows: dict[int, int] = {}
         for j, c in enumerate(ctrl.constraints):
-            ints, form, nd = _encode_function(c.function, self.targets, self.obstacles, slot, external)
-            if ints[0] == kernel.FUN_EXTERNAL:
-                ext_constraints[ints[2]] = c
-                ext_rows[ints[2]] = j
+            form, address = _function_form(c.function, slots, external)
+            if form.kind == kernel.EXTERNAL:
+                ext_constraints[form.index] = c
+                ext_rows[form.index] = j
             elif c.activation is not None:
                 raise NotCompilableError(
                     f"constraint {c.function.name!r}: an activation margin is compiled for Python-evaluated "
                     "functions (collision clearances) only"
                 )
-            self.con_i[j], self.con_f[j] = ints, (c.gain, form, c.bound, float(c.kind == "equality"), *nd, c.inflation)
+            fun_forms.append((form, address))
+        self.con_f = np.array([(c.gain, c.bound, float(c.kind == "equality"), c.inflation) for c in ctrl.constraints],
+                              dtype=float).reshape(nc, 4)  # fmt: skip
+        self.fun_i = np.array([layout.form_ints(f, a) for f, a in fun_forms], dtype=np.int64).reshape(-1, INTS)
+        self._fpar = [np.asarray(f.floats, dtype=float).ravel() for f, _ in fun_forms]
         #: Functions evaluated in Python each tick (collision distances, user functions), with the
         #: constraint each belongs to (None for objectives); their rows of ``ext`` feed the kernel.
         self.external = [(fn, ext_constraints.get(i)) for i, fn in enumerate(external)]
@@ -204,7 +186,7 @@ class CompiledController:
             [np.ones(nc), [ACC_SLACK_WEIGHT if n.startswith("acc") else 1.0 for n in lim_names]]
         )
         self.sense = np.zeros(nt + m, dtype=np.int32)
-        self.sense[nt : nt + nc][self.con_f[:, 3] != 0] = 5
+        self.sense[nt : nt + nc][self.con_f[:, 2] != 0] = 5
         if isinstance(tuner, QPTuner):
             self.q_rule = 0 if tuner.q_rule == "adaptive" else 1
             self.q_fixed, self.smoothing = tuner.q_fixed, tuner.smoothing
@@ -238,7 +220,7 @@ class CompiledController:
         # place by computeJointJacobiansTimeVariation) and each tracked frame's placement.
         model, data = robot.model, robot.data
         self._model, self._data = model, data
-        self._frame_ids = list(robot._frame_ids)
+        self._frame_ids = robot.tracked_frame_ids
         nf = len(self._frame_ids)
         self.frame_h = np.zeros((nf, 4, 4))
         self.support = np.zeros((nf, nv))
@@ -328,30 +310,27 @@ class CompiledController:
         every buffer at its block, so Python and the kernel share the same memory."""
         lim = self.robot.limits
         ns, safety = self.slide_idx.size, self.reference.safety
-        self._ci = np.concatenate([
-            kernel.int_header(self.level, self.q_rule, nt, nv, no, nc, nf, m, ns),
-            self.task_i.ravel(), self.obj_i.ravel(), self.con_i.ravel(), self.lim_flags,
-            self._placement_addresses().ravel(), self.slide_idx,
-        ]).astype(np.int64)  # fmt: skip
-        self._cf = np.concatenate([
-            [self.dt, self.q_fixed, self.smoothing, safety.slide_activation, safety.slide_circulation, self.relative],
-            self.task_f.ravel(), self.post_ref.ravel(), self.post_mask.ravel(), self.obj_f.ravel(),
-            self.con_f.ravel(), self.support.ravel(), lim.q_min, lim.q_max, lim.v_max, lim.a_max,
-            self.reference._circulation,
-        ])  # fmt: skip
-        first = 6 + self.task_f.size + self.post_ref.size + self.post_mask.size + self.obj_f.size
+        tpar_o = layout.offsets([p.size for p in self._tpar])
+        fpar_o = layout.offsets([p.size for p in self._fpar])
+        scalars = [self.dt, self.q_fixed, self.smoothing, safety.slide_activation, safety.slide_circulation,
+                   self.relative]  # fmt: skip
+        self._ci, self._cf, self._work, of, off = layout.pack(
+            [self.level, self.q_rule, nt, nv, no, nc, nf, m, ns],
+            [self.task_i, tpar_o, self.fun_i, fpar_o, self.lim_flags, self._placement_addresses(), self.slide_idx],
+            [scalars, np.concatenate([[], *self._tpar]), np.concatenate([[], *self._fpar]), self.obj_f, self.con_f,
+             self.support, np.concatenate([lim.q_min, lim.q_max, lim.v_max, lim.a_max]), self.reference.circulation],
+            layout.work_sizes(nt, nv, no, nc, nf, m),
+        )  # fmt: skip
         #: Where each constraint's inflation sits in the packed constants, and its own value.
-        self._inflation_slots = first + 8 * np.arange(nc, dtype=np.int64) + 7
-        self._inflation = self.con_f[:, 7].copy()
+        self._inflation_slots = of[layout.F_CON] + 4 * np.arange(nc, dtype=np.int64) + 3
+        self._inflation = self.con_f[:, 3].copy()
         assert np.array_equal(self._cf[self._inflation_slots], self._inflation)
-        assert self._ci.size == kernel.HEADER + kernel.const_int_offsets(nt - ns, no, nc, nf, ns)[-1]
-        assert self._cf.size == kernel.const_float_offsets(nt - ns, nv, no, nc, nf)[-1]
-        of = kernel.const_float_offsets(nt - ns, nv, no, nc, nf)
-        self._cf_post_ref = self._cf[of[2] : of[3]].reshape(self.post_ref.shape)
+        #: The posture references in cf (views), and the references as the tasks give them.
+        base = of[layout.F_TPAR]
+        self._cf_post_ref = [(self._cf[base + tpar_o[i] + TASK_HEAD : base + tpar_o[i] + TASK_HEAD + nv],
+                              self._tpar[i][TASK_HEAD : TASK_HEAD + nv]) for i in self._posture_refs]  # fmt: skip
         self._continuous = self.robot.continuous
         self._shapes = ((self.robot.nq,), (nv,))
-        off = kernel.work_offsets(nt, nv, no, nc, nf, m)
-        self._work = np.zeros(off[-1])
         names = ["U", "cost", "A", "bl", "bu", "H", "f", "obj_out", "con_out", "frame_h", "pos", "rot", "jac",
                  "vel", "drift", "G", "cgrad"]  # fmt: skip
         for k, name in enumerate(names):
@@ -372,7 +351,7 @@ class CompiledController:
             q = pin.normalize(self._model, q)
         pin.framesForwardKinematics(self._model, self._data, q)
         got = np.zeros((len(self._frame_ids), 4, 4))
-        kernel.read_placements(out, got)
+        read_placements(out, got)
         for h, fid in zip(got, self._frame_ids, strict=True):
             if not np.array_equal(h, placements[fid].homogeneous):
                 raise NotCompilableError("cannot read Pinocchio's frame placements in place on this build")
@@ -466,7 +445,7 @@ class CompiledController:
                 source = np.array([np.concatenate(scene.obstacles[name]) for name in used]).reshape(-1, 6)
                 at = np.arange(len(used), dtype=np.int64)
             # One compiled call: gather, check, hand the centres to the model.
-            reach = kernel.gather_obstacles(source, at, slot, measured, velocities, model.obstacle_centres(), indices,
+            reach = inputs.gather_obstacles(source, at, slot, measured, velocities, model.obstacle_centres(), indices,
                                             FAR)  # fmt: skip
             if not reach <= FAR:
                 left += np.arange(len(self.external))[rows].tolist()
@@ -489,7 +468,7 @@ class CompiledController:
         # The loaded buffers hold the whole scene when it names exactly the controller's points
         # (a compiled check instead of Scene.is_finite's ≈ 10 µs).
         whole = loaded and len(scene.targets) == len(self.targets) and len(scene.obstacles) == len(self.obstacles)
-        if kernel.all_finite(*self._fresh, *self._fresh) if whole else scene.is_finite():
+        if inputs.all_finite(*self._fresh, *self._fresh) if whole else scene.is_finite():
             self._external_scene = scene
         elif self._external_scene is None:
             return  # the kernel reports the bad first scene
@@ -554,7 +533,7 @@ class CompiledController:
         self.alpha = result.alpha
         if result.correction is not None:
             command += result.correction
-        if not kernel.all_finite(command, result.alpha, command, result.alpha):  # one compiled call (≈ 6 µs less)
+        if not inputs.all_finite(command, result.alpha, command, result.alpha):  # one compiled call (≈ 6 µs less)
             # The reference's fallback or named error; its weights become this path's too, so
             # the next tick starts from the same α as the reference's would.
             self.alpha = self.reference.alpha.copy()
@@ -563,7 +542,7 @@ class CompiledController:
             return out
         acceleration = command
         if self.torque:  # τ = M q̈* + h with this tick's M and h (the effort rows' own)
-            command = kernel.inverse_dynamics(self._mass, acceleration, self._bias)
+            command = torque.inverse_dynamics(self._mass, acceleration, self._bias)
         obj, con = self.obj_out.T.copy(), self.con_out.T.copy()
         if not self.status_counts:
             warn_if_start_violates(self.row_names[: con.shape[1]], con[1], [c.kind for c in self.reference.constraints])
@@ -583,8 +562,8 @@ class CompiledController:
         e = q − q* is the short way round (the reference path takes pin.difference)."""
         qk = self.robot.joint_positions(q)
         c = self._continuous
-        ref = self.post_ref[:, c]
-        self._cf_post_ref[:, c] = ref + 2.0 * np.pi * np.round((qk[c] - ref) / (2.0 * np.pi))
+        for packed, ref in self._cf_post_ref:
+            packed[c] = ref[c] + 2.0 * np.pi * np.round((qk[c] - ref[c]) / (2.0 * np.pi))
         return qk
 
     def _torque_rows(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -593,7 +572,7 @@ class CompiledController:
         m, d = self._model, self._data
         self._mass = pin.crba(m, d, q)
         self._bias = np.empty(v.size)  # a new h per tick: a caller may keep the last one
-        kernel.torque_rows(self._mass, pin.nonLinearEffects(m, d, q, v), self._damping, v, self.U, self._tau_max,
+        torque.torque_rows(self._mass, pin.nonLinearEffects(m, d, q, v), self._damping, v, self.U, self._tau_max,
                            self.A, self.G, self.bl, self.bu, self._tau_row, self.U.shape[1], self._bias)  # fmt: skip
 
     def _solve(self) -> tuple[TuningResult, np.ndarray]:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.linalg import cross
 from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.robot import Robot
@@ -36,3 +38,24 @@ class AxisAlignment(GlobalFunction):
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return 1.0 + float(robot.rotation[self._k, :, self.axis] @ self.direction)
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), 0, self.axis, tuple(self.direction))
+
+
+#: The kernel's dispatch code of :class:`AxisAlignment`.
+KIND = 1
+
+
+@njit(cache=True)
+def value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
+    """The compiled :class:`AxisAlignment`: g = aᵀn; par = n (3)."""
+    nv, k = grad.size, ints[1]
+    ax = rot[k, :, ints[3]]
+    cx = ax[1] * par[2] - ax[2] * par[1]
+    cy = ax[2] * par[0] - ax[0] * par[2]
+    cz = ax[0] * par[1] - ax[1] * par[0]
+    for c in range(nv):
+        grad[c] = cx * jac[k, 3, c] + cy * jac[k, 4, c] + cz * jac[k, 5, c]
+    g = ax[0] * par[0] + ax[1] * par[1] + ax[2] * par[2]
+    return g, 0.0, 1.0 + g

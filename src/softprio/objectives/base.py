@@ -13,6 +13,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.params import LiveParameters
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -45,6 +46,11 @@ class GlobalFunction(ABC):
 
     def bind(self, robot: Robot, scene: Scene) -> None:  # noqa: B027 - optional hook
         """Resolve frame and object names once, before the first tick."""
+
+    def compiled_form(self, slots: Slots) -> CompiledForm | None:
+        """This function in the compiled tick (:mod:`softprio.encoding`), or None: it is then
+        evaluated in Python each tick (its value, gradient and rate fed to the kernel)."""
+        return None
 
     @abstractmethod
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.robot import Robot
@@ -41,3 +43,26 @@ class Clearance(GlobalFunction):
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return float(np.linalg.norm(robot.position[self._k] - scene.obstacles[self.obstacle][0]))
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), slots.obstacle(self.obstacle))
+
+
+#: The kernel's dispatch code of :class:`Clearance`.
+KIND = 2
+
+
+@njit(cache=True)
+def value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
+    """The compiled :class:`Clearance`: g = −d [m] (signature: :mod:`softprio.encoding`)."""
+    nv, k, obj = grad.size, ints[1], ints[2]
+    dx = pos[k, 0] - obs[obj, 0]
+    dy = pos[k, 1] - obs[obj, 1]
+    dz = pos[k, 2] - obs[obj, 2]
+    d = np.sqrt(dx * dx + dy * dy + dz * dz)
+    s = 1.0 / max(d, 1e-12)
+    gx, gy, gz = -dx * s, -dy * s, -dz * s
+    rate = -(gx * obs[obj, 3] + gy * obs[obj, 4] + gz * obs[obj, 5])
+    for c in range(nv):
+        grad[c] = gx * jac[k, 0, c] + gy * jac[k, 1, c] + gz * jac[k, 2, c]
+    return -d, rate, d

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.linalg import cross
 from softprio.objectives.base import Evaluation, GlobalFunction
@@ -53,3 +55,31 @@ class GazeAlignment(GlobalFunction):
     def error(self, robot: Robot, scene: Scene) -> float:
         a, u, _, _ = self._sight(robot, scene)
         return 1.0 - float(a @ u)
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), slots.target(self.target), self.axis)
+
+
+#: The kernel's dispatch code of :class:`GazeAlignment`.
+KIND = 4
+
+
+@njit(cache=True)
+def value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
+    """The compiled :class:`GazeAlignment`: g = −aᵀu."""
+    nv, k, obj = grad.size, ints[1], ints[2]
+    ax = rot[k, :, ints[3]]
+    r = tgt[obj, :3] - pos[k]
+    rho = max(np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-6)
+    u = r / rho
+    au = ax[0] * u[0] + ax[1] * u[1] + ax[2] * u[2]
+    perp = (ax - au * u) / rho
+    cx = ax[1] * u[2] - ax[2] * u[1]
+    cy = ax[2] * u[0] - ax[0] * u[2]
+    cz = ax[0] * u[1] - ax[1] * u[0]
+    for c in range(nv):
+        grad[c] = -(cx * jac[k, 3, c] + cy * jac[k, 4, c] + cz * jac[k, 5, c]) + (
+            perp[0] * jac[k, 0, c] + perp[1] * jac[k, 1, c] + perp[2] * jac[k, 2, c]
+        )
+    rate = -(perp[0] * tgt[obj, 3] + perp[1] * tgt[obj, 4] + perp[2] * tgt[obj, 5])
+    return -au, rate, 1.0 - au

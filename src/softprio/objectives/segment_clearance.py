@@ -8,7 +8,9 @@ distance. A capsule per link closes that gap.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.robot import Robot
@@ -68,3 +70,34 @@ class SegmentClearance(GlobalFunction):
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return float(np.linalg.norm(self._closest(robot, scene)[0])) - self.radius
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame_a), slots.obstacle(self.obstacle), slots.frame(self.frame_b),
+                            (self.radius,))  # fmt: skip
+
+
+#: The kernel's dispatch code of :class:`SegmentClearance`.
+KIND = 3
+
+
+@njit(cache=True)
+def value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
+    """The compiled :class:`SegmentClearance`: ints = (kind, frame a, obstacle, frame b),
+    par = (capsule radius [m])."""
+    nv, k, obj, kb = grad.size, ints[1], ints[2], ints[3]
+    ab = pos[kb] - pos[k]
+    ao = obs[obj, :3] - pos[k]
+    denom = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]
+    s = 0.0 if denom < 1e-18 else min(max((ao[0] * ab[0] + ao[1] * ab[1] + ao[2] * ab[2]) / denom, 0.0), 1.0)
+    dx = pos[k, 0] + s * ab[0] - obs[obj, 0]
+    dy = pos[k, 1] + s * ab[1] - obs[obj, 1]
+    dz = pos[k, 2] + s * ab[2] - obs[obj, 2]
+    d = np.sqrt(dx * dx + dy * dy + dz * dz)
+    inv = 1.0 / max(d, 1e-12)
+    nx, ny, nz = dx * inv, dy * inv, dz * inv
+    for c in range(nv):
+        ja = nx * jac[k, 0, c] + ny * jac[k, 1, c] + nz * jac[k, 2, c]
+        jb = nx * jac[kb, 0, c] + ny * jac[kb, 1, c] + nz * jac[kb, 2, c]
+        grad[c] = -((1.0 - s) * ja + s * jb)
+    rate = nx * obs[obj, 3] + ny * obs[obj, 4] + nz * obs[obj, 5]
+    return -(d - par[0]), rate, d - par[0]

@@ -5,7 +5,9 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.robot import Robot
@@ -57,3 +59,33 @@ class TargetDistance(GlobalFunction):
 
     def error(self, robot: Robot, scene: Scene) -> float:
         return float(np.linalg.norm(robot.position[self._k] - scene.targets[self.target][0]))
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), slots.target(self.target),
+                            floats=(0.0 if self.form == "norm" else 1.0,))  # fmt: skip
+
+
+#: The kernel's dispatch code of :class:`TargetDistance`.
+KIND = 0
+
+
+@njit(cache=True)
+def value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
+    """The compiled :class:`TargetDistance` (signature: :mod:`softprio.encoding`); par = (form:
+    0 norm, 1 half-squared)."""
+    nv, k, obj = grad.size, ints[1], ints[2]
+    dx = pos[k, 0] - tgt[obj, 0]
+    dy = pos[k, 1] - tgt[obj, 1]
+    dz = pos[k, 2] - tgt[obj, 2]
+    d = np.sqrt(dx * dx + dy * dy + dz * dz)
+    if par[0] == 0.0:
+        s = 1.0 / d if d > 1e-12 else 0.0
+        g = d
+    else:
+        s = 1.0
+        g = 0.5 * d * d
+    gx, gy, gz = dx * s, dy * s, dz * s
+    rate = -(gx * tgt[obj, 3] + gy * tgt[obj, 4] + gz * tgt[obj, 5])
+    for c in range(nv):
+        grad[c] = gx * jac[k, 0, c] + gy * jac[k, 1, c] + gz * jac[k, 2, c]
+    return g, rate, d

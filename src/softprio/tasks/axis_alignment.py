@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio import so3
+from softprio.encoding import CompiledForm, Slots
 from softprio.linalg import cross, skew
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -60,3 +63,37 @@ class AxisAlignmentTask(Task):
         jac = -skew(a) @ robot.jacobian[k, 3:]
         drift = -cross(a, robot.drift[k, 3:]) + cross(w, cross(w, a))
         return TaskTerms(a - self.direction, jac, drift, np.zeros(3))
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), 0, self.axis, tuple(self.direction))
+
+
+#: The kernel's dispatch code of :class:`AxisAlignmentTask`.
+KIND = 1
+
+
+@njit(cache=True)
+def rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
+    """The compiled rows of :class:`AxisAlignmentTask`: par = (head, a* (3))."""
+    kp, kd, k = par[0], par[1], ints[1]
+    nv = v.size
+    tmp, tmp2 = np.zeros(3), np.zeros(3)
+    ax = rot[k, :, ints[3]]
+    for c in range(nv):
+        so3.cross(ax, jac[k, 3:, c], tmp)
+        for a in range(3):
+            jm[a, c] = -tmp[a]
+    w = vel[k, 3:]
+    so3.cross(w, ax, tmp)
+    so3.cross(w, tmp, tmp2)  # ω × (ω × a)
+    so3.cross(ax, drift[k, 3:], tmp)
+    for a in range(3):
+        e = ax[a] - par[5 + a]
+        if level == 0:
+            jv = 0.0
+            for c in range(nv):
+                jv += jm[a, c] * v[c]
+            rhs[a] = (-tmp[a] + tmp2[a]) + kd * jv + kp * e
+        else:
+            rhs[a] = kp * e
+    return 3

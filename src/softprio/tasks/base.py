@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.linalg import SINGULAR_THRESHOLD, damped_least_squares
 from softprio.params import LiveParameters
@@ -81,6 +82,11 @@ class Task(LiveParameters, ABC):
         self._k = robot.track(frame)
         if target not in scene.targets:
             raise UnknownFrameError(f"task {self.name!r}: the world has no target {target!r}")
+
+    def compiled_form(self, slots: Slots) -> CompiledForm | None:
+        """This task in the compiled tick (:mod:`softprio.encoding`), or None when it has none
+        (the controller then ticks on the reference path and says why)."""
+        return None
 
     @abstractmethod
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks.base import Task, TaskTerms
@@ -29,3 +31,19 @@ class JointDampingTask(Task):
 
     def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
         return np.zeros(robot.nv)
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND)
+
+
+#: The kernel's dispatch code of :class:`JointDampingTask`.
+KIND = 4
+
+
+@njit(cache=True)
+def rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
+    """The column of :class:`JointDampingTask` itself (J⁺ = I): −k_d q̇, or 0 at velocity level."""
+    kd = par[1]
+    for c in range(v.size):
+        col[c] = -kd * v[c] if level == 0 else 0.0
+    return 0

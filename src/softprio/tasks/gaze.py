@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio import so3
+from softprio.encoding import CompiledForm, Slots
 from softprio.linalg import cross, skew
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -59,3 +62,57 @@ class GazeTask(Task):
             + p_rho @ robot.drift[k, :3] + (2.0 * rho_dot * u_dot + float(u_dot @ r_dot) * u) / rho
         )  # fmt: skip
         return TaskTerms(a - u, jac, drift, -p_rho @ v_t)
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), slots.target(self.target), self.axis)
+
+
+#: The kernel's dispatch code of :class:`GazeTask`.
+KIND = 5
+
+
+@njit(cache=True)
+def gaze_rows(level, kd, kp, ax, p, jac, vel, drift, tgt, v, jm, rhs):
+    """J (into jm) and the law's right-hand side (into rhs) of :class:`GazeTask`."""
+    nv = v.size
+    r = tgt[:3] - p
+    rho = max(np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]), 1e-6)
+    u = r / rho
+    pr = np.zeros((3, 3))
+    for a in range(3):
+        for b in range(3):
+            pr[a, b] = ((1.0 if a == b else 0.0) - u[a] * u[b]) / rho
+    tmp = np.zeros(3)
+    for c in range(nv):
+        so3.cross(ax, jac[3:, c], tmp)
+        for a in range(3):
+            jm[a, c] = -tmp[a] + pr[a, 0] * jac[0, c] + pr[a, 1] * jac[1, c] + pr[a, 2] * jac[2, c]
+    r_dot = tgt[3:] - vel[:3]
+    u_dot = pr @ r_dot
+    rho_dot = u[0] * r_dot[0] + u[1] * r_dot[1] + u[2] * r_dot[2]
+    udr = u_dot[0] * r_dot[0] + u_dot[1] * r_dot[1] + u_dot[2] * r_dot[2]
+    w = vel[3:]
+    wa, wwa, a_dw = np.zeros(3), np.zeros(3), np.zeros(3)
+    so3.cross(w, ax, wa)
+    so3.cross(w, wa, wwa)
+    so3.cross(ax, drift[3:], a_dw)
+    los_drift = pr @ drift[:3]
+    de_dt = -(pr @ tgt[3:])
+    for a in range(3):
+        e = ax[a] - u[a]
+        if level == 0:
+            jv = 0.0
+            for c in range(nv):
+                jv += jm[a, c] * v[c]
+            d = -a_dw[a] + wwa[a] + los_drift[a] + (2.0 * rho_dot * u_dot[a] + udr * u[a]) / rho
+            rhs[a] = d + kd * (jv + de_dt[a]) + kp * e
+        else:
+            rhs[a] = kp * e + de_dt[a]
+
+
+@njit(cache=True)
+def rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
+    """The compiled rows of :class:`GazeTask`."""
+    k = ints[1]
+    gaze_rows(level, par[1], par[0], rot[k, :, ints[3]], pos[k], jac[k], vel[k], drift[k], tgt[ints[2]], v, jm, rhs)
+    return 3

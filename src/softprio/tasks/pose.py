@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks.base import DEFAULT_DAMPING, Task, TaskTerms
-from softprio.tasks.orientation import orientation_terms
+from softprio.tasks.frame_position import position_rows
+from softprio.tasks.orientation import orientation_rows, orientation_terms
 
 
 class FramePoseTask(Task):
@@ -92,3 +95,21 @@ class FramePoseTask(Task):
             np.concatenate([robot.drift[k, :3], o.drift]),
             np.concatenate([-v_star, o.error_rate]),
         )
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), slots.target(self.target),
+                            floats=self.target_rotation.ravel())  # fmt: skip
+
+
+#: The kernel's dispatch code of :class:`FramePoseTask`.
+KIND = 7
+
+
+@njit(cache=True)
+def rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
+    """The compiled rows of :class:`FramePoseTask`: the position rows over the orientation rows
+    (one 6-row least squares); par = (head, R* (9, row-major))."""
+    kp, kd, k = par[0], par[1], ints[1]
+    position_rows(level, kp, kd, k, ints[2], v, pos, jac, drift, tgt, jm, rhs)
+    orientation_rows(level, kd, kp, rot[k], par[5:14], jac[k], drift[k], v, jm[3:], rhs[3:])
+    return 6

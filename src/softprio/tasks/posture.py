@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.robot import Robot
 from softprio.scene import Scene
 from softprio.tasks.base import Task, TaskTerms
@@ -49,3 +51,25 @@ class PostureTask(Task):
 
     def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
         return -self.mask * self.kp * robot.offset(robot.q, self.reference)
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, floats=np.concatenate([self.reference, self.mask]))
+
+
+#: The kernel's dispatch code of :class:`PostureTask`.
+KIND = 2
+
+
+@njit(cache=True)
+def rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
+    """The column of :class:`PostureTask` itself (J = S): par = (head, q* (nv), mask (nv));
+    the controller keeps q* within π of q on continuous joints."""
+    kp, kd = par[0], par[1]
+    nv = v.size
+    for c in range(nv):
+        err = q[c] - par[5 + c]
+        if level == 0:
+            col[c] = -par[5 + nv + c] * (kd * v[c] + kp * err)
+        else:
+            col[c] = -par[5 + nv + c] * kp * err
+    return 0

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -56,6 +58,9 @@ class RepulsionTask(Task):
         drift = n @ robot.drift[k, :3] + (u @ u - (n @ u) ** 2) / max(d, 1e-9)
         return TaskTerms(np.array([min(d - self.distance, 0.0)]), jac, np.array([drift]), np.array([-(n @ v_o)]))
 
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        return CompiledForm(KIND, slots.frame(self.frame), slots.obstacle(self.obstacle), floats=(self.distance,))
+
     def _active(self, robot: Robot, scene: Scene) -> bool:
         return self._geometry(robot, scene)[1] < self.distance
 
@@ -68,3 +73,47 @@ class RepulsionTask(Task):
         if not self._active(robot, scene):
             return np.zeros(robot.nv)
         return super().velocity(robot, scene)
+
+
+#: The kernel's dispatch code of :class:`RepulsionTask`.
+KIND = 3
+
+
+@njit(cache=True)
+def rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
+    """The compiled rows of :class:`RepulsionTask` (1 row while closer than the distance
+    par[5] [m], else the zero column)."""
+    kp, kd, k, obj = par[0], par[1], ints[1], ints[2]
+    nv = v.size
+    tmp = np.zeros(3)
+    d2 = 0.0
+    for a in range(3):
+        tmp[a] = pos[k, a] - obs[obj, a]
+        d2 += tmp[a] * tmp[a]
+    d = np.sqrt(d2)
+    if d >= par[5]:
+        for c in range(nv):
+            col[c] = 0.0
+        return 0
+    dd = max(d, 1e-9)
+    for a in range(3):
+        tmp[a] /= dd
+    jn_v, n_drift, uu, nu, n_vo = 0.0, 0.0, 0.0, 0.0, 0.0
+    for c in range(nv):
+        s = 0.0
+        for a in range(3):
+            s += tmp[a] * jac[k, a, c]
+        jm[0, c] = s
+        jn_v += s * v[c]
+    for a in range(3):
+        u = vel[k, a] - obs[obj, 3 + a]
+        n_drift += tmp[a] * drift[k, a]
+        uu += u * u
+        nu += tmp[a] * u
+        n_vo += tmp[a] * obs[obj, 3 + a]
+    e = min(d - par[5], 0.0)
+    if level == 0:
+        rhs[0] = (n_drift + (uu - nu * nu) / dd) + kd * (jn_v - n_vo) + kp * e
+    else:
+        rhs[0] = kp * e - n_vo
+    return 1

@@ -1,0 +1,124 @@
+"""A user's own task or global function in the compiled tick.
+
+The kernel is compiled once and cached; a user's ``rows`` / ``value`` function (Numba, with the
+signatures of :mod:`softprio.encoding`) is compiled on its own and wrapped in a C-callable
+adapter (:func:`task_adapter`, :func:`function_adapter`), whose address goes into the form's
+ints. The kernel calls it through that address (:func:`call_rows`, :func:`call_value`), so
+neither the kernel's cache nor its compile time depends on user code.
+
+The adapter passes every array as a data pointer and rebuilds it with its shape from ``dims`` =
+(nv, nf, n_targets, n_obstacles, len(ints), len(par)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from llvmlite import ir
+from numba import carray, cfunc, types
+from numba.extending import intrinsic
+
+from softprio.errors import NotCompilableError
+
+_F = types.CPointer(types.float64)
+_I = types.CPointer(types.int64)
+#: C signature of a task adapter: level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col, dims.
+TASK_SIGNATURE = types.int64(types.int64, _F, _F, _F, _F, _F, _F, _F, _F, _F, _I, _F, _F, _F, _F, _I)
+#: C signature of a function adapter: q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out (3), dims.
+FUNCTION_SIGNATURE = types.void(_F, _F, _F, _F, _F, _F, _F, _F, _I, _F, _F, _F, _I)
+
+
+def task_adapter(rows: Callable) -> object:
+    """The C-callable adapter of a task's compiled ``rows`` (its ``.address`` goes into the ints)."""
+
+    def adapter(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col, dims):
+        nv, nf, nt, no = dims[0], dims[1], dims[2], dims[3]
+        return rows(
+            level, carray(q, (nv,)), carray(v, (nv,)), carray(pos, (nf, 3)), carray(rot, (nf, 3, 3)),
+            carray(jac, (nf, 6, nv)), carray(vel, (nf, 6)), carray(drift, (nf, 6)), carray(tgt, (nt, 6)),
+            carray(obs, (no, 6)), carray(ints, (dims[4],)), carray(par, (dims[5],)), carray(jm, (6, nv)),
+            carray(rhs, (6,)), carray(col, (nv,)),
+        )  # fmt: skip
+
+    return cfunc(TASK_SIGNATURE)(adapter)
+
+
+def function_adapter(value: Callable) -> object:
+    """The C-callable adapter of a global function's compiled ``value``."""
+
+    def adapter(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out, dims):
+        nv, nf, nt, no = dims[0], dims[1], dims[2], dims[3]
+        g, rate, err = value(
+            carray(q, (nv,)), carray(v, (nv,)), carray(pos, (nf, 3)), carray(rot, (nf, 3, 3)),
+            carray(jac, (nf, 6, nv)), carray(vel, (nf, 6)), carray(tgt, (nt, 6)), carray(obs, (no, 6)),
+            carray(ints, (dims[4],)), carray(par, (dims[5],)), carray(grad, (nv,)),
+        )  # fmt: skip
+        out[0], out[1], out[2] = g, rate, err
+
+    return cfunc(FUNCTION_SIGNATURE)(adapter)
+
+
+#: Adapters made so far, by the class whose function they wrap (kept alive: the kernel calls them).
+_ADAPTERS: dict[type, object] = {}
+
+
+def task_address(cls: type) -> int:
+    """The address of the adapter of ``cls.rows`` (a user's task class), made once per class."""
+    if cls not in _ADAPTERS:
+        rows = getattr(cls, "rows", None)
+        if rows is None or not hasattr(rows, "py_func"):
+            raise NotCompilableError(
+                f"task class {cls.__name__}: compiled_form() says USER but rows is not a Numba function"
+            )
+        _ADAPTERS[cls] = task_adapter(rows)
+    return _ADAPTERS[cls].address
+
+
+def function_address(cls: type) -> int:
+    """The address of the adapter of ``cls.value`` (a user's function class), made once per class."""
+    if cls not in _ADAPTERS:
+        value = getattr(cls, "value", None)
+        if value is None or not hasattr(value, "py_func"):
+            raise NotCompilableError(
+                f"function class {cls.__name__}: compiled_form() says USER but value is not a Numba function"
+            )
+        _ADAPTERS[cls] = function_adapter(value)
+    return _ADAPTERS[cls].address
+
+
+def _pointers(context, builder, signature, args):
+    """Each array argument's data pointer (other arguments as they are)."""
+    out = []
+    for ty, value in zip(signature.args, args, strict=True):
+        if isinstance(ty, types.Array):
+            out.append(context.make_array(ty)(context, builder, value).data)
+        else:
+            out.append(value)
+    return out
+
+
+@intrinsic
+def call_rows(typingctx, address, level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col, dims):
+    """m = the task adapter at ``address`` called on these arrays (contiguous)."""
+    sig = types.int64(address, level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col, dims)
+
+    def codegen(context, builder, signature, args):
+        values = _pointers(context, builder, signature, args)
+        fnty = ir.FunctionType(ir.IntType(64), [x.type for x in values[1:]])
+        return builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
+
+    return sig, codegen
+
+
+@intrinsic
+def call_value(typingctx, address, q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out, dims):
+    """The function adapter at ``address`` called on these arrays; out = (g, ∂g/∂t, error)."""
+    sig = types.void(address, q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out, dims)
+
+    def codegen(context, builder, signature, args):
+        values = _pointers(context, builder, signature, args)
+        fnty = ir.FunctionType(ir.VoidType(), [x.type for x in values[1:]])
+        builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
+        return context.get_dummy_value()
+
+    return sig, codegen
