@@ -159,7 +159,7 @@ def test_a_figure_of_a_whole_robot_draws_one_line_per_obstacle_and_keeps_the_leg
     from softprio.runs import figures, run_episode
 
     figs = []
-    monkeypatch.setattr(figures, "_save", lambda fig, path: figs.append(fig))
+    monkeypatch.setattr(figures, "save_figure", lambda fig, path: figs.append(fig))
     result = run_episode(load_scenario("talos-static", ["control.duration=0.5"]))
     figures.plot_objectives(result.arrays, result.meta, Path("unused.png"))
     ax = figs[0].axes[0]

@@ -154,7 +154,7 @@ def _plots(frame, methods: dict, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from softprio.runs.figures import _save
+    from softprio.runs.figures import save_figure
 
     fig, ax = plt.subplots(figsize=(6.5, 3.6))
     for method in methods:
@@ -166,7 +166,7 @@ def _plots(frame, methods: dict, out: Path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, out / "margin_cdf.png")
+    save_figure(fig, out / "margin_cdf.png")
 
     fig, ax = plt.subplots(figsize=(6.5, 3.4))
     names = list(methods)
@@ -178,7 +178,7 @@ def _plots(frame, methods: dict, out: Path) -> None:
     ax.set(ylabel="success rate (95 % CI)", ylim=(0, 1.05), title="Success by method")
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
-    _save(fig, out / "success.png")
+    save_figure(fig, out / "success.png")
 
 
 def _posture_searches(out: Path) -> dict:

@@ -74,7 +74,7 @@ def _plot(runs: dict[str, RunResult], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from softprio.runs.figures import _save
+    from softprio.runs.figures import save_figure
 
     fig, axes = plt.subplots(4, 1, figsize=(7.0, 7.2), sharex=True)
     for name, r in runs.items():
@@ -98,7 +98,7 @@ def _plot(runs: dict[str, RunResult], path: Path, title: str) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def _row(key: str, variant: str, r: RunResult) -> str:

@@ -237,7 +237,7 @@ def _halfway_lower_bounds(
     """(ticks, n_c) lower bounds of the halfway margins from the ticks' true margins (see
     :func:`margins_between_ticks`); None when some constraint has no bound."""
     from softprio.objectives import Clearance, CollisionClearance, SegmentClearance, SelfCollisionClearance
-    from softprio.runs.mesh_check import _angle_steps, frame_reach, joint_reach, wrapped_joints
+    from softprio.runs.mesh_check import angle_steps, frame_reach, joint_reach, wrapped_joints
 
     robot = ep.robot
     pmodel = robot.model
@@ -270,7 +270,7 @@ def _halfway_lower_bounds(
             shifts.append(np.linalg.norm(mid_obstacles[obstacle] - at_ticks, axis=1))
     theta = np.array([robot.joint_positions(x) for x in arrays["q"]]) if robot.continuous.size else arrays["q"]
     theta_mid = np.array([robot.joint_positions(x) for x in q_mid]) if robot.continuous.size else q_mid
-    moved = _angle_steps(theta_mid, theta, wrapped_joints(robot)) @ np.array(reaches).T  # (ticks, n_c)
+    moved = angle_steps(theta_mid, theta, wrapped_joints(robot)) @ np.array(reaches).T  # (ticks, n_c)
     return arrays["margin_true"] - moved - np.array(shifts).T
 
 

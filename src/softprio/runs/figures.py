@@ -19,7 +19,8 @@ from softprio.objectives.base import CLEARANCE_KINDS
 ROWS_DRAWN = 4
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def save_figure(fig: plt.Figure, path: Path) -> None:
+    """Write ``fig`` to ``path`` as a PNG (110 dpi), atomically, and close it."""
     import io
 
     buf = io.BytesIO()
@@ -51,7 +52,7 @@ def plot_alpha(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
         ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def objectives_ylim(runs: list[tuple[dict[str, np.ndarray], dict]]) -> tuple[float, float]:
@@ -104,7 +105,7 @@ def plot_objectives(
         ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def plot_comparison(runs: list[tuple[str, dict[str, np.ndarray], dict]], path: Path, title: str) -> None:
@@ -157,7 +158,7 @@ def _finish_pair(fig: plt.Figure, top, bottom, title: str, top_label: str, botto
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=7)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def plot_learning_curve(curve: list[dict[str, float]], path: Path, title: str) -> None:
@@ -175,7 +176,7 @@ def plot_learning_curve(curve: list[dict[str, float]], path: Path, title: str) -
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def plot_loop(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
@@ -206,4 +207,4 @@ def plot_loop(arrays: dict[str, np.ndarray], meta: dict, path: Path) -> None:
     bottom.set(xlabel="time [s]", ylabel="joint speed [rad/s]")
     bottom.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)

@@ -66,7 +66,7 @@ def _chain_reach(pmodel, parent: int, radius: float, reach: np.ndarray) -> bool:
     return True
 
 
-def _angle_steps(theta: np.ndarray, ref: np.ndarray, wrap: np.ndarray) -> np.ndarray:
+def angle_steps(theta: np.ndarray, ref: np.ndarray, wrap: np.ndarray) -> np.ndarray:
     """|θ − θ_ref| per joint, the short way round on the joints flagged in ``wrap``."""
     d = np.abs(theta - ref)
     d[:, wrap] = np.minimum(d[:, wrap], 2.0 * np.pi - np.mod(d[:, wrap], 2.0 * np.pi))
@@ -137,7 +137,7 @@ def bounded_minima(
         inner = slice(a + 1, b)
         low = np.full((b - a - 1, columns), -np.inf)
         for end in (a, b):
-            moved = _angle_steps(theta[inner], theta[end], wrap) @ reach.T  # (m, columns)
+            moved = angle_steps(theta[inner], theta[end], wrap) @ reach.T  # (m, columns)
             shift = np.linalg.norm(centres[inner] - centres[end], axis=2)  # (m, columns)
             low = np.maximum(low, out[end] - (moved + shift))
         return low
@@ -152,7 +152,7 @@ def bounded_minima(
     right = ticks[np.minimum(np.searchsorted(ticks, np.arange(n), side="left"), len(ticks) - 1)]
     low = np.full((n, columns), -np.inf)
     for end in (left, right):
-        moved = _angle_steps(theta, theta[end], wrap) @ reach.T
+        moved = angle_steps(theta, theta[end], wrap) @ reach.T
         low = np.maximum(low, out[end] - (moved + np.linalg.norm(centres - centres[end], axis=2)))
     gap = np.min(low - best, axis=1)
     gap[ticks] = np.inf
