@@ -27,7 +27,7 @@ class Forecast:
         # A second Robot on the same model, tracking the same frames in the same slots, so
         # the objectives' and constraints' frame slots are valid on it too.
         self.robot = Robot(robot.model, robot.name, robot.limits.a_max)
-        for frame in robot._tracked:
+        for frame in robot.tracked_frames:
             self.robot.track(frame)
         self.evaluations = 0
 

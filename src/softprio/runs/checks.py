@@ -251,11 +251,13 @@ def _halfway_lower_bounds(
         elif isinstance(fn, SegmentClearance):
             a, b = frame_reach(pmodel, robot.frame_id(fn.frame_a)), frame_reach(pmodel, robot.frame_id(fn.frame_b))
             reach = None if a is None or b is None else np.maximum(a, b)
-        elif isinstance(fn, CollisionClearance):
-            reach = joint_reach(fn._model, [fn._model.geometry.getGeometryId(fn.geometry)])
+        elif isinstance(fn, CollisionClearance):  # bound to the robot's shared collision model
+            model = robot.collision
+            reach = joint_reach(model, [model.geometry.getGeometryId(fn.geometry)])
         elif isinstance(fn, SelfCollisionClearance):
-            ids = [fn._model.geometry.getGeometryId(g) for g in (fn.first, fn.second)]
-            a, b = joint_reach(fn._model, ids[:1]), joint_reach(fn._model, ids[1:])
+            model = robot.collision
+            ids = [model.geometry.getGeometryId(g) for g in (fn.first, fn.second)]
+            a, b = joint_reach(model, ids[:1]), joint_reach(model, ids[1:])
             reach = None if a is None or b is None else a + b
         else:
             reach = None
