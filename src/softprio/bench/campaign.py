@@ -210,13 +210,15 @@ def _mujoco_table(quick: bool) -> Table:
     states, ep = recorded_states("ur5-static-torque", overrides)
     fast = compile_controller(ep.controller, states[0][2])
     plant = ep.plant
-    mj, model, data = plant._mj, plant.model, plant.data
+    import mujoco as mj
+
+    model, data, qadr, vadr = plant.model, plant.data, plant.qpos_indices, plant.qvel_indices
 
     def physics() -> float:
         """Median wall time [µs] of the plant's substeps from each recorded state, MuJoCo alone."""
         steps = []
         for q, v, _ in states:
-            data.qpos[plant._qadr], data.qvel[plant._vadr] = q, v
+            data.qpos[qadr], data.qvel[vadr] = q, v
             t0 = time.perf_counter()
             for _ in range(plant.substeps):
                 mj.mj_step(model, data)

@@ -69,8 +69,8 @@ class MinkController:
         model.geom_contype[:] = 1
         model.geom_conaffinity[:] = 1
         self._model, self._plant = model, plant
-        self._qadr, self._vadr = plant._qadr, plant._vadr
-        self._mocap = dict(zip(plant.obstacle_names, plant._mocap, strict=True))
+        self._qadr, self._vadr = plant.qpos_indices, plant.qvel_indices
+        self._mocap = dict(zip(plant.obstacle_names, plant.mocap_ids, strict=True))
         self.configuration = mink.Configuration(model)
 
         def frame(task, position, orientation, gain):
@@ -99,8 +99,9 @@ class MinkController:
 
     def _frame(self, frame: str) -> tuple[str, str]:
         m = self._model
-        if self._plant._sites.get(frame) is not None:
-            return self._plant._sites[frame], "site"
+        sites = self._plant.frame_sites
+        if sites.get(frame) is not None:
+            return sites[frame], "site"
         try:
             m.body(frame)
         except KeyError:
@@ -113,11 +114,12 @@ class MinkController:
         fn, plant = c.function, self._plant
         if c.kind != "inequality":
             raise ScenarioError(f"method mink: equality constraint {fn.name!r} cannot be a collision limit")
-        if isinstance(fn, CollisionClearance | SelfCollisionClearance) and plant._collision_probes[j] is not None:
-            geoms, targets, offset = plant._collision_probes[j]
+        collision, point = plant.collision_probes[j], plant.clearance_probes[j]
+        if isinstance(fn, CollisionClearance | SelfCollisionClearance) and collision is not None:
+            geoms, targets, offset = collision
             pairs, minimum = [(list(geoms), list(targets))], offset + c.inflation
-        elif isinstance(fn, Clearance) and plant._probes[j] is not None:
-            probe, safety, radius = plant._probes[j]
+        elif isinstance(fn, Clearance) and point is not None:
+            probe, safety, radius = point
             pairs, minimum = [([probe], [safety])], c.inflation - radius
         else:
             raise ScenarioError(f"method mink: constraint {fn.name!r} ({fn.kind}) has no MuJoCo geoms to map")

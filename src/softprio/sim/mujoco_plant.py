@@ -460,6 +460,39 @@ class MujocoPlant:
         """True joint velocities [rad/s] (Pinocchio order)."""
         return self._qvel[self._vsel].copy()
 
+    # ------------------------------------------------------------------ the model's layout
+    @property
+    def qpos_indices(self) -> np.ndarray:
+        """Where each robot joint's position sits in MuJoCo's ``qpos`` (Pinocchio order)."""
+        return self._qadr.copy()
+
+    @property
+    def qvel_indices(self) -> np.ndarray:
+        """Where each robot joint's velocity sits in MuJoCo's ``qvel`` (Pinocchio order)."""
+        return self._vadr.copy()
+
+    @property
+    def mocap_ids(self) -> list[int]:
+        """The mocap index of each obstacle's body, in :attr:`obstacle_names` order."""
+        return list(self._mocap)
+
+    @property
+    def frame_sites(self) -> dict[str, str]:
+        """Frame → the name of the MuJoCo site placed at it (the frames the constraints protect)."""
+        return dict(self._sites)
+
+    @property
+    def clearance_probes(self) -> list[tuple[int, int, float] | None]:
+        """Per constraint: (probe geom, safety geom, probe radius [m]) when MuJoCo measures a
+        point or segment clearance by geoms of its own, else None."""
+        return list(self._probes)
+
+    @property
+    def collision_probes(self) -> list[tuple[list[int], list[int], float] | None]:
+        """Per constraint: (the link's geoms, the geoms measured against, the offset [m] that
+        turns their distance into the margin) of a collision clearance, else None."""
+        return list(self._collision_probes)
+
     def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the joint state and update MuJoCo's kinematics (no time passes)."""
         if q.shape != (self.robot.nv,) or v.shape != (self.robot.nv,):
