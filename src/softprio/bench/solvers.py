@@ -46,11 +46,9 @@ def record(overrides: list[str]) -> list[WeightProblem]:
 
 def _tuner(name: str) -> QPTuner:
     if name == "qpsolvers:daqp":
-        tuner = QPTuner()
         from softprio.tuners.solvers import make_qpsolvers_backend
 
-        tuner._backend = make_qpsolvers_backend("daqp")
-        return tuner
+        return QPTuner(backend=make_qpsolvers_backend("daqp"))
     return QPTuner(solver=name)
 
 

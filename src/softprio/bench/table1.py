@@ -61,7 +61,7 @@ def measure(steps: int, sizes: tuple[int, ...] = SIZES, qp_repeats: int = 20) ->
             t0 = time.perf_counter()
             bo.optimise(forecast, n)
             bo_times.append(time.perf_counter() - t0)
-            bo._step += 1
+            bo.advance()
         qp_med, bo_med = float(np.median(qp_times)), float(np.median(bo_times))
         rows.append({
             "weights": n,

@@ -77,6 +77,11 @@ class BayesianTuner(WeightTuner):
         best = opt.max
         return np.array([best["params"][k] for k in names]), -float(best["target"]), count
 
+    def advance(self) -> None:
+        """On to the next BO step, whose :meth:`optimise` draws its own seed (:meth:`solve` does
+        this after each step; a caller of :meth:`optimise` alone, after each call)."""
+        self._step += 1
+
     def solve(self, problem: WeightProblem) -> TuningResult:
         tick = self._tick
         self._tick += 1
@@ -86,5 +91,5 @@ class BayesianTuner(WeightTuner):
             raise ValueError("the BO tuner needs a forecast: run it through SoftPriorityController")
         start = time.perf_counter()
         alpha, _, count = self.optimise(problem.forecast, problem.n_weights)
-        self._step += 1
+        self.advance()
         return TuningResult(np.clip(alpha, 0.0, 1.0), "bo", 0.0, time.perf_counter() - start, count)

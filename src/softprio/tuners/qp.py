@@ -48,7 +48,7 @@ from softprio.errors import SolverError
 from softprio.params import LiveParameters
 from softprio.safety import ESCAPE_OBJECTIVE_WEIGHT, ESCAPE_RIDGE
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
-from softprio.tuners.solvers import get_backend
+from softprio.tuners.solvers import Backend, get_backend
 
 QRule = Literal["adaptive", "fixed"]
 SmoothingRule = Literal["absolute", "relative"]
@@ -58,7 +58,9 @@ RELATIVE_FLOOR = 1e-6
 
 
 class QPTuner(LiveParameters, WeightTuner):
-    """Weights by a small QP per tick, solved by DAQP (default) or any qpsolvers backend."""
+    """Weights by a small QP per tick, solved by DAQP (default) or any qpsolvers backend;
+    ``backend``, if given, is the solve function (:mod:`softprio.tuners.solvers`) in place of
+    ``solver``'s."""
 
     name = "qp"
     supports_safety = True
@@ -71,6 +73,7 @@ class QPTuner(LiveParameters, WeightTuner):
         solver: str = "daqp",
         slack_weight: float = 1e4,
         smoothing_rule: SmoothingRule = "absolute",
+        backend: Backend | None = None,
     ) -> None:
         if q_rule not in ("adaptive", "fixed"):
             raise ValueError(f"q_rule must be 'adaptive' or 'fixed', got {q_rule!r}")
@@ -86,7 +89,7 @@ class QPTuner(LiveParameters, WeightTuner):
         self.smoothing = float(smoothing)
         self.solver = solver
         self.slack_weight = float(slack_weight)
-        self._backend = get_backend(solver)
+        self._backend = get_backend(solver) if backend is None else backend
 
     def quadratic(self, cost: np.ndarray) -> np.ndarray:
         """Diagonal of Q for this tick's linear cost c."""
