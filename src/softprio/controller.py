@@ -23,8 +23,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 
@@ -43,77 +42,32 @@ from softprio.safety import (
 )
 from softprio.scene import Scene
 from softprio.tasks.base import Task
-from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
+from softprio.tick_output import (
+    ACC_SLACK_WEIGHT,
+    UNIT_CIRCLE_TOLERANCE,
+    Controller,
+    Implementation,
+    Level,
+    TickOutput,
+    check_joint_state,
+    note_status,
+    warn_if_start_violates,
+)
+from softprio.tuners.base import WeightProblem, WeightTuner
 
-Level = Literal["acceleration", "velocity", "torque"]
-
-#: Relative slack penalty of acceleration-limit rows in infeasible ticks (see QPTuner).
-ACC_SLACK_WEIGHT = 1e-2
-
-
-@dataclass
-class TickOutput:
-    """What one tick produced.
-
-    Attributes:
-        command: joint accelerations [rad/s²], velocities [rad/s] or torques [N·m] (nv,), by
-            control level; always finite.
-        acceleration: the commanded joint accelerations q̈* = U α [rad/s²] at acceleration and
-            torque level; the commanded velocities at velocity level.
-        alpha: weights (n_w,): the task weights, then those of the sliding columns.
-        result: the tuner's result (status, slack, solve time).
-        objective_values: g_o (n_o,) and objective_errors (distance [m], g + 1, ...).
-        constraint_values: g_c (n_c,) and constraint_margins b − g (n_c,).
-        scene_fallback: True when the measured scene was not finite and the last valid one
-            was used instead.
-        tick_time: wall time of the tick [s].
-        correction: the escape correction δ added to U α (nv,) [rad/s², rad/s], or None.
-        recovering: True when the stall recovery's term w ‖q − q_g‖ was in this tick's
-            objective (:mod:`softprio.recovery`).
-    """
-
-    command: np.ndarray
-    alpha: np.ndarray
-    result: TuningResult
-    objective_values: np.ndarray
-    objective_errors: np.ndarray
-    constraint_values: np.ndarray
-    constraint_margins: np.ndarray
-    scene_fallback: bool
-    tick_time: float
-    acceleration: np.ndarray | None = None
-    correction: np.ndarray | None = None
-    recovering: bool = False
-
-
-def note_status(counts: dict[str, int], status: str, who: str) -> None:
-    """Count a tick's tuner status; warn (once per kind and controller) when the constraints
-    could not all be kept (``relaxed``) or the tuner failed (``fallback``)."""
-    counts[status] = counts.get(status, 0) + 1
-    if status in ("relaxed", "fallback") and counts[status] == 1:
-        what = "needed slack on some rows" if status == "relaxed" else "found no solution; α was kept"
-        warnings.warn(
-            f"{who}: a tick's weight QP {what} (status {status!r}); see status_counts and the rows in "
-            "TuningResult.violated_rows. Further such ticks are counted, not warned.",
-            SoftprioWarning,
-            stacklevel=3,
-        )
-
-
-def warn_if_start_violates(names: list[str], margins: np.ndarray, kinds: list[str]) -> None:
-    """Warn when the first tick's state already violates an inequality constraint."""
-    rows = zip(names, margins, kinds, strict=True)
-    bad = [f"{n} ({-m * 1000:.1f} mm)" for n, m, k in rows if k == "inequality" and m < 0]
-    if bad:
-        warnings.warn(f"the first tick's state violates {', '.join(bad)}", SoftprioWarning, stacklevel=3)
-
-
-class Controller(Protocol):
-    """Anything that ticks like :class:`SoftPriorityController` (e.g. its compiled form)."""
-
-    def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
-        """The command for joint state (q, q̇) and the measured scene."""
-        ...
+#: Shared with the compiled tick (softprio.tick_output); importable from here as before.
+__all__ = [
+    "ACC_SLACK_WEIGHT",
+    "UNIT_CIRCLE_TOLERANCE",
+    "Controller",
+    "Implementation",
+    "Level",
+    "SoftPriorityController",
+    "TickOutput",
+    "check_joint_state",
+    "note_status",
+    "warn_if_start_violates",
+]
 
 
 def _check_axis_conventions(tasks: list[Task], objectives: list[Objective]) -> None:
@@ -152,33 +106,6 @@ def _link_pose_targets(tasks: list[Task], objectives: list[Objective]) -> None:
                 fn.follow(same[0])
 
 
-def check_joint_state(robot: Robot, q: np.ndarray, v: np.ndarray) -> None:
-    """Raise :class:`MeasurementError` naming what is wrong with a measured joint state: its
-    sizes (q: nq, q̇: nv) or its non-finite joints."""
-    if np.shape(q) != (robot.nq,) or np.shape(v) != (robot.nv,):
-        raise MeasurementError(
-            f"joint state of shapes q {np.shape(q)}, v {np.shape(v)}; robot {robot.name!r} needs q ({robot.nq},) "
-            f"and v ({robot.nv},)"
-        )
-    finite = np.isfinite(robot.joint_positions(q)) & np.isfinite(v)
-    if not finite.all():
-        bad = [robot.joint_names[j] for j in np.flatnonzero(~finite)]
-        raise MeasurementError(f"joint state is not finite for joints {bad}")
-    if robot.continuous.size:
-        c = robot._circle_q
-        off = np.abs(np.hypot(q[c], q[c + 1]) - 1.0) > UNIT_CIRCLE_TOLERANCE
-        if off.any():
-            bad = [robot.joint_names[j] for j in robot.continuous[off]]
-            raise MeasurementError(
-                f"continuous joints {bad}: (cos θ, sin θ) is off the unit circle by more than "
-                f"{UNIT_CIRCLE_TOLERANCE:g}; build q with robot.configuration(angles) or pin.normalize"
-            )
-
-
-#: How far a continuous joint's (cos θ, sin θ) may be from unit length in a measured state.
-UNIT_CIRCLE_TOLERANCE = 1e-6
-
-
 class SoftPriorityController:
     """Weighted mixture of sub-task controllers with weights from a tuner at every tick."""
 
@@ -193,7 +120,10 @@ class SoftPriorityController:
         level: Level = "acceleration",
         limits: LimitSettings | None = None,
         safety: SafetySettings | None = None,
+        implementation: Implementation = "auto",
     ) -> None:
+        if implementation not in ("auto", "compiled", "reference"):
+            raise ValueError(f"implementation must be 'auto', 'compiled' or 'reference', got {implementation!r}")
         if not tasks:
             raise ValueError("the controller needs at least one task")
         if not dt > 0:
@@ -243,6 +173,14 @@ class SoftPriorityController:
         self.scene_fallbacks = 0
         #: Ticks per tuner status (``optimal``, ``escape``, ``relaxed``, ``fallback``, ...).
         self.status_counts: dict[str, int] = {}
+        #: Asked for: ``auto`` (compiled where every part has a compiled form, else the reference
+        #: tick with a SoftprioWarning saying why), ``compiled`` (NotCompilableError if not) or
+        #: ``reference``.
+        self.requested_implementation: Implementation = implementation
+        #: What ticks: ``compiled``, ``reference`` or ``reference (why not compiled)``; decided on
+        #: the first tick (the compiled tick is built against the first scene).
+        self.implementation = "reference" if implementation == "reference" else "undecided"
+        self._compiled = None
 
     @property
     def scene_names(self) -> tuple[set[str], set[str]]:
@@ -462,7 +400,34 @@ class SoftPriorityController:
 
     def tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
         """Compute the command for joint state (q, q̇) and the measured scene: q the configuration
-        (nq; [rad] or [m], a continuous joint as (cos θ, sin θ)), q̇ [rad/s or m/s] (nv)."""
+        (nq; [rad] or [m], a continuous joint as (cos θ, sin θ)), q̇ [rad/s or m/s] (nv).
+
+        Ticks compiled (:mod:`softprio.fast`) unless ``implementation="reference"`` or some part
+        has no compiled form (see :attr:`implementation`); both give the same command to 1e-9."""
+        if self._compiled is not None:
+            return self._compiled.tick(q, v, scene)
+        if self.implementation == "undecided":
+            self._choose_implementation(scene)
+            if self._compiled is not None:
+                return self._compiled.tick(q, v, scene)
+        return self.reference_tick(q, v, scene)
+
+    def _choose_implementation(self, scene: Scene) -> None:
+        from softprio.errors import NotCompilableError
+        from softprio.fast.controller import CompiledController
+
+        try:
+            self._compiled = CompiledController(self, scene)
+            self.implementation = "compiled"
+        except NotCompilableError as exc:
+            if self.requested_implementation == "compiled":
+                raise
+            self.implementation = f"reference ({exc})"
+            warnings.warn(f"SoftPriorityController: the reference tick runs: {exc}", SoftprioWarning, stacklevel=3)
+
+    def reference_tick(self, q: np.ndarray, v: np.ndarray, scene: Scene) -> TickOutput:
+        """:meth:`tick` on the reference path (NumPy, the tested definition), whatever
+        :attr:`implementation` says."""
         start = time.perf_counter()
         check_joint_state(self.robot, q, v)
         if not self._bound:

@@ -83,3 +83,37 @@ class Slots(Protocol):
     def obstacle(self, name: str) -> int:
         """The row of a scene obstacle."""
         ...
+
+
+class SceneSlots:
+    """:class:`Slots` of a robot and a scene (targets and obstacles in the scene's order)."""
+
+    def __init__(self, robot, targets: list[str], obstacles: list[str]) -> None:
+        self._robot, self._targets, self._obstacles = robot, targets, obstacles
+        self.nv = robot.nv
+
+    def frame(self, name: str) -> int:
+        return self._robot.track(name)
+
+    def target(self, name: str) -> int:
+        return self._targets.index(name)
+
+    def obstacle(self, name: str) -> int:
+        return self._obstacles.index(name)
+
+
+def _scene_rows(points: dict) -> np.ndarray:
+    """(n, 6) position and velocity rows of a scene's targets or obstacles, in its order."""
+    return np.array([np.concatenate(points[n]) for n in points], dtype=float).reshape(-1, 6)
+
+
+def reference_arguments(owner, robot, scene) -> tuple:
+    """The arguments a compiled ``rows`` / ``value`` takes, from the robot's current kinematics
+    and the scene (how the reference path runs a user's compiled task or function), and the form."""
+    form = owner.compiled_form(SceneSlots(robot, list(scene.targets), list(scene.obstacles)))
+    ints = np.array([form.kind, form.frame, form.index, form.axis, 0], dtype=np.int64)
+    q = np.ascontiguousarray(robot.joint_positions(robot.q))
+    kin = (robot.position, robot.rotation, robot.jacobian, robot.velocity)
+    return form, ints, q, np.ascontiguousarray(robot.v), kin, robot.drift, _scene_rows(scene.targets), _scene_rows(
+        scene.obstacles
+    )

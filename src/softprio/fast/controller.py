@@ -23,14 +23,6 @@ import numpy as np
 import pinocchio as pin
 
 from softprio import params
-from softprio.controller import (
-    ACC_SLACK_WEIGHT,
-    SoftPriorityController,
-    TickOutput,
-    check_joint_state,
-    note_status,
-    warn_if_start_violates,
-)
 from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm
 from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
 from softprio.fast import daqp_native, extension, inputs, kernel, layout, torque, warmup
@@ -40,6 +32,14 @@ from softprio.objectives.base import GlobalFunction
 from softprio.objectives.collision_clearance import FAR
 from softprio.scene import Scene
 from softprio.tasks import PostureTask, Task
+from softprio.tick_output import (
+    ACC_SLACK_WEIGHT,
+    Controller,
+    TickOutput,
+    check_joint_state,
+    note_status,
+    warn_if_start_violates,
+)
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
@@ -101,7 +101,8 @@ class CompiledController:
         """The reference controller's constraints (live bounds, gains, safety distances)."""
         return self.reference.constraints
 
-    def __init__(self, controller: SoftPriorityController, scene: Scene) -> None:
+    def __init__(self, controller: Controller, scene: Scene) -> None:
+        """``controller``: the :class:`~softprio.controller.SoftPriorityController` to compile."""
         self.reference = controller
         ctrl = controller
         tuner = ctrl.tuner
@@ -116,7 +117,6 @@ class CompiledController:
         self.level = 1 if ctrl.motion_level == "velocity" else 0
         self.torque = ctrl.level == "torque"
         self.targets, self.obstacles = list(scene.targets), list(scene.obstacles)
-        slot = robot._tracked
         nv, n_tasks = robot.nv, len(ctrl.tasks)
         #: Sliding columns (after the task columns) and the escape authority, as the reference's.
         self.slide_idx = np.asarray(ctrl.sliding, dtype=np.int64)
@@ -518,7 +518,7 @@ class CompiledController:
         code = self._run_kernel(qk, v, self._fresh)
         fallback = code == kernel.BAD_SCENE
         if code == kernel.BAD_STATE:
-            return self.reference.tick(q, v, scene)  # raises the reference's named error
+            return self.reference.reference_tick(q, v, scene)  # raises the reference's named error
         if fallback:
             if not self._have_scene:
                 raise MeasurementError("the first measured scene is not finite (NaN or inf)")
@@ -537,7 +537,7 @@ class CompiledController:
             # The reference's fallback or named error; its weights become this path's too, so
             # the next tick starts from the same α as the reference's would.
             self.alpha = self.reference.alpha.copy()
-            out = self.reference.tick(q, v, scene)
+            out = self.reference.reference_tick(q, v, scene)
             self.alpha = out.alpha.copy()
             return out
         acceleration = command
@@ -631,12 +631,12 @@ class CompiledController:
         return pin.crba(self._model, self._data, self._q).copy()
 
 
-def compile_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController:
+def compile_controller(controller: Controller, scene: Scene) -> CompiledController:
     """The compiled equivalent of ``controller``; :class:`NotCompilableError` says why not."""
     return CompiledController(controller, scene)
 
 
-def fast_controller(controller: SoftPriorityController, scene: Scene) -> CompiledController | SoftPriorityController:
+def fast_controller(controller: Controller, scene: Scene) -> Controller:
     """The compiled tick where every part of ``controller`` has one, else ``controller`` itself
     with a :class:`~softprio.errors.SoftprioWarning` saying why (the one call to make a Python
     controller fast). The compiled controller is ready when returned (its first tick has been

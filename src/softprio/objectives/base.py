@@ -7,13 +7,13 @@ measured scene. :meth:`GlobalFunction.error` is the non-negative quantity report
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import ABC
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
 import numpy as np
 
-from softprio.encoding import CompiledForm, Slots
+from softprio.encoding import CompiledForm, Slots, reference_arguments
 from softprio.params import LiveParameters
 from softprio.robot import Robot
 from softprio.scene import Scene
@@ -52,13 +52,24 @@ class GlobalFunction(ABC):
         evaluated in Python each tick (its value, gradient and rate fed to the kernel)."""
         return None
 
-    @abstractmethod
     def evaluate(self, robot: Robot, scene: Scene) -> Evaluation:
-        """g, ∂g/∂q, ∂g/∂t at the current kinematics."""
+        """g, ∂g/∂q, ∂g/∂t at the current kinematics (a function defined by its compiled
+        ``value`` alone gets them from it)."""
+        return Evaluation(*self._from_value(robot, scene)[:3])
 
-    @abstractmethod
     def error(self, robot: Robot, scene: Scene) -> float:
         """The reported error (≥ 0, 0 when the function is at its goal)."""
+        return self._from_value(robot, scene)[3]
+
+    def _from_value(self, robot: Robot, scene: Scene) -> tuple[float, np.ndarray, float, float]:
+        """(g, ∂g/∂q, ∂g/∂t, error) from the class's compiled ``value`` (softprio.encoding)."""
+        value = getattr(type(self), "value", None)
+        if value is None:
+            raise NotImplementedError(f"function class {type(self).__name__}: define evaluate() and error(), or value")
+        form, ints, q, v, (pos, rot, jac, vel), _, tgt, obs = reference_arguments(self, robot, scene)
+        grad = np.zeros(robot.nv)
+        g, rate, err = value(q, v, pos, rot, jac, vel, tgt, obs, ints, np.asarray(form.floats, dtype=float), grad)
+        return float(g), grad, float(rate), float(err)
 
     def values_from_positions(self, positions: np.ndarray, obstacles: dict[str, np.ndarray]) -> np.ndarray | None:
         """g at many states at once (T,), from the tracked frames' positions (T, n_tracked, 3)

@@ -314,6 +314,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
         controller = SoftPriorityController(
             robot, tasks, objectives, constraints, tuner, control.dt, control.level,
             LimitSettings(**scenario.limits.model_dump()), safety,
+            implementation="reference",  # the episode's runner compiles it (control.implementation)
         )  # fmt: skip
     except ValueError as exc:  # e.g. an axis objective that fights its task: name it as a scenario error
         raise ScenarioError(f"scenario {scenario.name!r}: {exc}") from exc

@@ -12,12 +12,12 @@ J⁺ is the damped least-squares inverse with damping λ (:func:`damped_least_sq
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import ABC
 from typing import NamedTuple
 
 import numpy as np
 
-from softprio.encoding import CompiledForm, Slots
+from softprio.encoding import CompiledForm, Slots, reference_arguments
 from softprio.errors import UnknownFrameError
 from softprio.linalg import SINGULAR_THRESHOLD, damped_least_squares
 from softprio.params import LiveParameters
@@ -88,17 +88,34 @@ class Task(LiveParameters, ABC):
         (the controller then ticks on the reference path and says why)."""
         return None
 
-    @abstractmethod
     def terms(self, robot: Robot, scene: Scene) -> TaskTerms:
-        """Error, Jacobian, drift and ∂e/∂t at the robot's current kinematics."""
+        """Error, Jacobian, drift and ∂e/∂t at the robot's current kinematics (a task defined by
+        its compiled ``rows`` alone needs none: its columns come from them)."""
+        raise NotImplementedError(f"task class {type(self).__name__}: define terms() or a compiled rows function")
+
+    def _column_from_rows(self, robot: Robot, scene: Scene, level: int) -> np.ndarray:
+        """The column of a task defined by its compiled ``rows`` (signature: softprio.encoding)."""
+        form, ints, q, v, (pos, rot, jac, vel), drift, tgt, obs = reference_arguments(self, robot, scene)
+        par = np.concatenate([[self.kp, self.kd, self.damping, self.damping_max, self.singular_threshold],
+                              np.asarray(form.floats, dtype=float).ravel()])  # fmt: skip
+        nv = robot.nv
+        jm, rhs, col = np.zeros((6, nv)), np.zeros(6), np.zeros(nv)
+        m = int(type(self).rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col))
+        if m == 0:
+            return col
+        return -damped_least_squares(jm[:m], rhs[:m], self.damping, self.damping_max, self.singular_threshold)
 
     def acceleration(self, robot: Robot, scene: Scene) -> np.ndarray:
         """Joint accelerations q̈_i [rad/s²] of eq. 7."""
+        if type(self).terms is Task.terms and hasattr(type(self), "rows"):
+            return self._column_from_rows(robot, scene, 0)
         e, jac, drift, de_dt = self.terms(robot, scene)
         rhs = drift + self.kd * (jac @ robot.v + de_dt) + self.kp * e
         return -damped_least_squares(jac, rhs, self.damping, self.damping_max, self.singular_threshold)
 
     def velocity(self, robot: Robot, scene: Scene) -> np.ndarray:
         """Joint velocities q̇_i [rad/s] of the velocity-level law."""
+        if type(self).terms is Task.terms and hasattr(type(self), "rows"):
+            return self._column_from_rows(robot, scene, 1)
         e, jac, _, de_dt = self.terms(robot, scene)
         return -damped_least_squares(jac, self.kp * e + de_dt, self.damping, self.damping_max, self.singular_threshold)
