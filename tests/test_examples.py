@@ -15,6 +15,7 @@ EXPECTED = {
     "campaign_from_python.py": "qp-improved",
     "robot_loop.py": "deadline misses",
     "live_view.py": "frames drawn",
+    "own_task.py": "on the compiled tick",
 }
 
 

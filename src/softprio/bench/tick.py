@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from softprio.bench.common import Table, alternate, stats_us
+from softprio.bench.extension import extension_table
 from softprio.fast import compile_controller
 from softprio.runs import run_episode
 from softprio.scenario import build_episode, load_scenario
@@ -95,7 +96,7 @@ def run(quick: bool) -> list[Table]:
         "Rows 'compiled' and 'reference' alternate tick by tick on the same recorded states in one process "
         "(each evicts the other from the caches); 'compiled, alone' runs back to back as in a control loop."
     )
-    return [whole, phases, _torque_table(quick), _safety_table(quick), _geometry_table(quick)]
+    return [whole, phases, _torque_table(quick), _safety_table(quick), _geometry_table(quick), extension_table(quick)]
 
 
 def _torque_table(quick: bool) -> Table:
