@@ -61,7 +61,7 @@ def test_inverse_dynamics_reproduces_the_acceleration_in_mujoco(rng):
         plant.set_state(q, v)
         plant.data.ctrl[plant._act] = tau
         mujoco.mj_forward(plant.model, plant.data)
-        qacc = plant.data.qacc[plant._vadr]
+        qacc = plant.data.qacc[plant.qvel_indices]
         worst_fwd = max(worst_fwd, np.max(np.abs(qacc - a) / (np.abs(a) + 1.0)))
         plant.step(tau)
         step_acc = (plant.v - v) / plant.timestep
@@ -85,7 +85,7 @@ def test_mujoco_clearance_matches_pinocchio(rng):
         ),
     ]
     plant = MujocoPlant(robot, Q0, np.zeros(6), 0.002, world, cons, timestep=0.001)
-    assert [p is not None for p in plant._probes] == [True, True, False]  # distance queries, then sites
+    assert [p is not None for p in plant.clearance_probes] == [True, True, False]  # distance queries, then sites
     scene = world.scene(0.0)
     for c in cons:
         c.function.bind(robot, scene)
@@ -268,7 +268,7 @@ def test_locked_joints_are_welded_in_mujoco(rng):
         plant.set_state(q, v)
         plant.data.ctrl[plant._act] = robot.inverse_dynamics(a)
         mujoco.mj_forward(plant.model, plant.data)
-        np.testing.assert_allclose(plant.data.qacc[plant._vadr], a, atol=1e-9)
+        np.testing.assert_allclose(plant.data.qacc[plant.qvel_indices], a, atol=1e-9)
 
 
 def test_panda_on_mujoco_at_torque_level():
