@@ -67,7 +67,7 @@ def _chain_reach(pmodel, parent: int, radius: float, reach: np.ndarray) -> bool:
 
 
 def angle_steps(theta: np.ndarray, ref: np.ndarray, wrap: np.ndarray) -> np.ndarray:
-    """|θ − θ_ref| per joint, the short way round on the joints flagged in ``wrap``."""
+    """abs(θ − θ_ref) per joint, the short way round on the joints flagged in ``wrap``."""
     d = np.abs(theta - ref)
     d[:, wrap] = np.minimum(d[:, wrap], 2.0 * np.pi - np.mod(d[:, wrap], 2.0 * np.pi))
     return d
