@@ -20,11 +20,6 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
-#: Modules whose cycles among themselves are tolerated for now — removed by the one-room
-#: refactor (issue #30). A cycle that leaves this set fails the test.
-ONE_ROOM = {"softprio.fast", "softprio.fast.controller", "softprio.fast.warmup"}
-
-
 def module_files(root: Path, package: str) -> dict[str, Path]:
     """Dotted module name → file, for every module of ``package`` under ``root`` (a package is
     its ``__init__.py``)."""
@@ -166,8 +161,7 @@ def graph() -> dict[str, set[str]]:
 
 
 def test_modules_import_without_a_cycle(graph) -> None:
-    bad = [c for c in strongly_connected(graph) if not set(c) <= ONE_ROOM]
-    cycles = [f"{' → '.join(find_cycle(graph, set(c), avoid=ONE_ROOM) or c)} (among {', '.join(c)})" for c in bad]
+    cycles = [f"{' → '.join(find_cycle(graph, set(c)) or c)} (among {', '.join(c)})" for c in strongly_connected(graph)]
     assert not cycles, "import cycles:\n" + "\n".join(cycles)
 
 
@@ -175,11 +169,6 @@ def test_subpackages_import_in_one_direction(graph) -> None:
     rooms = package_graph(graph, "softprio")
     cycles = [f"{' → '.join(find_cycle(rooms, set(c)) or c)} (among {', '.join(c)})" for c in strongly_connected(rooms)]
     assert not cycles, "subpackages importing each other:\n" + "\n".join(cycles)
-
-
-@pytest.mark.xfail(strict=True, reason="removed by the one-room refactor: then delete ONE_ROOM")
-def test_the_one_room_modules_import_without_a_cycle(graph) -> None:
-    assert find_cycle(graph, ONE_ROOM) is None
 
 
 def test_the_cycle_finder_finds_a_planted_cycle(tmp_path: Path) -> None:

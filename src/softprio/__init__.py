@@ -20,8 +20,7 @@ from softprio.errors import (
 from softprio.limits import LimitSettings
 from softprio.robot import Robot, available_robots
 from softprio.scene import Scene
-
-__version__ = "0.1.0"
+from softprio.version import __version__
 
 __all__ = [
     "LimitSettings",
@@ -36,6 +35,7 @@ __all__ = [
     "TickOutput",
     "UnknownFrameError",
     "UnknownRobotError",
+    "__version__",
     "available_robots",
     "objectives",
     "sim",

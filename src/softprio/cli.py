@@ -164,7 +164,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_compile(args: argparse.Namespace) -> int:
     import warnings
 
-    from softprio.fast.warmup import compile_all
+    from softprio.precompile import compile_all
 
     with warnings.catch_warnings():  # the warm-up scenes' relaxed ticks are not the user's
         warnings.simplefilter("ignore")

@@ -25,7 +25,7 @@ import pinocchio as pin
 from softprio import params
 from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm
 from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
-from softprio.fast import daqp_native, extension, inputs, kernel, layout, torque, warmup
+from softprio.fast import cache, daqp_native, extension, inputs, kernel, layout, torque
 from softprio.inplace import read_placements
 from softprio.limits import joint_limit_rows
 from softprio.objectives.base import GlobalFunction
@@ -107,6 +107,10 @@ class CompiledController:
         ctrl = controller
         tuner = ctrl.tuner
         if isinstance(tuner, QPTuner):
+            changed = [m for m in ("solve", "quadratic", "smoothing_weights", "hessian_and_gradient")
+                       if getattr(type(tuner), m) is not getattr(QPTuner, m)]  # fmt: skip
+            if changed:  # the kernel builds QPTuner's own QP: a subclass's changes would be ignored
+                raise NotCompilableError(f"tuner {type(tuner).__name__} overrides {', '.join(changed)}")
             if tuner.solver != "daqp":
                 raise NotCompilableError(f"QP solver {tuner.solver!r}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
@@ -260,9 +264,9 @@ class CompiledController:
         fresh, valid = self._fresh, self._valid
         saved = ([b.copy() for b in fresh], [b.copy() for b in valid], self.alpha.copy(), self.reference.alpha.copy())
         state = (self._have_scene, self.scene_fallbacks, dict(self.status_counts), self._external_scene)
-        marker = warmup.marker_path()
+        marker = cache.marker_path()
         # Under ``softprio compile`` the command reports the compile itself, once.
-        first = marker is not None and not marker.exists() and not warmup.compiling()
+        first = marker is not None and not marker.exists() and not cache.compiling()
         if first:  # Numba compiles now (tens of seconds); say so rather than hang silently
             print("softprio: compiling the control tick, once per installation ('softprio compile' does it ahead)...",
                   file=sys.stderr, flush=True)  # fmt: skip

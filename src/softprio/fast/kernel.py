@@ -114,22 +114,6 @@ def function_value(ms, fr, ints, par, grad):
 
 
 @njit(cache=True)
-def _task_columns(level, ms, fr, task_i, tpar_o, tpar, U):
-    """The task columns U[:, :n_tasks]: each task's rows, then −J⁺ rhs (or its own column)."""
-    nv = U.shape[0]
-    jm = np.zeros((6, nv))
-    rhs = np.zeros(6)
-    col = np.zeros(nv)
-    for i in range(task_i.shape[0]):
-        par = tpar[tpar_o[i] : tpar_o[i + 1]]
-        m = task_rows(level, ms, fr, task_i[i], par, jm, rhs, col)
-        if m > 0:
-            dls_column(jm[:m], m, rhs, par[2], par[3], par[4], col)
-        for c in range(nv):
-            U[c, i] = col[c]
-
-
-@njit(cache=True)
 def _block(A, G, bl, bu, row, n, U, scale, lo, up):
     """A limit block scale·U (and its joint-space rows scale·I) with bounds lo, up."""
     nv, nt = U.shape
@@ -145,39 +129,41 @@ def _block(A, G, bl, bu, row, n, U, scale, lo, up):
 
 @njit(cache=True)
 def _limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, row):
-    """Joint limits, in the order of :func:`softprio.limits.joint_limit_rows`."""
-    n = U.shape[1]
+    """Joint limits, in the order of :func:`softprio.limits.joint_limit_rows` (loops rather than
+    array expressions: the same arithmetic, a fraction of the compile time)."""
+    n, nv = U.shape[1], q.size
     q_min, q_max, v_max, a_max = lim[0], lim[1], lim[2], lim[3]
-    v_lo, v_up = -v_max, v_max.copy()
-    if lim_flags[3]:
-        if level == 0:
-            c_, margin = 0.5, 0.125 * a_max * dt * dt
-            d_up = q_max - q - 0.5 * v * dt - margin
-            d_lo = q - q_min + 0.5 * v * dt - margin
-        else:
-            c_ = 1.0
-            d_up = q_max - q
-            d_lo = q - q_min
-        b_up = a_max * (-c_ * dt + np.sqrt((c_ * dt) ** 2 + 2.0 * np.maximum(d_up, 0.0) / a_max))
-        b_lo = a_max * (-c_ * dt + np.sqrt((c_ * dt) ** 2 + 2.0 * np.maximum(d_lo, 0.0) / a_max))
-        v_up = np.minimum(v_up, b_up)
-        v_lo = np.maximum(v_lo, -b_lo)
+    v_lo, v_up, lo, up = np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv)
+    for j in range(nv):
+        v_lo[j], v_up[j] = -v_max[j], v_max[j]
+        if lim_flags[3]:  # viability: the velocity that can still stop before the limit
+            if level == 0:
+                c_, margin = 0.5, 0.125 * a_max[j] * dt * dt
+                d_up = q_max[j] - q[j] - 0.5 * v[j] * dt - margin
+                d_lo = q[j] - q_min[j] + 0.5 * v[j] * dt - margin
+            else:
+                c_ = 1.0
+                d_up = q_max[j] - q[j]
+                d_lo = q[j] - q_min[j]
+            b_up = a_max[j] * (-c_ * dt + np.sqrt((c_ * dt) ** 2 + 2.0 * max(d_up, 0.0) / a_max[j]))
+            b_lo = a_max[j] * (-c_ * dt + np.sqrt((c_ * dt) ** 2 + 2.0 * max(d_lo, 0.0) / a_max[j]))
+            v_up[j] = min(v_up[j], b_up)
+            v_lo[j] = max(v_lo[j], -b_lo)
     use_vel = lim_flags[1] or lim_flags[3]
-    if level == 0:
-        if lim_flags[2]:
-            row = _block(A, G, bl, bu, row, n, U, 1.0, -a_max, a_max)
-        if use_vel:
-            row = _block(A, G, bl, bu, row, n, U, dt, v_lo - v, v_up - v)
-        if lim_flags[0]:
-            base = q + v * dt
-            row = _block(A, G, bl, bu, row, n, U, 0.5 * dt * dt, q_min - base, q_max - base)
-    else:
-        if use_vel:
-            row = _block(A, G, bl, bu, row, n, U, 1.0, v_lo, v_up)
-        if lim_flags[0]:
-            row = _block(A, G, bl, bu, row, n, U, dt, q_min - q, q_max - q)
-        if lim_flags[2]:
-            row = _block(A, G, bl, bu, row, n, U, 1.0, v - a_max * dt, v + a_max * dt)
+    # Each block: (which, scale); which 0 acceleration, 1 velocity, 2 position.
+    order = ((0, 1.0), (1, dt), (2, 0.5 * dt * dt)) if level == 0 else ((1, 1.0), (2, dt), (0, 1.0))
+    for which, scale in order:
+        if (which == 0 and not lim_flags[2]) or (which == 1 and not use_vel) or (which == 2 and not lim_flags[0]):
+            continue
+        for j in range(nv):
+            if which == 0:  # |q̈| ≤ a_max, or at velocity level |q̇ − q̇_prev| ≤ a_max dt
+                lo[j], up[j] = (-a_max[j], a_max[j]) if level == 0 else (v[j] - a_max[j] * dt, v[j] + a_max[j] * dt)
+            elif which == 1:
+                lo[j], up[j] = (v_lo[j] - v[j], v_up[j] - v[j]) if level == 0 else (v_lo[j], v_up[j])
+            else:
+                base = q[j] + v[j] * dt if level == 0 else q[j]
+                lo[j], up[j] = q_min[j] - base, q_max[j] - base
+        row = _block(A, G, bl, bu, row, n, U, scale, lo, up)
 
 
 @njit(cache=True)
@@ -228,7 +214,14 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     read_placements(placements, frame_h)
     frame_kinematics(v, jw, djw, frame_h, support, fr.pos, fr.rot, fr.jac, fr.vel, fr.drift)
     ms = Measured(q, v, tgt, obs, ext)
-    _task_columns(level, ms, fr, task_i, tpar_o, tpar, U)
+    jm, rhs, col = np.zeros((6, nv)), np.zeros(6), np.zeros(nv)
+    for i in range(n_tasks):  # each task's rows, then −J⁺ rhs (or its own column)
+        par = tpar[tpar_o[i] : tpar_o[i + 1]]
+        m_rows = task_rows(level, ms, fr, task_i[i], par, jm, rhs, col)
+        if m_rows > 0:
+            dls_column(jm[:m_rows], m_rows, rhs, par[2], par[3], par[4], col)
+        for c in range(nv):
+            U[c, i] = col[c]
     grad = np.zeros(nv)
     total = np.zeros(nv)
     goal = np.zeros(nv)

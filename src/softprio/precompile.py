@@ -4,10 +4,10 @@ installation would otherwise wait for it (tens of seconds) in its first tick."""
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
-from pathlib import Path
+
+from softprio.fast import cache
 
 #: Built-in scenes that together run every compiled path: (scenario, what it exercises, extra needed).
 SCENES = [
@@ -18,53 +18,23 @@ SCENES = [
 ]
 
 
-def cache_location() -> str:
-    """Where Numba keeps the compiled kernels: NUMBA_CACHE_DIR when set, else the
-    ``__pycache__`` folders next to softprio's sources (or Numba's per-user fallback when those
-    are not writable)."""
-    from numba.core.config import CACHE_DIR
-
-    return os.environ.get("NUMBA_CACHE_DIR") or CACHE_DIR or "__pycache__ next to softprio's sources"
-
-
-def marker_path() -> Path | None:
-    """A file that says this installation's Numba cache holds softprio's kernels (written after
-    the first controller was built, or by ``softprio compile``); None where it cannot be written."""
-    from softprio import __version__
-
-    folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(__file__).parent / "__pycache__")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return None
-    return folder / f"softprio-{__version__}.compiled" if os.access(folder, os.W_OK) else None
-
-
-_COMPILING = False
-
-
-def compiling() -> bool:
-    """Whether :func:`compile_all` is running (its controllers then say nothing of their own)."""
-    return _COMPILING
-
-
 def compile_all(report: Callable[[str], None] = print) -> float:
     """Build the compiled controller of every scene in :data:`SCENES` (building runs one tick,
     see :meth:`CompiledController._prime`) and tick it a few times; returns the wall time [s].
     A scene whose optional extra is missing is skipped, and said so."""
-    global _COMPILING
     start = time.perf_counter()
     done = []
-    _COMPILING = True
+    cache.set_compiling(True)
     try:
         _compile_scenes(done, report)
     finally:
-        _COMPILING = False
+        cache.set_compiling(False)
     elapsed = time.perf_counter() - start
-    marker = marker_path()
+    marker = cache.marker_path()
     if marker is not None:
         marker.touch()
-    report(f"softprio: compiled the control tick ({'; '.join(done)}) in {elapsed:.1f} s; cache: {cache_location()}")
+    where = cache.cache_location()
+    report(f"softprio: compiled the control tick ({'; '.join(done)}) in {elapsed:.1f} s; cache: {where}")
     return elapsed
 
 
