@@ -85,3 +85,17 @@ def test_live_parameters_reject_bad_values_and_in_place_edits() -> None:
     caller[0] = 1.0  # the task keeps its own copy
     assert posture.reference[0] == 0.0
     assert ctrl.constraints[0].safety_distance == pytest.approx(0.1)
+
+
+def test_a_parameter_change_refreshes_only_the_controllers_that_read_it() -> None:
+    """Live parameters are watched per controller: changing one controller's gain re-encodes
+    that controller once, and leaves another compiled controller as it was."""
+    one, two = (build_episode(load_scenario("paper-static-improved")) for _ in range(2))
+    fast_one = compile_controller(one.controller, one.world.scene(0.0))
+    fast_two = compile_controller(two.controller, two.world.scene(0.0))
+    one.controller.tasks[0].kp = 40.0
+    for k in range(3):
+        fast_one.tick(one.plant.q.copy(), one.plant.v.copy(), one.world.scene(k * 0.01))
+        fast_two.tick(two.plant.q.copy(), two.plant.v.copy(), two.world.scene(k * 0.01))
+    assert (fast_one.refreshes, fast_two.refreshes) == (1, 0)
+    assert fast_one.task_i.shape[0] == len(one.controller.tasks)

@@ -2,10 +2,11 @@
 
 Tasks, objectives, constraints and the QP tuner keep their parameters as plain attributes
 (``task.kp = 40``, ``posture.reference = q_ref``, ``objective.weight = 0.2``,
-``constraint.safety_distance = 0.12``). Assigning a public attribute bumps a process-wide
-generation counter; a compiled controller compares it with the generation it encoded and
-re-encodes before its next tick, so both paths always run the same parameters (a refresh
-costs about a millisecond, see ``softprio bench tick``). Arrays are stored as read-only
+``constraint.safety_distance = 0.12``). Each compiled controller watches the objects it
+encoded (:meth:`LiveParameters.watch`): assigning a public attribute of one of them marks
+that controller's :class:`Changed` flag, and the controller re-encodes before its next tick,
+so both paths always run the same parameters and other controllers are not disturbed (a
+refresh costs about a millisecond, see ``softprio bench tick``). Arrays are stored as read-only
 copies: an in-place edit (``posture.reference[2] = 0.1``) would bypass the counter, so it
 raises NumPy's "assignment destination is read-only" instead of being silently ignored;
 assign a new array instead.
@@ -13,16 +14,19 @@ assign a new array instead.
 
 from __future__ import annotations
 
+import weakref
 from typing import Any
 
 import numpy as np
 
-_generation = 0
 
+class Changed:
+    """A controller's flag: set when a public parameter of an object it watches is assigned."""
 
-def generation() -> int:
-    """The number of public parameter assignments so far in this process."""
-    return _generation
+    __slots__ = ("__weakref__", "value")
+
+    def __init__(self) -> None:
+        self.value = False
 
 
 def frozen_copy(value: np.ndarray) -> np.ndarray:
@@ -47,7 +51,7 @@ def _rotation(owner: str, name: str, value: Any) -> np.ndarray:
 
 
 class LiveParameters:
-    """Mixin: public attribute assignments bump :func:`generation`; arrays are frozen.
+    """Mixin: public attribute assignments mark the watching controllers' flags; arrays are frozen.
 
     Scalars named in ``_non_negative`` / ``_positive`` / ``_finite`` are checked on every
     assignment (finite and ≥ 0 / > 0 / finite), so a bad live value raises at once, naming
@@ -59,10 +63,19 @@ class LiveParameters:
     #: Attributes that must be 3×3 rotation matrices (checked on every assignment).
     _rotations: tuple[str, ...] = ()
 
+    def watch(self, flag: Changed) -> None:
+        """Set ``flag`` on every later public assignment (held weakly: a dropped controller's
+        flag goes away with it)."""
+        watchers = self.__dict__.get("_watchers")
+        if watchers is None:
+            watchers = weakref.WeakSet()
+            object.__setattr__(self, "_watchers", watchers)
+        watchers.add(flag)
+
     def __setattr__(self, name: str, value: Any) -> None:
         if not name.startswith("_"):
-            global _generation
-            _generation += 1
+            for flag in self.__dict__.get("_watchers", ()):
+                flag.value = True
             if name in self._rotations:
                 value = _rotation(type(self).__name__, name, value)
             if isinstance(value, np.ndarray):

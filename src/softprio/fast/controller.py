@@ -248,8 +248,13 @@ class CompiledController:
         )
         #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
         self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
-        #: The parameter generation encoded (softprio.params); a tick re-encodes when it moved.
-        self._generation = params.generation()
+        #: Set when a parameter of an encoded object is assigned (softprio.params); a tick then re-encodes.
+        self._changed = params.Changed()
+        owners = [*ctrl.tasks, *ctrl.objectives, *ctrl.constraints, tuner]
+        owners += [x.function for x in (*ctrl.objectives, *ctrl.constraints)]
+        for owner in owners:
+            if isinstance(owner, params.LiveParameters):
+                owner.watch(self._changed)
         #: Re-encodings made because a live parameter changed.
         self.refreshes = getattr(self, "refreshes", 0)
         if not getattr(self, "_primed", False):  # once per controller, not on each refresh
@@ -296,8 +301,8 @@ class CompiledController:
         """Re-read every parameter from the reference objects (tasks' gains and references,
         objectives' weights, constraints' bounds, gains and inflations, the tuner's settings),
         keeping the current weights and the last valid scene. A tick does this by itself when a
-        live parameter was assigned (:mod:`softprio.params`); call it after changes the counter
-        cannot see (a task list or tuner swapped). Targets and obstacles move through the
+        live parameter of an encoded object was assigned (:mod:`softprio.params`); call it after
+        changes the flags cannot see (a task list or tuner swapped). Targets and obstacles move through the
         measured scene and need no refresh."""
         alpha, valid, have = self.alpha, self._valid, self._have_scene
         fallbacks, counts, refreshes = self.scene_fallbacks, self.status_counts, self.refreshes
@@ -506,10 +511,10 @@ class CompiledController:
         start = time.perf_counter()
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
-        if q.shape != self._shapes[0] or v.shape != self._shapes[1]:
-            check_joint_state(self.robot, q, v)  # raises, naming the sizes
+        if q.shape != self._shapes[0] or v.shape != self._shapes[1] or self._continuous.size:
+            check_joint_state(self.robot, q, v)  # names the sizes, or a (cos θ, sin θ) off the unit circle
         self._q = q
-        if params.generation() != self._generation:
+        if self._changed.value:
             self.refresh(scene)
         scene = self.reference.held_targets(scene)
         self._load_scene(scene)
