@@ -141,20 +141,17 @@ class SafetySettings:
                 raise ValueError("circulation_direction must be finite and non-zero")
 
 
-#: Task kinds that serve an objective (get a sliding column by default).
-SLIDING_KINDS = ("FramePositionTask", "AxisAlignmentTask", "OrientationTask", "GazeTask")
-
-
 #: Entry of the sliding indices that stands for the objectives' descent column (not a task).
 DESCENT = -1
 
 
 def sliding_task_indices(tasks: Sequence[object], names: Sequence[str] | None, descent: bool = False) -> list[int]:
-    """Indices of the tasks that get a sliding column (raises on an unknown name), then
+    """Indices of the tasks that get a sliding column: those named, else those whose class says
+    it serves an objective (``Task.slides``); raises on an unknown name. Then
     :data:`DESCENT` when ``descent`` (and at least one task slides: its columns set the scale)."""
     all_names = [t.name for t in tasks]  # type: ignore[attr-defined]
     if names is None:
-        out = [i for i, t in enumerate(tasks) if type(t).__name__ in SLIDING_KINDS]
+        out = [i for i, t in enumerate(tasks) if getattr(t, "slides", False)]
     else:
         unknown = [n for n in names if n not in all_names]
         if unknown:

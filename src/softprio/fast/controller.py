@@ -111,8 +111,9 @@ class CompiledController:
                        if getattr(type(tuner), m) is not getattr(QPTuner, m)]  # fmt: skip
             if changed:  # the kernel builds QPTuner's own QP: a subclass's changes would be ignored
                 raise NotCompilableError(f"tuner {type(tuner).__name__} overrides {', '.join(changed)}")
-            if tuner.solver != "daqp":
-                raise NotCompilableError(f"QP solver {tuner.solver!r}: the compiled path calls DAQP natively")
+            if not tuner.native_daqp:
+                why = f"QP solver {tuner.solver!r}" if tuner.solver != "daqp" else "a QP backend of its own"
+                raise NotCompilableError(f"{why}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
         ctrl.bind(scene)
@@ -246,6 +247,8 @@ class CompiledController:
         self._native = (
             daqp_native.NativeQP(lib, self.H, self.f, self.A, self.bu, self.bl, self.sense) if lib is not None else None
         )
+        #: The infeasible ticks' QPs (escape, relaxed) through the same C entry point, or the tuner's own.
+        self._native_backend = daqp_native.NativeBackend(lib) if lib is not None else None
         #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
         self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
         #: Set when a parameter of an encoded object is assigned (softprio.params); a tick then re-encodes.
@@ -605,7 +608,7 @@ class CompiledController:
         if flag in (1, 2):
             result = TuningResult(np.empty(x.size), "optimal", 0.0, elapsed, iterations)
         else:  # the reference tuner's escape / relaxation, without solving the failed QP again
-            result = self.tuner.solve_infeasible(self._problem(), elapsed, iterations)
+            result = self.tuner.solve_infeasible(self._problem(), elapsed, iterations, self._native_backend)
             x = result.alpha
         command = np.empty(self.U.shape[0])
         kernel.finish(x, self.U, result.alpha, command)

@@ -17,11 +17,14 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import time
 from importlib import metadata
 
 import numpy as np
 from numba import njit
 
+#: Bounds beyond this magnitude are infinite (as softprio.tuners.solvers gives them to DAQP).
+_INF = 1e30
 #: DAQP versions whose struct layout matches the declarations below.
 CHECKED_VERSIONS = ("0.11.",)
 
@@ -128,6 +131,37 @@ class NativeQP:
         :func:`softprio.fast.kernel.finish`), in one compiled call."""
         _solve_and_mix()(self.addresses, self.flag_iter, self.x, columns, alpha, command)
         return int(self.flag_iter[0]), int(self.flag_iter[1])
+
+
+class NativeBackend:
+    """:func:`softprio.tuners.solvers.solve_daqp`'s answer through the C entry point, on buffers
+    kept per problem shape (the escape and relaxed QPs of an infeasible tick: the same data reach
+    the same ``daqp_quadprog``, without ``daqp.solve``'s wrapper and allocations)."""
+
+    def __init__(self, lib: ctypes.CDLL) -> None:
+        self._lib = lib
+        self._qps: dict[tuple[int, int], NativeQP] = {}
+
+    def __call__(self, H, f, A, lower, upper, lb, ub):
+        n, m = f.size, A.shape[0]
+        qp = self._qps.get((n, m))
+        if qp is None:
+            buffers = (np.zeros((n, n)), np.zeros(n), np.zeros((m, n)), np.zeros(n + m), np.zeros(n + m),
+                       np.zeros(n + m, dtype=np.int32))  # fmt: skip
+            qp = self._qps[(n, m)] = NativeQP(self._lib, *buffers)
+        Hb, fb, Ab, bu, bl, sense = qp._keep
+        Hb[:], fb[:], Ab[:] = H, f, A
+        bu[:n], bl[:n] = ub, lb
+        np.minimum(upper, _INF, out=bu[n:])
+        np.maximum(lower, -_INF, out=bl[n:])
+        sense[:] = 0
+        sense[n:][lower == upper] = 5  # equality rows, as solve_daqp
+        start = time.perf_counter()
+        flag, iterations = qp.solve()
+        elapsed = time.perf_counter() - start
+        if flag not in (1, 2):
+            return None, iterations, elapsed
+        return qp.x.copy(), iterations, elapsed
 
 
 @functools.lru_cache(maxsize=1)

@@ -38,6 +38,8 @@ class AxisAlignmentTask(Task):
     is −[a]× (J̇_ω q̇) + ω × (ω × a).
     """
 
+    slides = True
+
     def __init__(
         self,
         name: str,

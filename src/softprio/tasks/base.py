@@ -13,7 +13,7 @@ J⁺ is the damped least-squares inverse with damping λ (:func:`damped_least_sq
 from __future__ import annotations
 
 from abc import ABC
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -48,6 +48,9 @@ class Task(LiveParameters, ABC):
 
     Gains and references are live (:mod:`softprio.params`): assign them between ticks."""
 
+    #: Whether the task serves an objective, and so gets a sliding column by default
+    #: (:func:`softprio.safety.sliding_task_indices`).
+    slides: ClassVar[bool] = False
     _non_negative = ("kp", "kd", "damping", "damping_max")
     _positive = ("singular_threshold",)
 

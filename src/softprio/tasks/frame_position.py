@@ -16,6 +16,8 @@ class FramePositionTask(Task):
     J is the linear part of the LOCAL_WORLD_ALIGNED frame Jacobian; ∂e/∂t = −ṗ* [m/s].
     """
 
+    slides = True
+
     def __init__(
         self,
         name: str,

@@ -26,6 +26,8 @@ class GazeTask(Task):
     (P/ρ) (J̇_o q̇) + (2 u̇ ρ̇ + u (u̇ᵀ ṙ))/ρ with ρ̇ = uᵀ ṙ (target acceleration taken as 0).
     """
 
+    slides = True
+
     def __init__(
         self,
         name: str,

@@ -21,6 +21,8 @@ class OrientationTask(Task):
     proportional to ω × ω) and is second order in (error × velocity) elsewhere.
     """
 
+    slides = True
+
     _rotations = ("target_rotation",)
 
     def __init__(

@@ -26,6 +26,8 @@ class FramePoseTask(Task):
     from roll-pitch-yaw.
     """
 
+    slides = True
+
     _rotations = ("target_rotation",)
 
     def __init__(

@@ -90,6 +90,9 @@ class QPTuner(LiveParameters, WeightTuner):
         self.solver = solver
         self.slack_weight = float(slack_weight)
         self._backend = get_backend(solver) if backend is None else backend
+        #: Whether every solve goes to DAQP as :func:`~softprio.tuners.solvers.solve_daqp` does (the
+        #: compiled tick then calls DAQP's C entry point on the same data).
+        self.native_daqp = solver == "daqp" and backend is None
 
     def quadratic(self, cost: np.ndarray) -> np.ndarray:
         """Diagonal of Q for this tick's linear cost c."""
@@ -119,10 +122,14 @@ class QPTuner(LiveParameters, WeightTuner):
             return TuningResult(np.clip(x, 0.0, 1.0), "optimal", 0.0, elapsed, iters)
         return self.solve_infeasible(problem, elapsed, iters)
 
-    def solve_infeasible(self, problem: WeightProblem, elapsed: float = 0.0, iters: int = 0) -> TuningResult:
+    def solve_infeasible(
+        self, problem: WeightProblem, elapsed: float = 0.0, iters: int = 0, backend: Backend | None = None
+    ) -> TuningResult:
         """The answer for a problem already known to be infeasible as posed (the compiled tick
         calls this after its own solve failed): escape authority, else slack, else fallback.
-        ``elapsed`` [s] and ``iters`` of the failed solve are added to the result's."""
+        ``elapsed`` [s] and ``iters`` of the failed solve are added to the result's; ``backend``
+        solves in place of the tuner's own (the compiled tick's native DAQP: the same answer)."""
+        solve = self._backend if backend is None else backend
         n = problem.n_weights
         H, f = self.hessian_and_gradient(problem)
         lb, ub = np.zeros(n), np.ones(n)
@@ -136,7 +143,7 @@ class QPTuner(LiveParameters, WeightTuner):
             H, f = Hz, np.concatenate([ESCAPE_OBJECTIVE_WEIGHT * f, np.zeros(nd)])
             A = np.hstack([A, problem.joint_rows])
             lb, ub = np.concatenate([lb, np.full(nd, -1e30)]), np.concatenate([ub, np.full(nd, 1e30)])
-            z, it2, el2 = self._backend(H, f, A, problem.lower, problem.upper, lb, ub)
+            z, it2, el2 = solve(H, f, A, problem.lower, problem.upper, lb, ub)
             iters, elapsed = iters + it2, elapsed + el2
             if z is not None:
                 return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy())
@@ -146,12 +153,12 @@ class QPTuner(LiveParameters, WeightTuner):
             loosened = tuple(name for name, x in zip(problem.row_names, problem.loosening, strict=True) if x > 0)
             problem = replace(problem, upper=problem.upper + problem.loosening, loosening=None)
             if nd:
-                z, it2, el2 = self._backend(H, f, A, problem.lower, problem.upper, lb, ub)
+                z, it2, el2 = solve(H, f, A, problem.lower, problem.upper, lb, ub)
                 iters, elapsed = iters + it2, elapsed + el2
                 if z is not None:
                     return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy(),
                                         loosened_rows=loosened)  # fmt: skip
-        z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem, lb, ub)
+        z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem, lb, ub, solve)
         total = elapsed + elapsed2
         if z is None:
             return TuningResult(np.clip(problem.alpha_prev, 0.0, 1.0), "fallback", np.inf, total, iters)
@@ -163,7 +170,8 @@ class QPTuner(LiveParameters, WeightTuner):
         )  # fmt: skip
 
     def _solve_relaxed(
-        self, H: np.ndarray, f: np.ndarray, A: np.ndarray, problem: WeightProblem, lb: np.ndarray, ub: np.ndarray
+        self, H: np.ndarray, f: np.ndarray, A: np.ndarray, problem: WeightProblem, lb: np.ndarray, ub: np.ndarray,
+        solve: Backend | None = None,
     ) -> tuple[np.ndarray | None, np.ndarray, int, float]:
         """The problem min ½xᵀHx + fᵀx, lower ≤ A x ≤ upper, lb ≤ x ≤ ub with one penalised
         slack per row; returns (x or None, slack per row, iterations, time)."""
@@ -180,7 +188,8 @@ class QPTuner(LiveParameters, WeightTuner):
         up2 = np.concatenate([np.full(m, np.inf), problem.upper])
         lb2 = np.concatenate([lb, np.zeros(m)])
         ub2 = np.concatenate([ub, np.full(m, np.inf)])
-        x, iters, elapsed = self._backend(H2, f2, A2, lo2, up2, np.maximum(lb2, -1e30), np.minimum(ub2, 1e30))
+        solve = self._backend if solve is None else solve
+        x, iters, elapsed = solve(H2, f2, A2, lo2, up2, np.maximum(lb2, -1e30), np.minimum(ub2, 1e30))
         if x is None:
             return None, np.full(m, np.inf), iters, elapsed
         return x[:n], np.maximum(x[n:], 0.0), iters, elapsed
