@@ -44,7 +44,8 @@ def fingerprint(campaign: str, method: str, episode: int) -> dict:
     name, overrides = episode_overrides(spec, episode, method)
     result = run_episode(load_scenario(name, overrides))
     q = np.ascontiguousarray(result.arrays["q"], dtype=np.float64)
-    numbers = {k: v for k, v in metrics(result.summary, spec).items() if isinstance(v, int | float) and "tick" not in k}
+    numbers = {k: (None if v != v else v) for k, v in metrics(result.summary, spec).items()
+               if isinstance(v, int | float) and "tick" not in k}  # NaN as null: strict JSON  # fmt: skip
     return {"campaign": campaign, "method": method, "episode": episode, "q_sha256": hashlib.sha256(q.tobytes()).hexdigest(),
             "q_final": q[-1].tolist(), "q_shape": list(q.shape), "metrics": numbers}  # fmt: skip
 
@@ -55,7 +56,7 @@ def main() -> None:
     args = parser.parse_args()
     rows = [fingerprint(*s) for s in SAMPLE]
     if args.write:
-        FILE.write_text(json.dumps(rows, indent=1) + "\n")
+        FILE.write_text(json.dumps(rows, indent=1, allow_nan=False) + "\n")
         print(f"wrote {len(rows)} fingerprints to {FILE}")
         return
     recorded = {(r["campaign"], r["method"], r["episode"]): r for r in json.loads(FILE.read_text())}

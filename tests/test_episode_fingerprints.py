@@ -23,4 +23,7 @@ def test_sampled_campaign_episode_is_unchanged(row: dict) -> None:
     np.testing.assert_allclose(got["q_final"], row["q_final"], rtol=0, atol=1e-9)
     assert got["metrics"].keys() == row["metrics"].keys()
     for key, value in row["metrics"].items():
-        assert got["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12, nan_ok=True), key
+        if value is None:  # NaN (e.g. a MuJoCo margin on a kinematic plant)
+            assert got["metrics"][key] is None, key
+        else:
+            assert got["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key

@@ -1,9 +1,17 @@
 """Compile the control tick ahead of time (``softprio compile``): Numba builds each kernel the
 first time it runs and caches the machine code on disk, so the first controller of a new
-installation would otherwise wait for it (tens of seconds) in its first tick."""
+installation would otherwise wait for it (tens of seconds) in its first tick.
+
+Numba compiles on one core; with two or more, a helper process compiles the tasks' and
+functions' compiled rows in the reverse of the order the kernel asks for them, so that the
+two meet halfway (both write the same on-disk cache; a function both compile is written twice,
+identically)."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
@@ -25,10 +33,18 @@ def compile_all(report: Callable[[str], None] = print) -> float:
     start = time.perf_counter()
     done = []
     cache.set_compiling(True)
+    helper = None
+    if (os.cpu_count() or 1) > 1:
+        helper = subprocess.Popen([sys.executable, "-m", "softprio.precompile", "--leaves"], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
         _compile_scenes(done, report)
     finally:
         cache.set_compiling(False)
+        if helper is not None:
+            _, err = helper.communicate()
+            if helper.returncode != 0:  # nothing lost: the scenes above compiled whatever it did not
+                report(f"softprio: the helper compile process failed ({err.strip().splitlines()[-1:]})")
     elapsed = time.perf_counter() - start
     marker = cache.marker_path()
     if marker is not None:
@@ -55,3 +71,28 @@ def _compile_scenes(done: list[str], report: Callable[[str], None]) -> None:
             out = fast.tick(ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * ep.controller.dt))
             ep.plant.step(out.command)
         done.append(what)
+
+
+def compile_leaves() -> None:
+    """Compile the built-in tasks' ``rows`` and functions' ``value`` (signature:
+    :mod:`softprio.encoding`) on arrays of the kernel's own types, last first."""
+    import numpy as np
+
+    from softprio.objectives import axis_alignment as fa
+    from softprio.objectives import clearance, gaze_alignment, segment_clearance, target_distance
+    from softprio.tasks import axis_alignment, damping, frame_position, gaze, orientation, pose, posture, repulsion
+
+    nv, nf = 6, 2
+    q, v, par, rhs, col = np.zeros(nv), np.zeros(nv), np.zeros(5 + 2 * nv + 9), np.zeros(6), np.zeros(nv)
+    pos, rot, jac = np.zeros((nf, 3)), np.tile(np.eye(3), (nf, 1, 1)), np.zeros((nf, 6, nv))
+    vel, drift, tgt, obs, jm = np.zeros((nf, 6)), np.zeros((nf, 6)), np.ones((1, 6)), np.ones((1, 6)), np.zeros((6, nv))
+    ints = np.zeros(5, dtype=np.int64)
+    for task in (pose, orientation, gaze, damping, repulsion, posture, axis_alignment, frame_position):
+        task.rows(0, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col)
+    for fn in (gaze_alignment, segment_clearance, clearance, fa, target_distance):
+        fn.value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, np.zeros(nv))
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--leaves"]:
+        compile_leaves()

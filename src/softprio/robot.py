@@ -513,6 +513,19 @@ class Robot:
             self.velocity[k] = pin.getFrameVelocity(m, d, fid, _LWA).vector
             self.drift[k] = pin.getFrameClassicalAcceleration(m, d, fid, _LWA).vector
 
+    def share_frame_buffers(
+        self, position: np.ndarray, rotation: np.ndarray, jacobian: np.ndarray, velocity: np.ndarray, drift: np.ndarray
+    ) -> None:
+        """Make the tracked frames' state (:attr:`position` …) these arrays: a compiled tick's own
+        buffers, which it fills every tick, so that the robot shows the last tick's kinematics
+        whichever path ticked. Shapes as :meth:`update` writes them."""
+        n, nv = len(self._frame_ids), self.model.nv
+        shapes = ((n, 3), (n, 3, 3), (n, 6, nv), (n, 6), (n, 6))
+        arrays = (position, rotation, jacobian, velocity, drift)
+        if any(a.shape != s for a, s in zip(arrays, shapes, strict=True)):
+            raise ValueError(f"frame buffers of shapes {[a.shape for a in arrays]}; the robot tracks {n} frames")
+        self.position, self.rotation, self.jacobian, self.velocity, self.drift = arrays
+
     def update_placements(self, q: np.ndarray, frames: bool = True) -> None:
         """Placements only: joint (and, with ``frames``, tracked-frame) placements at ``q`` (one
         forward-kinematics pass, no Jacobians), for evaluating function values at many states (a

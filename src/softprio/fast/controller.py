@@ -235,6 +235,7 @@ class CompiledController:
         self.pos, self.rot = np.zeros((nf, 3)), np.zeros((nf, 3, 3))
         self.jac, self.vel, self.drift = np.zeros((nf, 6, nv)), np.zeros((nf, 6)), np.zeros((nf, 6))
         self._pack(nt, nv, no, nc, nf, m)
+        robot.share_frame_buffers(self.pos, self.rot, self.jac, self.vel, self.drift)
         self._kinematics(pin.neutral(model), np.zeros(nv))
         self._jw, self._djw = data.J, data.dJ
         lim = robot.limits
@@ -517,6 +518,7 @@ class CompiledController:
         if q.shape != self._shapes[0] or v.shape != self._shapes[1] or self._continuous.size:
             check_joint_state(self.robot, q, v)  # names the sizes, or a (cos θ, sin θ) off the unit circle
         self._q = q
+        self.robot.q[:], self.robot.v[:] = q, v  # the robot shows this tick's state, as after the reference tick
         if self._changed.value:
             self.refresh(scene)
         scene = self.reference.held_targets(scene)
