@@ -241,7 +241,7 @@ class SoftPriorityController:
         held = {t.target: t.target_position for t in self._pose_tasks if t.target_position is not None}
         return scene.with_targets(held) if held else scene
 
-    def _checked_scene(self, scene: Scene) -> tuple[Scene, bool]:
+    def checked_scene(self, scene: Scene) -> tuple[Scene, bool]:
         scene = self.held_targets(scene)
         scene.check(*self.scene_names)
         if scene.is_finite():
@@ -432,7 +432,7 @@ class SoftPriorityController:
         check_joint_state(self.robot, q, v)
         if not self._bound:
             self.bind(scene)
-        scene, fallback = self._checked_scene(scene)
+        scene, fallback = self.checked_scene(scene)
         self.robot.update(q, v)
         U = self.compute_columns(scene)
         problem, obj_values, obj_errors, con_values, margins = self.build_problem(scene)

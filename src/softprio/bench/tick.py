@@ -53,10 +53,11 @@ def _measure(level: str, duration: str, passes: int, whole: Table, phases: Table
     summary["compiled-alone"] = alone
 
     command = np.zeros(ref.robot.nv)
+    steps = fast.phases()
     calls = {
-        ("compiled", "kinematics"): lambda i: fast._kinematics(states[i][0], states[i][1]),
-        ("compiled", "tasks + QP build (kernel)"): lambda i: fast._run_kernel(states[i][0], states[i][1], fast._valid),
-        ("compiled", "QP solve + command"): lambda i: fast._solve(),
+        ("compiled", "kinematics"): lambda i: steps["kinematics"](states[i][0], states[i][1]),
+        ("compiled", "tasks + QP build (kernel)"): lambda i: steps["kernel"](states[i][0], states[i][1]),
+        ("compiled", "QP solve + command"): lambda i: steps["solve"](),
         ("reference", "kinematics"): lambda i: ref.robot.update(states[i][0], states[i][1]),
         ("reference", "sub-task solves"): lambda i: ref.compute_columns(states[i][2]),
         ("reference", "QP build"): lambda i: ref.build_problem(states[i][2]),
@@ -216,9 +217,11 @@ def _geometry_table(quick: bool) -> Table:
                    for _ in range(passes)]  # fmt: skip
         tick = stats_us(np.concatenate(samples))
 
-        def queries(i: int, c=fast, s=states) -> None:
-            c._kinematics(np.ascontiguousarray(s[i][0]), np.ascontiguousarray(s[i][1]))
-            c._evaluate_external(s[i][0], s[i][1], s[i][2])
+        steps = fast.phases()
+
+        def queries(i: int, p=steps, s=states) -> None:
+            p["kinematics"](np.ascontiguousarray(s[i][0]), np.ascontiguousarray(s[i][1]))
+            p["external"](s[i][0], s[i][1], s[i][2])
 
         ext = stats_us(alternate({"q": queries}, len(states))["q"])
         rows = len(fast.external)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import sys
 import time
 import warnings
+from collections.abc import Callable
 
 import daqp
 import numpy as np
@@ -417,19 +418,19 @@ class CompiledController:
         groups: dict[int, list] = {}
         for row, (fn, con) in enumerate(self.external):
             if con is not None and isinstance(fn, CollisionClearance | SelfCollisionClearance):
-                groups.setdefault(id(fn._model), []).append((row, fn, con))
+                groups.setdefault(id(fn.model), []).append((row, fn, con))
         out = []
         for items in groups.values():
             rows = np.array([r for r, _, _ in items], dtype=np.int64)
             if (np.diff(rows) == 1).all():
                 rows = slice(int(rows[0]), int(rows[-1]) + 1)
-            pairs = np.array([fn._pair for _, fn, _ in items], dtype=np.int64)
+            pairs = np.array([fn.pair for _, fn, _ in items], dtype=np.int64)
             names = [getattr(fn, "obstacle", None) for _, fn, _ in items]
             used = sorted({n for n in names if n is not None})
             slot = np.array([len(used) if n is None else used.index(n) for n in names], dtype=np.int64)
             floors = np.array([c.floor for _, _, c in items])
             separation = np.array([getattr(fn, "separation_time", 0.0) for _, fn, _ in items])
-            model = items[0][1]._model
+            model = items[0][1].model
             # Where each measured obstacle sits in the tick's loaded scene buffer, and in the model.
             slots = np.array([self.obstacles.index(n) for n in used], dtype=np.int64)
             # Per-tick buffers (measured obstacles, each row's obstacle velocity) and, for rows in
@@ -569,6 +570,17 @@ class CompiledController:
             out.recovering = self.recovery.active
             self.recovery.observe(qk, obj[1], scene)
         return out
+
+    def phases(self) -> dict[str, Callable]:
+        """The tick's phases as separately callable steps, in the order a tick runs them (for
+        benchmarks): ``kinematics(q, v)``, ``external(q, v, scene)`` (the Python-evaluated
+        functions), ``kernel(q, v)`` (on the last valid scene) and ``solve()``."""
+        return {
+            "kinematics": self._kinematics,
+            "external": self._evaluate_external,
+            "kernel": lambda q, v: self._run_kernel(q, v, self._valid),
+            "solve": self._solve,
+        }
 
     def _joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Joint positions (nv) of q for the kernel, and the posture references of the

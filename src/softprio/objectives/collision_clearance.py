@@ -52,6 +52,16 @@ class CollisionClearance(GlobalFunction):
         self.separation_time = float(separation_time)
         self.name = name or f"collision_{geometry}_{obstacle}"
 
+    @property
+    def model(self):
+        """The robot's collision model this function's pair lives in (after :meth:`bind`)."""
+        return self._model
+
+    @property
+    def pair(self) -> int:
+        """The index of this function's pair in :attr:`model` (after :meth:`bind`)."""
+        return self._pair
+
     def bind(self, robot: Robot, scene: Scene) -> None:
         if self.obstacle not in scene.obstacles:
             raise UnknownFrameError(f"{self.name}: the world has no obstacle {self.obstacle!r}")
@@ -93,6 +103,16 @@ class SelfCollisionClearance(GlobalFunction):
     def __init__(self, first: str, second: str, name: str | None = None) -> None:
         self.first, self.second = first, second
         self.name = name or f"self_{first}_{second}"
+
+    @property
+    def model(self):
+        """The robot's collision model this function's pair lives in (after :meth:`bind`)."""
+        return self._model
+
+    @property
+    def pair(self) -> int:
+        """The index of this function's pair in :attr:`model` (after :meth:`bind`)."""
+        return self._pair
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._model = robot.collision

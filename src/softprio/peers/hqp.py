@@ -121,7 +121,7 @@ class HierarchyController:
         start = time.perf_counter()
         check_joint_state(self.robot, q, v)
         base, robot = self.base, self.robot
-        scene, fallback = base._checked_scene(scene)
+        scene, fallback = base.checked_scene(scene)
         robot.update(q, v)
         U = base.compute_columns(scene)[:, : len(base.tasks)].copy()  # the tasks' own columns
         jacobians = [np.atleast_2d(task.terms(robot, scene).jacobian) for task in base.tasks]

@@ -148,7 +148,7 @@ class MinkController:
         start = time.perf_counter()
         check_joint_state(self.robot, q, v)
         base, robot = self.base, self.robot
-        scene, fallback = base._checked_scene(scene)
+        scene, fallback = base.checked_scene(scene)
         robot.update(q, v)
         data = self.configuration.data
         for name, (p, _) in scene.obstacles.items():

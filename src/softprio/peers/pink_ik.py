@@ -134,7 +134,7 @@ class PinkController:
         start = time.perf_counter()
         check_joint_state(self.robot, q, v)
         base, robot = self.base, self.robot
-        scene, fallback = base._checked_scene(scene)
+        scene, fallback = base.checked_scene(scene)
         self._scene[0] = scene
         robot.update(q, v)
         self._config.update(np.asarray(q, dtype=float))
