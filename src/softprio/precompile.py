@@ -75,7 +75,8 @@ def _compile_scenes(done: list[str], report: Callable[[str], None]) -> None:
 
 def compile_leaves() -> None:
     """Compile the built-in tasks' ``rows`` and functions' ``value`` (signature:
-    :mod:`softprio.encoding`) on arrays of the kernel's own types, last first."""
+    :mod:`softprio.encoding`) on arrays of the kernel's own types, last first, then the
+    infeasible ticks' QP builders (:mod:`softprio.tuners.relaxation`)."""
     import numpy as np
 
     from softprio.objectives import axis_alignment as fa
@@ -91,6 +92,12 @@ def compile_leaves() -> None:
         task.rows(0, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col)
     for fn in (gaze_alignment, segment_clearance, clearance, fa, target_distance):
         fn.value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, np.zeros(nv))
+    from softprio.tuners.relaxation import escape_problem, relaxed_problem
+
+    n, m = 3, 4
+    H, f, A, rows = np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m)
+    escape_problem(H, f, A, np.zeros((m, nv)), np.eye(nv), 1.0, 1.0, np.zeros(n), np.ones(n))
+    relaxed_problem(H, f, A, rows, rows, np.ones(m), np.zeros(n), np.ones(n))
 
 
 if __name__ == "__main__":

@@ -290,6 +290,7 @@ class CompiledController:
                 pass
             finally:
                 self.recovery = recovery
+            self._prime_infeasible()
         self._fresh, self._valid = fresh, valid
         for buffers, copies in ((fresh, saved[0]), (valid, saved[1])):
             for b, c in zip(buffers, copies, strict=True):
@@ -301,6 +302,25 @@ class CompiledController:
             print(f"softprio: compiled in {time.perf_counter() - start:.1f} s (cached for later runs)",
                   file=sys.stderr, flush=True)  # fmt: skip
             marker.touch()
+
+    def _prime_infeasible(self) -> None:
+        """An infeasible problem of this controller's shapes through the tuner's escape and
+        relaxation (a row no weight can meet, that δ cannot either), so that the first real
+        infeasible tick finds its compiled builders loaded and its native QPs made."""
+        if not isinstance(self.tuner, QPTuner):
+            return
+        nv, nt = self.U.shape
+        m = self.A.shape[0]
+        A = np.zeros((m, nt))
+        A[0, 0] = 1.0
+        lower, upper = np.full(m, -np.inf), np.full(m, np.inf)
+        lower[0] = upper[0] = 2.0  # α₀ = 2 is out of [0, 1]
+        problem = WeightProblem(
+            np.zeros(nt), A, lower, upper, self.row_names, np.ones(nt), self.U.copy(), self.slack_weights,
+            joint_rows=np.zeros((m, nv)) if self.escape else None,
+            escape_metric=(lambda: np.eye(nv)) if self.escape else None,
+        )  # fmt: skip
+        self.tuner.solve_infeasible(problem, 0.0, 0, self._native_backend)
 
     def refresh(self, scene: Scene) -> None:
         """Re-read every parameter from the reference objects (tasks' gains and references,

@@ -39,7 +39,6 @@ distances themselves (the rows named in ``loosened_rows``).
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -48,6 +47,7 @@ from softprio.errors import SolverError
 from softprio.params import LiveParameters
 from softprio.safety import ESCAPE_OBJECTIVE_WEIGHT, ESCAPE_RIDGE
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
+from softprio.tuners.relaxation import escape_problem, relaxed_problem
 from softprio.tuners.solvers import Backend, get_backend
 
 QRule = Literal["adaptive", "fixed"]
@@ -135,34 +135,32 @@ class QPTuner(LiveParameters, WeightTuner):
         lb, ub = np.zeros(n), np.ones(n)
         A, nd = problem.matrix, 0
         if problem.escape_metric is not None and problem.joint_rows is not None:
-            W = np.asarray(problem.escape_metric(), dtype=float)
+            W = np.ascontiguousarray(problem.escape_metric(), dtype=float)
             nd = W.shape[0]
-            Hz = np.zeros((n + nd, n + nd))
-            Hz[:n, :n] = ESCAPE_OBJECTIVE_WEIGHT * H + ESCAPE_RIDGE * np.eye(n)
-            Hz[n:, n:] = W
-            H, f = Hz, np.concatenate([ESCAPE_OBJECTIVE_WEIGHT * f, np.zeros(nd)])
-            A = np.hstack([A, problem.joint_rows])
-            lb, ub = np.concatenate([lb, np.full(nd, -1e30)]), np.concatenate([ub, np.full(nd, 1e30)])
+            H, f, A, lb, ub = escape_problem(H, f, np.ascontiguousarray(A), np.ascontiguousarray(problem.joint_rows), W,
+                                             ESCAPE_OBJECTIVE_WEIGHT, ESCAPE_RIDGE, lb, ub)  # fmt: skip
             z, it2, el2 = solve(H, f, A, problem.lower, problem.upper, lb, ub)
             iters, elapsed = iters + it2, elapsed + el2
             if z is not None:
                 return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy())
         loosened: tuple[str, ...] = ()
+        upper = problem.upper
         if problem.loosening is not None and problem.loosening.any():
             # Give up the speed-dependent extra room first, then (slack) the safety distances.
-            loosened = tuple(name for name, x in zip(problem.row_names, problem.loosening, strict=True) if x > 0)
-            problem = replace(problem, upper=problem.upper + problem.loosening, loosening=None)
+            loosened = tuple(problem.row_names[i] for i in np.flatnonzero(problem.loosening > 0))
+            upper = problem.upper + problem.loosening
             if nd:
-                z, it2, el2 = solve(H, f, A, problem.lower, problem.upper, lb, ub)
+                z, it2, el2 = solve(H, f, A, problem.lower, upper, lb, ub)
                 iters, elapsed = iters + it2, elapsed + el2
                 if z is not None:
                     return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy(),
                                         loosened_rows=loosened)  # fmt: skip
-        z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem, lb, ub, solve)
+        z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem.lower, upper, problem.slack_weights, lb, ub,
+                                                         solve)  # fmt: skip
         total = elapsed + elapsed2
         if z is None:
             return TuningResult(np.clip(problem.alpha_prev, 0.0, 1.0), "fallback", np.inf, total, iters)
-        violated = tuple(name for name, s in zip(problem.row_names, slack, strict=True) if s > 1e-9)
+        violated = tuple(problem.row_names[i] for i in np.flatnonzero(slack > 1e-9))
         correction = z[n:].copy() if nd else None
         return TuningResult(
             np.clip(z[:n], 0.0, 1.0), "relaxed", float(slack.max(initial=0.0)), total, iters + iters2, correction,
@@ -170,26 +168,18 @@ class QPTuner(LiveParameters, WeightTuner):
         )  # fmt: skip
 
     def _solve_relaxed(
-        self, H: np.ndarray, f: np.ndarray, A: np.ndarray, problem: WeightProblem, lb: np.ndarray, ub: np.ndarray,
-        solve: Backend | None = None,
+        self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+        slack_weights: np.ndarray | None, lb: np.ndarray, ub: np.ndarray, solve: Backend,
     ) -> tuple[np.ndarray | None, np.ndarray, int, float]:
-        """The problem min ½xᵀHx + fᵀx, lower ≤ A x ≤ upper, lb ≤ x ≤ ub with one penalised
-        slack per row; returns (x or None, slack per row, iterations, time)."""
+        """The problem min ½xᵀHx + fᵀx, lower ≤ A x ≤ upper, lb ≤ x ≤ ub with one slack per row,
+        penalised by slack_weight · w (s² + s) (w = ``slack_weights``, default 1); returns (x or
+        None, slack per row, iterations, time)."""
         n, m = f.size, A.shape[0]
-        w = np.ones(m) if problem.slack_weights is None else problem.slack_weights
+        w = np.ones(m) if slack_weights is None else slack_weights
         rho = self.slack_weight * w
-        H2 = np.zeros((n + m, n + m))
-        H2[:n, :n] = H
-        H2[n:, n:] = np.diag(2.0 * rho)
-        f2 = np.concatenate([f, rho])
-        # Rows: lower ≤ Ax + s  and  Ax − s ≤ upper.
-        A2 = np.block([[A, np.eye(m)], [A, -np.eye(m)]])
-        lo2 = np.concatenate([problem.lower, np.full(m, -np.inf)])
-        up2 = np.concatenate([np.full(m, np.inf), problem.upper])
-        lb2 = np.concatenate([lb, np.zeros(m)])
-        ub2 = np.concatenate([ub, np.full(m, np.inf)])
-        solve = self._backend if solve is None else solve
-        x, iters, elapsed = solve(H2, f2, A2, lo2, up2, np.maximum(lb2, -1e30), np.minimum(ub2, 1e30))
+        H2, f2, A2, lo2, up2, lb2, ub2 = relaxed_problem(np.ascontiguousarray(H), f, np.ascontiguousarray(A), lower,
+                                                         upper, rho, lb, ub)  # fmt: skip
+        x, iters, elapsed = solve(H2, f2, A2, lo2, up2, lb2, ub2)
         if x is None:
             return None, np.full(m, np.inf), iters, elapsed
         return x[:n], np.maximum(x[n:], 0.0), iters, elapsed
