@@ -404,13 +404,18 @@ class SoftPriorityController:
 
         Ticks compiled (:mod:`softprio.fast`) unless ``implementation="reference"`` or some part
         has no compiled form (see :attr:`implementation`); both give the same command to 1e-9."""
-        if self._compiled is not None:
-            return self._compiled.tick(q, v, scene)
-        if self.implementation == "undecided":
+        if self._compiled is None and self.implementation == "undecided":
             self._choose_implementation(scene)
-            if self._compiled is not None:
-                return self._compiled.tick(q, v, scene)
+        if self._compiled is not None:
+            out = self._compiled.tick(q, v, scene)
+            self.scene_fallbacks = self._compiled.scene_fallbacks  # status_counts is one dict for both
+            return out
         return self.reference_tick(q, v, scene)
+
+    @property
+    def refreshes(self) -> int:
+        """Re-encodings of the compiled tick after live parameter changes (0 on the reference path)."""
+        return 0 if self._compiled is None else self._compiled.refreshes
 
     def _choose_implementation(self, scene: Scene) -> None:
         from softprio.errors import NotCompilableError

@@ -218,8 +218,8 @@ class CompiledController:
         self.alpha = np.ones(nt)
         self._have_scene = False
         self.scene_fallbacks = 0
-        #: Ticks per tuner status, as the reference controller's.
-        self.status_counts: dict[str, int] = {}
+        #: Ticks per tuner status: the reference controller's own dict (one count, whichever path ticks).
+        self.status_counts: dict[str, int] = ctrl.status_counts
         self.task_names = ctrl.task_names
         self.weight_names = ctrl.weight_names
         # Kinematics: Pinocchio's world-frame joint Jacobians (views into data, updated in
@@ -274,6 +274,7 @@ class CompiledController:
         fresh, valid = self._fresh, self._valid
         saved = ([b.copy() for b in fresh], [b.copy() for b in valid], self.alpha.copy(), self.reference.alpha.copy())
         state = (self._have_scene, self.scene_fallbacks, dict(self.status_counts), self._external_scene)
+        counts = self.status_counts
         marker = cache.marker_path()
         # Under ``softprio compile`` the command reports the compile itself, once.
         first = marker is not None and not marker.exists() and not cache.compiling()
@@ -297,7 +298,9 @@ class CompiledController:
                 b[:] = c
         self._holds.clear()
         self.alpha, self.reference.alpha = saved[2], saved[3]
-        self._have_scene, self.scene_fallbacks, self.status_counts, self._external_scene = state
+        self._have_scene, self.scene_fallbacks, _, self._external_scene = state
+        counts.clear()
+        counts.update(state[2])  # in place: the dict is shared with the reference controller
         if first:
             print(f"softprio: compiled in {time.perf_counter() - start:.1f} s (cached for later runs)",
                   file=sys.stderr, flush=True)  # fmt: skip
