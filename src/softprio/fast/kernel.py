@@ -128,7 +128,7 @@ def _block(A, G, bl, bu, row, n, U, scale, lo, up):
 
 
 @njit(cache=True)
-def _limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, row):
+def limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, row):
     """Joint limits, in the order of :func:`softprio.limits.joint_limit_rows` (loops rather than
     array expressions: the same arithmetic, a fraction of the compile time)."""
     n, nv = U.shape[1], q.size
@@ -299,7 +299,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
             for c in range(nv):
                 s += cgrad[j, c] * U[c, i]
             A[j, i] = scale * s
-    _limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, nc)
+    limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, nc)
     for i in range(nt):
         for c in range(nt):
             H[i, c] = 0.0
