@@ -88,19 +88,19 @@ def compile_leaves() -> None:
     pos, rot, jac = np.zeros((nf, 3)), np.tile(np.eye(3), (nf, 1, 1)), np.zeros((nf, 6, nv))
     vel, drift, tgt, obs, jm = np.zeros((nf, 6)), np.zeros((nf, 6)), np.ones((1, 6)), np.ones((1, 6)), np.zeros((6, nv))
     ints = np.zeros(5, dtype=np.int64)
-    # What the kernel reaches last first: the sliding columns and the limit rows.
-    from softprio.fast import kernel, sliding
-
-    U, columns = np.zeros((nv, 3)), np.zeros((2, 2))
-    none = np.zeros((0, nv))  # no constraint: the columns stay zero
-    sliding.sliding_columns(U, 2, np.zeros(1, dtype=np.int64), q.copy(), 0.01, none, columns[:0, 0], np.zeros((0, 4)),
-                            0.05, 0.0, q.copy(), np.zeros(1), q.copy(), 0.0, 0.0, np.zeros(3))  # fmt: skip
-    kernel.limit_rows(0, 0.01, q, v, np.ones(4, dtype=np.int64), np.ones((4, nv)), U, np.zeros((3 * nv, 3)),
-                       np.zeros((3 * nv, nv)), np.zeros(3 + 3 * nv), np.zeros(3 + 3 * nv), 0)  # fmt: skip
     for task in (pose, orientation, gaze, damping, repulsion, posture, axis_alignment, frame_position):
         task.rows(0, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col)
     for fn in (gaze_alignment, segment_clearance, clearance, fa, target_distance):
         fn.value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, np.zeros(nv))
+    # Then what the kernel reaches last: the sliding columns and the limit rows.
+    from softprio.fast import kernel, sliding
+
+    U, columns = np.zeros((nv, 3)), np.zeros((2, 2))
+    none = np.zeros((0, nv))  # no constraint: the columns stay zero
+    sliding.sliding_columns(U, 2, np.zeros(1, dtype=np.int64), q.copy(), 0.01, none, columns[:, 0], np.zeros((0, 4)),
+                            0.05, 0.0, q.copy(), np.zeros(1), q.copy(), 0.0, 0.0, np.zeros(3))  # fmt: skip
+    kernel.limit_rows(0, 0.01, q, v, np.ones(4, dtype=np.int64), np.ones((4, nv)), U, np.zeros((3 * nv, 3)),
+                       np.zeros((3 * nv, nv)), np.zeros(3 + 3 * nv), np.zeros(3 + 3 * nv), 0)  # fmt: skip
     from softprio.tuners.relaxation import escape_problem, relaxed_problem
 
     n, m = 3, 4
