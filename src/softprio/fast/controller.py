@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from softprio import params
-from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm
+from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm, SceneSlots
 from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
 from softprio.fast import cache, daqp_native, extension, inputs, kernel, layout, torque
 from softprio.inplace import read_placements
@@ -44,24 +44,7 @@ from softprio.tick_output import (
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
 
 
-class _Slots:
-    """Names to the kernel's indices (:class:`softprio.encoding.Slots`)."""
-
-    def __init__(self, robot, targets: list[str], obstacles: list[str]) -> None:
-        self._robot, self._targets, self._obstacles = robot, targets, obstacles
-        self.nv = robot.nv
-
-    def frame(self, name: str) -> int:
-        return self._robot.track(name)
-
-    def target(self, name: str) -> int:
-        return self._targets.index(name)
-
-    def obstacle(self, name: str) -> int:
-        return self._obstacles.index(name)
-
-
-def _task_form(task: Task, slots: _Slots) -> tuple[CompiledForm, int]:
+def _task_form(task: Task, slots: SceneSlots) -> tuple[CompiledForm, int]:
     """A task's compiled form and, for a user's own (kind USER), its rows' adapter address."""
     form = task.compiled_form(slots)
     if form is None:
@@ -72,7 +55,7 @@ def _task_form(task: Task, slots: _Slots) -> tuple[CompiledForm, int]:
     return form, (extension.task_address(type(task)) if form.kind == USER else 0)
 
 
-def _function_form(fn: GlobalFunction, slots: _Slots, external: list) -> tuple[CompiledForm, int]:
+def _function_form(fn: GlobalFunction, slots: SceneSlots, external: list) -> tuple[CompiledForm, int]:
     """A global function's compiled form and its value's adapter address (a user's own); one
     without a compiled form is appended to ``external`` and evaluated in Python each tick."""
     form = fn.compiled_form(slots)
@@ -133,7 +116,7 @@ class CompiledController:
         #: (w, q_g) the kernel reads each tick.
         self.recovery = ctrl.recovery
         self._rec = ctrl.recovery.goal if ctrl.recovery is not None else np.zeros(1 + nv)
-        slots = _Slots(robot, self.targets, self.obstacles)
+        slots = SceneSlots(robot, self.targets, self.obstacles)
         task_forms = [_task_form(task, slots) for task in ctrl.tasks]
         #: Per task, (kind, frame, index, axis, address) and its floats (layout.task_floats).
         self.task_i = np.array([layout.form_ints(f, a) for f, a in task_forms], dtype=np.int64).reshape(-1, INTS)

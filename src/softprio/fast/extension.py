@@ -64,25 +64,22 @@ _ADAPTERS: dict[type, object] = {}
 
 def task_address(cls: type) -> int:
     """The address of the adapter of ``cls.rows`` (a user's task class), made once per class."""
-    if cls not in _ADAPTERS:
-        rows = getattr(cls, "rows", None)
-        if rows is None or not hasattr(rows, "py_func"):
-            raise NotCompilableError(
-                f"task class {cls.__name__}: compiled_form() says USER but rows is not a Numba function"
-            )
-        _ADAPTERS[cls] = task_adapter(rows)
-    return _ADAPTERS[cls].address
+    return _address(cls, "rows", "task", task_adapter)
 
 
 def function_address(cls: type) -> int:
     """The address of the adapter of ``cls.value`` (a user's function class), made once per class."""
+    return _address(cls, "value", "function", function_adapter)
+
+
+def _address(cls: type, attribute: str, what: str, make: Callable) -> int:
     if cls not in _ADAPTERS:
-        value = getattr(cls, "value", None)
-        if value is None or not hasattr(value, "py_func"):
+        fn = getattr(cls, attribute, None)
+        if fn is None or not hasattr(fn, "py_func"):
             raise NotCompilableError(
-                f"function class {cls.__name__}: compiled_form() says USER but value is not a Numba function"
+                f"{what} class {cls.__name__}: compiled_form() says USER but {attribute} is not a Numba function"
             )
-        _ADAPTERS[cls] = function_adapter(value)
+        _ADAPTERS[cls] = make(fn)
     return _ADAPTERS[cls].address
 
 

@@ -16,7 +16,21 @@ from softprio.scene import Scene
 FAR = 1e4
 
 
-class CollisionClearance(GlobalFunction):
+class _PairClearance(GlobalFunction):
+    """A clearance measured on one pair of the robot's collision model (bound by :meth:`bind`)."""
+
+    @property
+    def model(self):
+        """The robot's collision model this function's pair lives in (after :meth:`bind`)."""
+        return self._model
+
+    @property
+    def pair(self) -> int:
+        """The index of this function's pair in :attr:`model` (after :meth:`bind`)."""
+        return self._pair
+
+
+class CollisionClearance(_PairClearance):
     """g = −d [m], d the signed distance between one robot collision geometry (the convex hull
     of its URDF mesh) and an obstacle's shape placed at its measured centre; as a constraint
     g ≤ −d_safe keeps the geometry d_safe from the obstacle's surface.
@@ -52,16 +66,6 @@ class CollisionClearance(GlobalFunction):
         self.separation_time = float(separation_time)
         self.name = name or f"collision_{geometry}_{obstacle}"
 
-    @property
-    def model(self):
-        """The robot's collision model this function's pair lives in (after :meth:`bind`)."""
-        return self._model
-
-    @property
-    def pair(self) -> int:
-        """The index of this function's pair in :attr:`model` (after :meth:`bind`)."""
-        return self._pair
-
     def bind(self, robot: Robot, scene: Scene) -> None:
         if self.obstacle not in scene.obstacles:
             raise UnknownFrameError(f"{self.name}: the world has no obstacle {self.obstacle!r}")
@@ -92,7 +96,7 @@ class CollisionClearance(GlobalFunction):
         return -self.evaluate(robot, scene).value
 
 
-class SelfCollisionClearance(GlobalFunction):
+class SelfCollisionClearance(_PairClearance):
     """g = −d [m], d the signed distance between two of the robot's collision geometries
     (convex hulls). ∂g/∂q = −nᵀ (J_a(p_a) − J_b(p_b)), n the unit normal from b to a at the
     witness points p_a, p_b; ∂g/∂t = 0."""
@@ -103,16 +107,6 @@ class SelfCollisionClearance(GlobalFunction):
     def __init__(self, first: str, second: str, name: str | None = None) -> None:
         self.first, self.second = first, second
         self.name = name or f"self_{first}_{second}"
-
-    @property
-    def model(self):
-        """The robot's collision model this function's pair lives in (after :meth:`bind`)."""
-        return self._model
-
-    @property
-    def pair(self) -> int:
-        """The index of this function's pair in :attr:`model` (after :meth:`bind`)."""
-        return self._pair
 
     def bind(self, robot: Robot, scene: Scene) -> None:
         self._model = robot.collision
