@@ -20,7 +20,10 @@ from softprio.scene import Scene
 from softprio.tuners import QPTuner
 
 
-@njit(cache=True)
+# In a module of your own write @njit(cache=True): compiled once, then loaded from disk. This file
+# is both run as a script and loaded by the tests under another name, which Numba's on-disk cache
+# cannot tell apart, so it compiles its two functions in each process (well under a second).
+@njit
 def point_rows(level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col):
     """e = p − p* [m] of frame slot ints[1] and target ints[2]: 3 rows of J and the law's rhs."""
     k, target, kp, kd = ints[1], ints[2], par[0], par[1]
@@ -51,7 +54,7 @@ class PointTask(tasks.Task):
         return CompiledForm(USER, slots.frame(self.frame), slots.target(self.target))
 
 
-@njit(cache=True)
+@njit
 def distance_value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
     """g = ‖p − p*‖ [m]; ∂g/∂q into grad; returns (g, ∂g/∂t, reported error)."""
     k, target = ints[1], ints[2]

@@ -21,7 +21,11 @@ import time
 from importlib import metadata
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from softprio.fast.kernel import finish
 
 #: Bounds beyond this magnitude are infinite (as softprio.tuners.solvers gives them to DAQP).
 _INF = 1e30
@@ -111,11 +115,12 @@ class NativeQP:
         self.settings = _Settings()
         lib.daqp_default_settings(ctypes.byref(self.settings))
         self.result = _Result(self.x.ctypes.data, self.lam.ctypes.data)
-        #: (result, problem, settings) addresses for :func:`quadprog`.
+        #: (result, problem, settings, daqp_quadprog) addresses for :func:`quadprog`.
         self.addresses = np.array(
-            [ctypes.addressof(self.result), ctypes.addressof(self.problem), ctypes.addressof(self.settings)],
+            [ctypes.addressof(self.result), ctypes.addressof(self.problem), ctypes.addressof(self.settings),
+             ctypes.cast(lib.daqp_quadprog, ctypes.c_void_p).value],
             dtype=np.uint64,
-        )
+        )  # fmt: skip
         #: Views of the result's exit flag and iteration count (written by the solve).
         self.flag_iter = np.ctypeslib.as_array(
             (ctypes.c_int * 2).from_address(ctypes.addressof(self.result) + _Result.exitflag.offset)
@@ -123,13 +128,13 @@ class NativeQP:
 
     def solve(self) -> tuple[int, int]:
         """(exit flag, iterations); the solution is in ``x``."""
-        _solver()(self.addresses)
+        quadprog(self.addresses)
         return int(self.flag_iter[0]), int(self.flag_iter[1])
 
     def solve_and_mix(self, columns: np.ndarray, alpha: np.ndarray, command: np.ndarray) -> tuple[int, int]:
         """:meth:`solve`, then on success α = clip(x, 0, 1) and command = columns α (as
         :func:`softprio.fast.kernel.finish`), in one compiled call."""
-        _solve_and_mix()(self.addresses, self.flag_iter, self.x, columns, alpha, command)
+        solve_and_mix(self.addresses, self.flag_iter, self.x, columns, alpha, command)
         return int(self.flag_iter[0]), int(self.flag_iter[1])
 
 
@@ -182,32 +187,32 @@ def _library() -> ctypes.CDLL | None:
     return lib
 
 
-@functools.lru_cache(maxsize=1)
-def _solver():
-    """A compiled ``addresses -> None`` calling daqp_quadprog (compiled once per process:
-    the function address cannot be cached on disk)."""
-    fn = _library().daqp_quadprog  # type: ignore[union-attr]
+@intrinsic
+def _call_quadprog(typingctx, function, result, problem, settings):
+    """daqp_quadprog(result, problem, settings) through its address: the address is data, so the
+    compiled callers are cached on disk like the rest of the tick."""
+    sig = types.void(function, result, problem, settings)
 
-    @njit(cache=False)
-    def quadprog(addresses):
-        fn(addresses[0], addresses[1], addresses[2])
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [ir.IntType(64)] * 3)
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+        return context.get_dummy_value()
 
-    return quadprog
+    return sig, codegen
 
 
-@functools.lru_cache(maxsize=1)
-def _solve_and_mix():
-    from softprio.fast.kernel import finish
+@njit(cache=True)
+def quadprog(addresses):
+    """daqp_quadprog on the structs at addresses[:3] (:attr:`NativeQP.addresses`)."""
+    _call_quadprog(addresses[3], addresses[0], addresses[1], addresses[2])
 
-    quadprog = _solver()
 
-    @njit(cache=False)
-    def solve_and_mix(addresses, flag_iter, x, columns, alpha, command):
-        quadprog(addresses)
-        if flag_iter[0] == 1 or flag_iter[0] == 2:
-            finish(x, columns, alpha, command)
-
-    return solve_and_mix
+@njit(cache=True)
+def solve_and_mix(addresses, flag_iter, x, columns, alpha, command):
+    """:func:`quadprog`, then on success α = clip(x, 0, 1) and command = columns α."""
+    quadprog(addresses)
+    if flag_iter[0] == 1 or flag_iter[0] == 2:
+        finish(x, columns, alpha, command)
 
 
 def _self_test(lib: ctypes.CDLL) -> bool:
