@@ -187,7 +187,7 @@ IDENTICAL = {
     "orientation-velocity": ("paper-static", [ORIENT, "control.level=velocity"]),
     "pose-acceleration": ("paper-static", [POSE]),
     "pose-velocity": ("paper-static", [POSE, "control.level=velocity"]),
-    "pose-objective": (  # a Python-evaluated objective (FUN_EXTERNAL) on the compiled tick
+    "pose-objective": (  # PoseDistance, compiled (its value beside its class)
         "paper-static-improved",
         ["objectives.1={type: pose_distance, frame: tool0, target: goal, rpy: [-1.4, 0.2, -2.5], weight: 0.5}"],
     ),

@@ -125,3 +125,37 @@ def test_the_controller_class_ticks_compiled_by_default_and_equals_the_reference
     for (ca, aa, _), (cb, ab, _) in zip(a, b, strict=True):
         np.testing.assert_allclose(ca, cb, rtol=0, atol=1e-9)
         np.testing.assert_allclose(aa, ab, rtol=0, atol=1e-9)
+
+
+class _PythonHeight(g.GlobalFunction):
+    """g = z [m] of a frame, in NumPy only (no compiled form: evaluated in Python each tick)."""
+
+    kind = "python_height"
+
+    def __init__(self, frame: str) -> None:
+        self.frame, self.name = frame, f"height_{frame}"
+
+    def bind(self, robot, scene) -> None:
+        self._k = robot.track(self.frame)
+
+    def evaluate(self, robot, scene) -> g.Evaluation:
+        return g.Evaluation(float(robot.position[self._k, 2]), robot.jacobian[self._k, 2].copy(), 0.0)
+
+    def error(self, robot, scene) -> float:
+        return abs(float(robot.position[self._k, 2]))
+
+
+def test_a_function_without_a_compiled_form_is_evaluated_in_python_within_the_compiled_tick() -> None:
+    def make(implementation: str) -> SoftPriorityController:
+        reach = tasks.FramePositionTask("reach", "tool0", "goal", 25, 10)
+        posture = tasks.PostureTask("posture", Q0.copy(), kp=25, kd=10)
+        objectives = [g.Objective(g.TargetDistance("tool0", "goal")), g.Objective(_PythonHeight("tool0"), weight=0.2)]
+        return SoftPriorityController(Robot.from_name("ur5"), [reach, posture], objectives, [], QPTuner(), dt=0.01,
+                                      implementation=implementation)  # fmt: skip
+
+    auto = make("auto")
+    a, b = _run(auto, 80), _run(make("reference"), 80)
+    assert auto.implementation == "compiled"
+    for (ca, _, oa), (cb, _, ob) in zip(a, b, strict=True):
+        np.testing.assert_allclose(ca, cb, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(oa, ob, rtol=0, atol=1e-12)

@@ -80,7 +80,7 @@ def compile_leaves() -> None:
     import numpy as np
 
     from softprio.objectives import axis_alignment as fa
-    from softprio.objectives import clearance, gaze_alignment, segment_clearance, target_distance
+    from softprio.objectives import clearance, gaze_alignment, pose_distance, segment_clearance, target_distance
     from softprio.tasks import axis_alignment, damping, frame_position, gaze, orientation, pose, posture, repulsion
 
     nv, nf = 6, 2
@@ -90,7 +90,7 @@ def compile_leaves() -> None:
     ints = np.zeros(5, dtype=np.int64)
     for task in (pose, orientation, gaze, damping, repulsion, posture, axis_alignment, frame_position):
         task.rows(0, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col)
-    for fn in (gaze_alignment, segment_clearance, clearance, fa, target_distance):
+    for fn in (pose_distance, gaze_alignment, segment_clearance, clearance, fa, target_distance):
         fn.value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, np.zeros(nv))
     # Then what the kernel reaches last: the sliding columns and the limit rows.
     from softprio.fast import kernel, sliding

@@ -32,6 +32,7 @@ from softprio.inplace import read_placements
 from softprio.objectives import axis_alignment as fun_alignment
 from softprio.objectives import clearance as fun_clearance
 from softprio.objectives import gaze_alignment as fun_gaze
+from softprio.objectives import pose_distance as fun_pose
 from softprio.objectives import segment_clearance as fun_segment
 from softprio.objectives import target_distance as fun_distance
 from softprio.tasks import axis_alignment, damping, frame_position, gaze, orientation, pose, posture, repulsion
@@ -108,6 +109,8 @@ def function_value(ms, fr, ints, par, grad):
         return fun_segment.value(*args)
     if kind == fun_gaze.KIND:
         return fun_gaze.value(*args)
+    if kind == fun_pose.KIND:
+        return fun_pose.value(*args)
     out = np.empty(3)
     call_value(ints[4], *args, out, _dims(ms.q, fr, ms, ints, par))
     return out[0], out[1], out[2]

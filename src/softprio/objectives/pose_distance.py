@@ -6,7 +6,10 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from softprio import so3
+from softprio.encoding import CompiledForm, Slots
 from softprio.errors import UnknownFrameError
 from softprio.objectives.base import Evaluation, GlobalFunction
 from softprio.params import LiveParameters
@@ -104,3 +107,39 @@ class PoseDistance(GlobalFunction, LiveParameters):
     def error(self, robot: Robot, scene: Scene) -> float:
         diff, _, _, theta = self._parts(robot, scene)
         return float(np.linalg.norm(diff)) + self.angle_scale * theta
+
+    def compiled_form(self, slots: Slots) -> CompiledForm:
+        floats = np.concatenate([[0.0 if self.form == "norm" else 1.0, self.angle_scale], self.target_rotation.ravel()])
+        return CompiledForm(KIND, slots.frame(self.frame), slots.target(self.target), floats=floats)
+
+
+#: The kernel's dispatch code of :class:`PoseDistance`.
+KIND = 5
+
+
+@njit(cache=True)
+def value(q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad):
+    """The compiled :class:`PoseDistance`: par = (form: 0 norm, 1 half-squared; ρ [m/rad];
+    R* (9, row-major))."""
+    nv, k, obj, rho = grad.size, ints[1], ints[2], par[1]
+    diff = pos[k] - tgt[obj, :3]
+    r_err = rot[k] @ par[2:11].reshape((3, 3)).T
+    e = np.zeros(3)
+    theta = so3.log3(r_err, e)
+    jl = np.zeros((3, 3))
+    so3.jlog3(theta, e, jl)
+    je = jl @ r_err.T
+    d = np.sqrt(diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2])
+    if par[0] == 0.0:
+        dg_dp = diff / d if d > 1e-12 else np.zeros(3)
+        dg_de = rho * e / theta if theta > 1e-12 else np.zeros(3)
+        g = d + rho * theta
+    else:
+        dg_dp, dg_de = diff, rho * rho * e
+        g = 0.5 * (diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2]) + 0.5 * (rho * theta) ** 2
+    w = dg_de @ je  # ∂g/∂ω: dg_deᵀ Jlog₃ R_eᵀ
+    for c in range(nv):
+        grad[c] = (dg_dp[0] * jac[k, 0, c] + dg_dp[1] * jac[k, 1, c] + dg_dp[2] * jac[k, 2, c]
+                   + w[0] * jac[k, 3, c] + w[1] * jac[k, 4, c] + w[2] * jac[k, 5, c])  # fmt: skip
+    rate = -(dg_dp[0] * tgt[obj, 3] + dg_dp[1] * tgt[obj, 4] + dg_dp[2] * tgt[obj, 5])
+    return g, rate, d + rho * theta
