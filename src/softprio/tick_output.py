@@ -97,6 +97,12 @@ def check_joint_state(robot: Robot, q: np.ndarray, v: np.ndarray) -> None:
     if not finite.all():
         bad = [robot.joint_names[j] for j in np.flatnonzero(~finite)]
         raise MeasurementError(f"joint state is not finite for joints {bad}")
+    check_unit_circle(robot, q)
+
+
+def check_unit_circle(robot: Robot, q: np.ndarray) -> None:
+    """Raise :class:`MeasurementError` naming the continuous joints whose (cos θ, sin θ) in q is
+    off the unit circle (by more than :data:`UNIT_CIRCLE_TOLERANCE`)."""
     if robot.continuous.size:
         c = robot.circle_q
         off = np.abs(np.hypot(q[c], q[c + 1]) - 1.0) > UNIT_CIRCLE_TOLERANCE

@@ -38,6 +38,7 @@ from softprio.tick_output import (
     Controller,
     TickOutput,
     check_joint_state,
+    check_unit_circle,
     note_status,
     warn_if_start_violates,
 )
@@ -522,8 +523,10 @@ class CompiledController:
         start = time.perf_counter()
         q = np.ascontiguousarray(q, dtype=float)
         v = np.ascontiguousarray(v, dtype=float)
-        if q.shape != self._shapes[0] or v.shape != self._shapes[1] or self._continuous.size:
-            check_joint_state(self.robot, q, v)  # names the sizes, or a (cos θ, sin θ) off the unit circle
+        if q.shape != self._shapes[0] or v.shape != self._shapes[1]:
+            check_joint_state(self.robot, q, v)  # raises, naming the sizes
+        if self._continuous.size:  # non-finite states the kernel reports itself (BAD_STATE)
+            check_unit_circle(self.robot, q)
         self._q = q
         self.robot.q[:], self.robot.v[:] = q, v  # the robot shows this tick's state, as after the reference tick
         if self._changed.value:
