@@ -86,15 +86,17 @@ def hosts_alive(address: str) -> list[int]:
 
 def test_fr3_static_reaches_the_goal_on_franky_sim_with_every_mesh_clear(franky_sim, tmp_path):
     out = tmp_path / "run"
-    # 10 s of wall time: franky-sim steps slower than the wall clock on a loaded 2-core machine (0.4-0.9×
-    # seen), and the scene needs about 3.5 s of the robot's own time to converge.
+    # Until converged, within 60 s of wall time: franky-sim steps slower than the wall clock on a loaded
+    # 2-core machine (0.33-0.9× seen) and a loop starved of the CPU misses deadlines (up to 27 % seen, each
+    # a braking period), so the scene's 3.5 s to converge at real time took up to 32 s there.
     proc = softprio("run", "fr3-static", "--robot", f"franka:{franky_sim.host}", "--out", str(out), "--no-figures",
-                    "--duration", "10")  # fmt: skip
-    stdout, stderr = proc.communicate(timeout=120)
+                    "--duration", "60", "--until-converged", "0.5")  # fmt: skip
+    stdout, stderr = proc.communicate(timeout=180)
     assert proc.returncode == 0, stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fault"] is None
     assert summary["scene_source"].startswith("the scenario's world")
+    assert summary["loop"]["ended"] == "converged", summary["loop"]
     distance = summary["objectives"]["distance_fr3_hand_tcp_goal"]["final_error"]
     assert distance <= 0.005, f"{distance * 1000:.1f} mm from the goal"
     # every collision mesh against the ball's centre, on the robot-reported joint states

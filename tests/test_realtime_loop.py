@@ -269,3 +269,26 @@ def test_the_connection_block_sets_every_loop_setting_it_names():
     s = loop_settings(sc.connection)
     assert (s.max_misses, s.velocity_state, s.scene_hold_age, s.cpus, s.paced) == (4, "measured", 0.1, [0], True)
     assert s.max_scene_age == sc.connection.max_scene_age and s.deadline == sc.connection.deadline
+
+
+def test_until_converged_ends_the_run_once_every_objective_has_held_its_tolerance():
+    sc = scenario(duration=8.0)
+    whole = run_on_robot(sc, Recording(sc), LoopSettings(paced=False))
+    converged_at = whole.summary["time_to_converge_s"]
+    assert converged_at is not None and converged_at < 7.0, "the scene converges well inside its duration"
+    res = run_on_robot(sc, Recording(sc), LoopSettings(paced=False, until_converged=0.5))
+    loop, dt = res.summary["loop"], sc.control.dt
+    assert res.summary["fault"] is None and loop["ended"] == "converged"
+    # ended on the tick that completed 0.5 s of convergence: the same ticks as the whole run up to there
+    assert loop["ticks"] == round((converged_at + 0.5) / dt)
+    np.testing.assert_array_equal(res.arrays["q"], whole.arrays["q"][: loop["ticks"]])
+    assert res.summary["time_to_converge_s"] == pytest.approx(converged_at)
+    assert whole.summary["loop"]["ended"] == "duration"
+
+
+def test_until_converged_on_a_simulation_or_a_scene_without_objectives_is_refused():
+    with pytest.raises(ScenarioError, match="until_converged"):
+        load_scenario("paper-static", ["connection.until_converged=0.5"])
+    sc = scenario("objectives=[]", "safety.recover=false")
+    with pytest.raises(ScenarioError, match="no objectives"):
+        run_on_robot(sc, Recording(sc), LoopSettings(paced=False, until_converged=0.5))

@@ -71,6 +71,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             overrides += [f"connection.type={kind}", f"connection.host={host}"]
     if args.move_to_start:
         overrides.append("connection.move_to_start=true")
+    if args.until_converged is not None:
+        overrides.append(f"connection.until_converged={args.until_converged}")
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out) if args.out else Path("runs") / safe_name(f"{scenario.name}-{scenario.tuner.method}")
     writable_folder(out)  # before the simulation, not after it
@@ -89,8 +91,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         else:
             from softprio.realtime.session import run_connected
 
-            print(f"running {scenario.name} on {_where(scenario)} at {1 / scenario.control.dt:.0f} Hz "
-                  f"for {scenario.control.duration:g} s", flush=True)  # fmt: skip
+            hold = scenario.connection.until_converged
+            length = f"for {scenario.control.duration:g} s" if hold is None else (
+                f"until converged for {hold:g} s (at most {scenario.control.duration:g} s)")  # fmt: skip
+            print(f"running {scenario.name} on {_where(scenario)} at {1 / scenario.control.dt:.0f} Hz {length}",
+                  flush=True)  # fmt: skip
             result = run_connected(scenario, live=live)
     finally:
         if live is not None:
@@ -327,6 +332,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(softprio's own plant at wall-clock rate); sets the scenario's connection block",
     )
     run.add_argument("--move-to-start", action="store_true", help="with --robot: move to start.q first")
+    run.add_argument(
+        "--until-converged",
+        type=float,
+        metavar="SECONDS",
+        help="with --robot: end once every objective has been converged this long (--duration: the longest)",
+    )
     run.add_argument(
         "--live",
         type=int,

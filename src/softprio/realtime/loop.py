@@ -53,6 +53,7 @@ from softprio.runs.output import RunResult, episode_meta
 from softprio.runs.recorder import Recorder
 from softprio.runs.runner import select_implementation, stack_positions
 from softprio.scenario import Scenario, build_episode
+from softprio.stall import tolerances
 
 if TYPE_CHECKING:
     from softprio.controller import Controller
@@ -97,6 +98,9 @@ class LoopSettings:
         velocity_state: with an integrated velocity target, the joint speed the controller is given:
             ``commanded`` (the target it integrated) or ``measured`` (the robot's). See the module's
             docstring for why commanded is the default.
+        until_converged: [s] end the run once every objective has stayed within its convergence
+            tolerance (:mod:`softprio.stall`) for this long; the scenario's duration is then the
+            longest the run may take (None: always run the whole duration).
     """
 
     paced: bool = True
@@ -113,6 +117,7 @@ class LoopSettings:
     cpus: list[int] | None = None
     fifo_priority: int | None = None
     velocity_state: str = "commanded"
+    until_converged: float | None = None
 
 
 def _mapping(level: str, connection: RobotConnection) -> tuple[str, bool]:
@@ -156,6 +161,18 @@ class _Loop:
         if settings.velocity_state not in ("commanded", "measured"):
             raise ValueError(f"velocity_state must be commanded or measured, got {settings.velocity_state!r}")
         self.commanded = self.integrate and settings.velocity_state == "commanded"
+        #: Consecutive converged periods that end the run (None: run the whole duration).
+        self.converged_periods = None
+        if settings.until_converged is not None:
+            if not settings.until_converged > 0:
+                raise ValueError(f"until_converged must be a time > 0 [s] or None, got {settings.until_converged!r}")
+            if not base.objectives:
+                raise ScenarioError("until_converged: the scenario has no objectives to converge")
+            self.converged_periods = max(1, round(settings.until_converged / period))
+        self.tolerance = tolerances([o.function.kind for o in base.objectives])[0]
+        self.converged_for = 0
+        #: Why the loop ended: ``duration``, ``converged`` or ``fault``.
+        self.ended = "duration"
         q_start = np.asarray(scenario.start.q, dtype=float)
         if settings.move_to_start:
             move = getattr(connection, "move_to", None)
@@ -338,13 +355,23 @@ class _Loop:
                 if consecutive >= s.max_misses:
                     raise Fault("deadline", f"{consecutive} consecutive ticks missed their deadline of "
                                             f"{deadline * 1e3:.2f} ms")  # fmt: skip
+                if self.converged_periods is not None:
+                    converged = bool(np.all(out.objective_errors <= self.tolerance))
+                    self.converged_for = self.converged_for + 1 if converged else 0
+                    if self.converged_for >= self.converged_periods:
+                        self.ended = "converged"
+                        return None
         except Fault as f:
+            self.ended = "fault"
             return f
         except ConnectionLostError as exc:
+            self.ended = "fault"
             return Fault("connection_lost", str(exc))
         except RobotFaultError as exc:
+            self.ended = "fault"
             return Fault("robot_fault", str(exc))
         except Exception as exc:  # the connection failed in a way it does not name: the run still ends cleanly
+            self.ended = "fault"
             return Fault("connection_lost", f"{conn.name}: {type(exc).__name__}: {exc}")
 
     def safe_stop(self) -> dict:
@@ -494,6 +521,7 @@ def _loop_summary(loop: _Loop, arrays: dict, notes: list[str]) -> dict:
         "level_sent": loop.level,
         "integrated_velocity": loop.integrate,
         "ticks": ticks,
+        "ended": loop.ended,
         "skipped_slots": loop.clock.skipped,
         **loop.counts,
         "miss_rate": misses / ticks if ticks else None,

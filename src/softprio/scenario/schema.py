@@ -582,6 +582,10 @@ class ConnectionSpec(Strict):
     velocity_state: Literal["commanded", "measured"] = Field(
         "commanded", description="acceleration level on a velocity robot: the joint speed the controller is given"
     )
+    until_converged: float | None = Field(
+        None, gt=0, description="[s] end the run once every objective has been converged this long (duration: the "
+        "longest it may take); robot and plant connections only"
+    )
     cpus: list[int] | None = Field(None, description="pin the loop to these CPUs")
     host_cpus: list[int] | None = Field(None, description="pin the host process to these CPUs")
     fifo_priority: int | None = Field(None, ge=1, le=99, description="SCHED_FIFO priority where permitted")
@@ -590,6 +594,9 @@ class ConnectionSpec(Strict):
     def _host(self) -> ConnectionSpec:
         if self.type in ("franka", "ur") and not self.host:
             raise ValueError(f"connection type {self.type} needs host (the robot's address)")
+        if self.type == "simulation" and self.until_converged is not None:
+            raise ValueError("until_converged needs a connection (plant, franka, ur): a simulation runs its whole "
+                             "duration")  # fmt: skip
         return self
 
 
