@@ -17,6 +17,9 @@ effort limits are the rows −τ_max − h ≤ M U α ≤ τ_max − h.
 With :class:`~softprio.safety.SafetySettings` the weights also cover sliding columns (one per
 selected objective task, after the task columns) and an infeasible tick may add a joint-space
 correction δ to the command (escape authority); see :mod:`softprio.safety`.
+
+With ``columns="hierarchy"`` the task columns are the increments of a strict hierarchy in the
+tasks' order instead of each task's own command (:mod:`softprio.hierarchy_columns`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from typing import Literal
 import numpy as np
 
 from softprio.errors import MeasurementError, SoftprioError, SoftprioWarning
+from softprio.hierarchy_columns import hierarchy_columns
 from softprio.limits import LimitSettings, joint_limit_rows
 from softprio.objectives.base import Constraint, Objective
 from softprio.recovery import StallRecovery
@@ -55,10 +59,14 @@ from softprio.tick_output import (
 )
 from softprio.tuners.base import WeightProblem, WeightTuner
 
+#: How the task columns are formed (see :class:`SoftPriorityController`).
+ColumnRule = Literal["tasks", "hierarchy"]
+
 #: Shared with the compiled tick (softprio.tick_output); importable from here as before.
 __all__ = [
     "ACC_SLACK_WEIGHT",
     "UNIT_CIRCLE_TOLERANCE",
+    "ColumnRule",
     "Controller",
     "Implementation",
     "Level",
@@ -107,7 +115,12 @@ def _link_pose_targets(tasks: list[Task], objectives: list[Objective]) -> None:
 
 
 class SoftPriorityController:
-    """Weighted mixture of sub-task controllers with weights from a tuner at every tick."""
+    """Weighted mixture of sub-task controllers with weights from a tuner at every tick.
+
+    ``columns``: ``tasks`` (each task's own least-squares command, eq. 5-7) or ``hierarchy``
+    (what each task adds to the tasks before it in ``tasks``, in their null space:
+    :mod:`softprio.hierarchy_columns`; meant with the QP tuner's ``priority`` rule).
+    """
 
     def __init__(
         self,
@@ -121,7 +134,10 @@ class SoftPriorityController:
         limits: LimitSettings | None = None,
         safety: SafetySettings | None = None,
         implementation: Implementation = "auto",
+        columns: ColumnRule = "tasks",
     ) -> None:
+        if columns not in ("tasks", "hierarchy"):
+            raise ValueError(f"columns must be 'tasks' or 'hierarchy', got {columns!r}")
         if implementation not in ("auto", "compiled", "reference"):
             raise ValueError(f"implementation must be 'auto', 'compiled' or 'reference', got {implementation!r}")
         if not tasks:
@@ -139,6 +155,9 @@ class SoftPriorityController:
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
         self.robot = robot
+        #: ``tasks`` (each task's own column, the paper) or ``hierarchy`` (the increments of a
+        #: strict hierarchy in the tasks' order, :mod:`softprio.hierarchy_columns`).
+        self.columns_rule: ColumnRule = columns
         _check_axis_conventions(tasks, objectives)
         _link_pose_targets(tasks, objectives)
         self.tasks = tasks
@@ -260,7 +279,22 @@ class SoftPriorityController:
         U, robot, velocity = self.columns, self.robot, self.motion_level == "velocity"
         for i, task in enumerate(self.tasks):
             U[:, i] = task.velocity(robot, scene) if velocity else task.acceleration(robot, scene)
+        if self.columns_rule == "hierarchy":
+            hierarchy_columns(U, [self._task_jacobian(task, scene) for task in self.tasks])
         return U
+
+    def _task_jacobian(self, task: Task, scene: Scene) -> np.ndarray:
+        try:
+            return np.atleast_2d(task.terms(self.robot, scene).jacobian)
+        except NotImplementedError as exc:
+            raise SoftprioError(f"columns 'hierarchy' needs each task's Jacobian: task {task.name!r} "
+                                f"({type(task).__name__}) defines no terms()") from exc  # fmt: skip
+
+    @property
+    def column_ranks(self) -> np.ndarray:
+        """Each weight's priority rank (n_t,): its task's index in the task order, −1 for the
+        sliding columns (which have none)."""
+        return np.concatenate([np.arange(len(self.tasks), dtype=float), np.full(len(self.sliding), -1.0)])
 
     def build_problem(self, scene: Scene) -> tuple[WeightProblem, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The tick's :class:`WeightProblem` from the columns, with the objective values and
@@ -356,6 +390,7 @@ class SoftPriorityController:
             row_names=[c.function.name for c in self.constraints] + lim_names,
             alpha_prev=self.alpha.copy(),
             columns=U,
+            ranks=self.column_ranks,
             slack_weights=np.concatenate(
                 [np.ones(n_c), [ACC_SLACK_WEIGHT if name.startswith("acc") else 1.0 for name in lim_names]]
             ),

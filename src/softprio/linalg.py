@@ -47,3 +47,19 @@ def damped_least_squares(
             lam2 += damping_max * damping_max * (1.0 - sigma2 / (threshold * threshold))
     gram.flat[:: m + 1] += lam2
     return jacobian.T @ np.linalg.solve(gram, rhs)
+
+
+#: Singular values of A N below this fraction of the largest (or 1e-9 absolute) count as zero
+#: in :func:`null_space`.
+RANK_TOLERANCE = 1e-9
+
+
+def null_space(A: np.ndarray, N: np.ndarray) -> np.ndarray:
+    """N · (an orthonormal basis of the null space of A N): the directions of N that A does not
+    see (N itself when A has no rows or N no columns)."""
+    if N.shape[1] == 0 or A.shape[0] == 0:
+        return N
+    _, s, vt = np.linalg.svd(A @ N)
+    tol = max(RANK_TOLERANCE * (s[0] if s.size else 0.0), 1e-9)
+    rank = int(np.sum(s > tol))
+    return N @ vt[rank:].T

@@ -96,11 +96,15 @@ class CompiledController:
                        if getattr(type(tuner), m) is not getattr(QPTuner, m)]  # fmt: skip
             if changed:  # the kernel builds QPTuner's own QP: a subclass's changes would be ignored
                 raise NotCompilableError(f"tuner {type(tuner).__name__} overrides {', '.join(changed)}")
+            if tuner.q_rule == "priority":
+                raise NotCompilableError("q_rule 'priority' has no compiled form yet")
             if not tuner.native_daqp:
                 why = f"QP solver {tuner.solver!r}" if tuner.solver != "daqp" else "a QP backend of its own"
                 raise NotCompilableError(f"{why}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
+        if ctrl.columns_rule != "tasks":
+            raise NotCompilableError(f"columns {ctrl.columns_rule!r} have no compiled form yet")
         ctrl.bind(scene)
         robot = ctrl.robot
         self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt

@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from softprio.controller import SoftPriorityController, TickOutput, check_joint_state
+from softprio.linalg import null_space
 from softprio.peers.common import evaluations
 from softprio.scene import Scene
 from softprio.tuners import TuningResult
@@ -35,20 +36,8 @@ from softprio.tuners.solvers import solve_daqp
 
 #: ε of each level's ½ε‖z‖²: picks the least-norm z among a rank-deficient level's optima.
 REGULARISATION = 1e-9
-#: Singular values of J_k N below this fraction of the largest (or 1e-9 absolute) count as zero.
-RANK_TOLERANCE = 1e-9
 #: Weight of the hard rows' slack when they are infeasible (per unit of the row), as the weight QP's.
 SLACK_WEIGHT = 1e4
-
-
-def null_space(A: np.ndarray, N: np.ndarray) -> np.ndarray:
-    """N · (a basis of the null space of A N): the directions of N that A does not see."""
-    if N.shape[1] == 0 or A.shape[0] == 0:
-        return N
-    _, s, vt = np.linalg.svd(A @ N)
-    tol = max(RANK_TOLERANCE * (s[0] if s.size else 0.0), 1e-9)
-    rank = int(np.sum(s > tol))
-    return N @ vt[rank:].T
 
 
 class HierarchyController:

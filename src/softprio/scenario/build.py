@@ -287,6 +287,8 @@ def build_episode(scenario: s.Scenario) -> Episode:
             smoothing_rule=tuner_spec.smoothing_rule,
             solver=tuner_spec.solver,
             slack_weight=tuner_spec.slack_weight,
+            priority_weight=tuner_spec.priority_weight,
+            priority_decay=tuner_spec.priority_decay,
         )
     elif tuner_spec.method == "bo":
         from softprio.tuners.bayesian import BayesianTuner
@@ -315,6 +317,7 @@ def build_episode(scenario: s.Scenario) -> Episode:
             robot, tasks, objectives, constraints, tuner, control.dt, control.level,
             LimitSettings(**scenario.limits.model_dump()), safety,
             implementation="reference",  # the episode's runner compiles it (control.implementation)
+            columns=tuner_spec.columns,
         )  # fmt: skip
     except ValueError as exc:  # e.g. an axis objective that fights its task: name it as a scenario error
         raise ScenarioError(f"scenario {scenario.name!r}: {exc}") from exc

@@ -507,8 +507,21 @@ class TunerSpec(Strict):
         "priorities, a lexicographic QP cascade)",
     )
     solver: str = "daqp"
-    q_rule: Literal["adaptive", "fixed"] = "adaptive"
+    q_rule: Literal["adaptive", "fixed", "priority"] = Field(
+        "adaptive",
+        description="Q of the weight QP: adaptive 0.5|c| (the paper's prototype), fixed q_fixed·I, or priority "
+        "(each task's weight pulled towards 1, less for later tasks; meant with columns: hierarchy)",
+    )
     q_fixed: float = Field(1e-3, gt=0)
+    priority_weight: float = Field(1.0, gt=0, description="priority rule: the first task's pull towards α = 1")
+    priority_decay: float = Field(
+        0.03, gt=0, le=1, description="priority rule: each later task's pull is this fraction of the one before"
+    )
+    columns: Literal["tasks", "hierarchy"] = Field(
+        "tasks",
+        description="the weighted columns: each task's own command (the paper), or hierarchy: what each task adds "
+        "to the tasks before it, in their null space (softprio.hierarchy_columns)",
+    )
     smoothing: float = Field(0.0, ge=0, description="R on α − α_prev: smoothing·I, or relative to |c| (smoothing_rule)")
     smoothing_rule: Literal["absolute", "relative"] = Field(
         "absolute", description="R = smoothing·I, or R_ii = smoothing·(0.5|c_i| + 1e-6) (dimensionless smoothing)"
@@ -527,6 +540,8 @@ class TunerSpec(Strict):
     def _learned_needs_file(self) -> TunerSpec:
         if self.method == "learned" and not self.weights_file:
             raise ValueError("method learned needs weights_file (softprio run ... --weights FILE)")
+        if self.columns == "hierarchy" and self.method in ("pink", "mink", "hqp"):
+            raise ValueError(f"columns hierarchy weights the tasks' columns; peer {self.method} does not use them")
         return self
 
 

@@ -34,6 +34,9 @@ class WeightProblem:
         loosening: (m,) ≥ 0, how far each row's upper bound may be raised when even the
             escape problem is infeasible: a constraint's speed-dependent tightening, k·t (the
             extra room it asks for is given up before its safety distance is). None = nothing.
+        ranks: (n_t,) each weight's priority rank, its task's index in the task order (0 the
+            first), −1 for a column without one (sliding columns); None = not given. Read by
+            the QP tuner's ``priority`` rule.
     """
 
     cost: np.ndarray
@@ -48,6 +51,7 @@ class WeightProblem:
     joint_rows: np.ndarray | None = None
     escape_metric: Callable[[], np.ndarray] | None = None
     loosening: np.ndarray | None = None
+    ranks: np.ndarray | None = None
 
     @property
     def n_weights(self) -> int:

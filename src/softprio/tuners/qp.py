@@ -7,6 +7,17 @@ Q rules (``q_rule``):
 - ``adaptive`` — the authors' prototype: Q_ii = 0.5·|c_i| + 1e-10. Its unconstrained
   optimum is α_i = −sign(c_i), so without smoothing α switches between 0 and 1.
 - ``fixed`` — Q = q_fixed·I.
+- ``priority`` — a pull of each task's weight towards 1 that weakens with its rank r_i (its
+  task's place in the task order, ``WeightProblem.ranks``): the term Σ ρ_i (α_i − 1)² with
+  ρ_i = priority_weight · priority_decay^r_i, plus PRIORITY_RIDGE·‖α‖² (sliding columns have
+  no rank: only the ridge and c act on them). The one-step rate cᵀα alone rewards a column
+  only while it speeds the objectives up, so a task's braking (its own damping near the
+  goal) gets weight 0 and the arm overshoots, then the weight returns: with the adaptive Q
+  the weights switch between 0 and 1 and the arm takes several times the task's own
+  settling time to converge. With the pull, a task keeps its full weight unless the rows or the
+  objectives ask otherwise, and a higher task gives way last. Meant with hierarchy columns
+  (``columns: hierarchy``, :mod:`softprio.hierarchy_columns`), whose sum at α = 1 is the
+  strict hierarchy's command.
 R penalises the change of α between ticks (0 = the paper), by ``smoothing_rule``:
 - ``absolute`` — R = smoothing·I.
 - ``relative`` — R_ii = smoothing·(0.5·|c_i| + RELATIVE_FLOOR): the same scale as the adaptive Q,
@@ -50,11 +61,14 @@ from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
 from softprio.tuners.relaxation import escape_problem, relaxed_problem
 from softprio.tuners.solvers import Backend, get_backend
 
-QRule = Literal["adaptive", "fixed"]
+QRule = Literal["adaptive", "fixed", "priority"]
 SmoothingRule = Literal["absolute", "relative"]
 
 #: Floor of the relative smoothing's scale (units of c): keeps R > 0 where c_i = 0.
 RELATIVE_FLOOR = 1e-6
+#: The priority rule's ridge on every weight: keeps H positive definite for the sliding
+#: columns and the lowest ranks.
+PRIORITY_RIDGE = 1e-4
 
 
 class QPTuner(LiveParameters, WeightTuner):
@@ -74,9 +88,14 @@ class QPTuner(LiveParameters, WeightTuner):
         slack_weight: float = 1e4,
         smoothing_rule: SmoothingRule = "absolute",
         backend: Backend | None = None,
+        priority_weight: float = 1.0,
+        priority_decay: float = 0.03,
     ) -> None:
-        if q_rule not in ("adaptive", "fixed"):
-            raise ValueError(f"q_rule must be 'adaptive' or 'fixed', got {q_rule!r}")
+        if q_rule not in ("adaptive", "fixed", "priority"):
+            raise ValueError(f"q_rule must be 'adaptive', 'fixed' or 'priority', got {q_rule!r}")
+        if not (np.isfinite(priority_weight) and priority_weight > 0) or not 0 < priority_decay <= 1:
+            raise ValueError(f"priority_weight must be finite and > 0 and priority_decay in (0, 1], got "
+                             f"{priority_weight}, {priority_decay}")  # fmt: skip
         if q_rule == "fixed" and not q_fixed > 0:
             raise ValueError("q_fixed must be > 0 (Q must be positive definite)")
         if not (np.isfinite(smoothing) and smoothing >= 0) or not (np.isfinite(slack_weight) and slack_weight > 0):
@@ -86,6 +105,8 @@ class QPTuner(LiveParameters, WeightTuner):
         self.smoothing_rule = smoothing_rule
         self.q_rule = q_rule
         self.q_fixed = float(q_fixed)
+        self.priority_weight = float(priority_weight)
+        self.priority_decay = float(priority_decay)
         self.smoothing = float(smoothing)
         self.solver = solver
         self.slack_weight = float(slack_weight)
@@ -95,10 +116,21 @@ class QPTuner(LiveParameters, WeightTuner):
         self.native_daqp = solver == "daqp" and backend is None
 
     def quadratic(self, cost: np.ndarray) -> np.ndarray:
-        """Diagonal of Q for this tick's linear cost c."""
+        """Diagonal of Q for this tick's linear cost c (adaptive and fixed rules; the priority
+        rule's is :meth:`priority_pull` plus its ridge)."""
         if self.q_rule == "adaptive":
             return 0.5 * np.abs(cost) + 1e-10
+        if self.q_rule == "priority":
+            return np.full(cost.size, PRIORITY_RIDGE)
         return np.full(cost.size, self.q_fixed)
+
+    def priority_pull(self, problem: WeightProblem) -> np.ndarray:
+        """ρ (n_t,): the priority rule's pull of each weight towards 1, by its rank."""
+        if problem.ranks is None:
+            raise SolverError("q_rule 'priority' needs the weights' ranks (WeightProblem.ranks), which a "
+                              "controller sets")  # fmt: skip
+        ranks = np.asarray(problem.ranks, dtype=float)
+        return np.where(ranks >= 0, self.priority_weight * self.priority_decay ** np.maximum(ranks, 0.0), 0.0)
 
     def smoothing_weights(self, cost: np.ndarray) -> np.ndarray:
         """Diagonal of R for this tick's linear cost c."""
@@ -111,6 +143,10 @@ class QPTuner(LiveParameters, WeightTuner):
         r = self.smoothing_weights(problem.cost)
         diag = 2.0 * (self.quadratic(problem.cost) + r)
         gradient = problem.cost - 2.0 * r * problem.alpha_prev
+        if self.q_rule == "priority":  # + Σ ρ_i (α_i − 1)², constants dropped
+            rho = self.priority_pull(problem)
+            diag = diag + 2.0 * rho
+            gradient = gradient - 2.0 * rho
         return np.diag(diag), gradient
 
     def solve(self, problem: WeightProblem) -> TuningResult:

@@ -17,6 +17,8 @@ methods:
   qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
   qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
+  # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
+  qp-prioritised: {set: [safety.escape=true, safety.slide=true, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
   # The same without the cylinder's speed-dependent separation (a fixed 5 cm from its surface).
   qp-improved-fixed-distance: {set: [safety.escape=true, safety.slide=true, constraints.3.separation_time=0.0]}
   # Peers on the same tasks, rows and limits (softprio.peers): Pink barriers and mink collision
