@@ -20,6 +20,7 @@ GAZE = [
     "objectives.1={type: gaze_alignment, frame: upper_arm_link, axis: x, target: goal, weight: 0.3}",
     "world.targets.goal.motion={type: linear, position: [0.6, -0.5, 0.11], velocity: [0.0, 0.03, 0.01]}",
 ]
+PRIORITISED = ["tuner.columns=hierarchy", "tuner.q_rule=priority", "tuner.smoothing=0"]
 CASES = {
     "paper-static": ("paper-static", []),
     "fixed": ("paper-static", ["tuner.method=fixed"]),
@@ -50,6 +51,10 @@ CASES = {
     "objective-tolerance": ("paper-static-improved", ["objectives.0.tolerance=0.05", "objectives.1.tolerance=0.5"]),
     "torque-mujoco": ("ur5-static-torque", []),
     "orientation": ("paper-static", [ORIENT]),
+    # Hierarchy columns and the priority rule (softprio.hierarchy_columns), on the three levels.
+    "prioritised": ("paper-static-improved", PRIORITISED),
+    "prioritised-velocity": ("paper-static", [*PRIORITISED, "control.level=velocity"]),
+    "prioritised-torque": ("ur5-static-torque", PRIORITISED),
     "infeasible": (
         "paper-static",
         ["world.obstacles.ball.motion={type: linear, position: [0.575, -0.2, 0.425], velocity: [0.0, 3.0, 0.0]}"],
@@ -83,8 +88,10 @@ def lockstep(name: str, overrides: list[str], seconds: float = 3.0) -> tuple[flo
 @pytest.mark.parametrize("case", list(CASES))
 def test_compiled_matches_reference(case: str) -> None:
     d_alpha, d_cmd, statuses = lockstep(*CASES[case])
-    assert d_cmd < 1e-9
-    if case in ("velocity", "infeasible", "dynamic-obstacle", "gaze-velocity"):
+    # Hierarchy columns: in lockstep the runs drift apart to ~1e-9 within 3 s (nearly singular
+    # projected tasks amplify the two kinematics passes' 1e-16 differences).
+    assert d_cmd < (1e-8 if case.startswith("prioritised") else 1e-9)
+    if case in ("velocity", "infeasible", "dynamic-obstacle", "gaze-velocity", "prioritised-velocity"):
         # Relaxed ticks: the slack QP's α is determined only up to ~1e-7 in directions
         # that do not change the command (Q_ii = 0.5|c_i| + 1e-10 is nearly flat there).
         # Infeasible ticks: relaxed, or (improved scenes, safety.escape on) escape ticks.
@@ -192,6 +199,13 @@ IDENTICAL = {
         ["objectives.1={type: pose_distance, frame: tool0, target: goal, rpy: [-1.4, 0.2, -2.5], weight: 0.5}"],
     ),
     "talos-moving": ("talos-moving-obstacle", ["control.duration=3.0"]),
+    # Hierarchy columns with orientation, gaze and a posture task of more rows than six.
+    "talos-prioritised": ("talos-static", [*PRIORITISED, "control.duration=3.0"]),
+    "whole-arm-prioritised": ("paper-static-whole-arm", [*PRIORITISED, "control.duration=4.0"]),
+    # With the paper's repulsion task, which takes no part in the hierarchy while inactive. In
+    # lockstep the two runs drift apart by 2e-8 (relative) within 3 s: nearly singular projected
+    # tasks amplify the 1e-16 differences of the two kinematics passes; tick by tick they agree.
+    "prioritised-repulsion": ("paper-dynamic-obstacle-improved", [*PRIORITISED, "control.duration=3.0"]),
     # Continuous joints (nq != nv): the kernel's posture error wrapped by whole turns against
     # the reference's pin.difference, across the base joint's ±π seam.
     "kinova-continuous": ("kinova-reach", ["control.duration=4.0"]),
@@ -218,8 +232,17 @@ def test_compiled_matches_reference_on_identical_states(case: str) -> None:
         assert a.result.status == b.result.status
         # On relaxed ticks α is determined only up to ~1e-7 where it does not move the command
         # (see test_compiled_matches_reference); the command itself still agrees to 1e-9.
-        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-6 if a.result.status == "relaxed" else 1e-9)
-        np.testing.assert_allclose(b.command, a.command, atol=1e-9)
+        # With hierarchy columns, nearly dependent where the null space runs out (Talos' later
+        # levels), a weight held by an active row moves by up to 6e-8 between the two paths'
+        # inputs (columns 1e-14 apart); the UR5 cases agree to 1e-9 in lockstep.
+        hierarchy = "tuner.columns=hierarchy" in overrides
+        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-6 if a.result.status == "relaxed" else
+                                   (1e-7 if hierarchy else 1e-9))  # fmt: skip
+        # Escape ticks solve over (α, δ) together: with hierarchy columns, nearly dependent where
+        # the null space runs out (Talos' last levels), the solver's answer moves by up to 6e-8
+        # between the two paths' inputs (1e-14 apart); every other tick agrees to 1e-9.
+        loose = a.result.status == "escape" and hierarchy
+        np.testing.assert_allclose(b.command, a.command, atol=1e-7 * (1 + np.abs(a.command).max()) if loose else 1e-9)
         assert a.recovering == b.recovering
     if case == "stall-recovery":  # the case tests the recovery's objective: it must have driven
         assert arrays["recovering"].sum() > 50

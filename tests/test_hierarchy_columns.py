@@ -49,28 +49,35 @@ def test_three_tasks_give_the_classical_null_space_increments(rng: np.random.Gen
 
 @pytest.mark.parametrize("level", ["acceleration", "velocity"])
 def test_at_full_weight_the_columns_add_up_to_the_hqp_cascade(level: str) -> None:
-    """The scene's own tasks at a posture away from singularities: Σ Δ_k is the strict hierarchy's
-    command (the hqp peer's cascade, by QPs, with no hard rows)."""
+    """The scene's own tasks at a posture away from singularities: Σ Δ_k over the tasks in the
+    hierarchy is the strict hierarchy's command (the hqp peer's cascade, by QPs, with no hard
+    rows); the joint damping task keeps its own column."""
     sc = load_scenario("paper-static-improved", [f"control.level={level}", *PRIORITISED[:1]])
     ep = build_episode(sc)
     ctrl, scene = ep.controller, ep.world.scene(0.0)
     ctrl.bind(scene)
     q = np.array(sc.start.q) + np.array([0.3, 0.2, -0.4, 0.5, 0.3, -0.2])
-    v = np.full(6, 0.1) if level == "acceleration" else np.zeros(6)
+    v = np.full(6, 0.1)
     ctrl.robot.update(q, v)
     ctrl.columns_rule = "tasks"
     raw = ctrl.compute_columns(scene)[:, : len(ctrl.tasks)].copy()
-    jacobians = [np.atleast_2d(t.terms(ctrl.robot, scene).jacobian) for t in ctrl.tasks]
-    cascade = HierarchyController(build_episode(sc).controller, scene)
-    x, status, _, _ = cascade.solve(raw, jacobians, np.zeros((0, 6)), np.zeros(0), np.zeros(0))
-    assert status == "fixed"
     ctrl.columns_rule = "hierarchy"
-    ctrl.robot.update(q, v)
-    columns = ctrl.compute_columns(scene)[:, : len(ctrl.tasks)]
+    columns = ctrl.compute_columns(scene)[:, : len(ctrl.tasks)].copy()
+    inside = [i for i, t in enumerate(ctrl.tasks) if t.in_hierarchy]
+    assert [t.name for t in ctrl.tasks if not t.in_hierarchy] == ["damping"]
+    damping = ctrl.task_names.index("damping")
+    np.testing.assert_array_equal(columns[:, damping], raw[:, damping])
+    jacobians = [np.atleast_2d(ctrl.tasks[i].terms(ctrl.robot, scene).jacobian) for i in inside]
+    expected = raw[:, inside].copy()
+    hierarchy_columns(expected, jacobians)
+    np.testing.assert_array_equal(columns[:, inside], expected)
+    cascade = HierarchyController(build_episode(sc).controller, scene)
+    x, status, _, _ = cascade.solve(raw[:, inside], jacobians, np.zeros((0, 6)), np.zeros(0), np.zeros(0))
+    assert status == "fixed"
     # The cascade regularises each level by ε = 1e-9 (λ = √ε here); DAQP solves it to ~1e-6.
-    np.testing.assert_allclose(columns.sum(axis=1), x, atol=2e-3 * np.abs(x).max())
-    hierarchy_columns(raw, jacobians, damping=np.sqrt(REGULARISATION))
-    np.testing.assert_allclose(raw.sum(axis=1), x, atol=1e-5 * np.abs(x).max())
+    exact = raw[:, inside].copy()
+    hierarchy_columns(exact, jacobians, damping=np.sqrt(REGULARISATION))
+    np.testing.assert_allclose(exact.sum(axis=1), x, atol=1e-5 * np.abs(x).max())
 
 
 def _problem(rng: np.random.Generator, n: int, ranks: np.ndarray, rows: int = 0) -> WeightProblem:
@@ -114,7 +121,6 @@ def test_the_priority_rule_needs_the_ranks() -> None:
 def test_on_the_paper_scene_it_converges_faster_and_keeps_the_clearance() -> None:
     default = run_episode(load_scenario("paper-static-improved")).summary
     prioritised = run_episode(load_scenario("paper-static-improved", PRIORITISED)).summary
-    assert prioritised["implementation"].startswith("reference")
     t_default, t_new = default["time_to_converge_s"], prioritised["time_to_converge_s"]
     assert t_new is not None and t_default is not None
     assert t_new < 0.75 * t_default, (t_new, t_default)
@@ -122,19 +128,33 @@ def test_on_the_paper_scene_it_converges_faster_and_keeps_the_clearance() -> Non
     assert prioritised["qp"]["relaxed_ticks"] == 0
 
 
-def test_without_a_compiled_form_auto_says_so_and_compiled_refuses() -> None:
+def test_it_ticks_compiled_and_a_user_task_in_the_hierarchy_is_named() -> None:
     from softprio.controller import SoftPriorityController
+    from softprio.encoding import USER, CompiledForm
+    from softprio.tasks import FramePositionTask
+    from softprio.tasks.frame_position import rows as position_rows
+
+    summary = run_episode(load_scenario("paper-static-improved", [*PRIORITISED, "control.duration=1"])).summary
+    assert summary["implementation"] == "compiled"
+
+    class MyPosition(FramePositionTask):  # the built-in's math as a user's own kind
+        rows = staticmethod(position_rows)
+
+        def compiled_form(self, slots):
+            return CompiledForm(USER, slots.frame(self.frame), slots.target(self.target))
 
     ep = build_episode(load_scenario("paper-static-improved", PRIORITISED))
     base = ep.controller
-    args = (base.robot, base.tasks, base.objectives, base.constraints, base.tuner, base.dt, base.level,
+    old = base.tasks[0]
+    tasks = [MyPosition(old.name, old.frame, old.target, old.kp, old.kd, old.damping), *base.tasks[1:]]
+    args = (base.robot, tasks, base.objectives, base.constraints, base.tuner, base.dt, base.level,
             base.limits, base.safety)  # fmt: skip
     scene, q, v = ep.world.scene(0.0), ep.plant.q.copy(), np.zeros(6)
     strict = SoftPriorityController(*args, implementation="compiled", columns="hierarchy")
-    with pytest.raises(NotCompilableError, match=r"priority|hierarchy"):
+    with pytest.raises(NotCompilableError, match=r"hierarchy columns with task 'position'"):
         strict.tick(q, v, scene)
     auto = SoftPriorityController(*args, columns="hierarchy")
-    with pytest.warns(SoftprioWarning, match=r"priority|hierarchy"):
+    with pytest.warns(SoftprioWarning, match=r"hierarchy columns"):
         auto.tick(q, v, scene)
     assert auto.implementation.startswith("reference")
     with warnings.catch_warnings():
@@ -158,5 +178,5 @@ def test_scenario_fields_and_the_command_line(tmp_path: Path) -> None:
                            "--no-figures", "--quiet"], capture_output=True, text=True, timeout=300)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["ticks"] == 100 and summary["implementation"].startswith("reference")
+    assert summary["ticks"] == 100 and summary["implementation"] == "compiled"
     assert "columns: hierarchy" in (out / "scenario.yaml").read_text()

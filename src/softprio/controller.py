@@ -283,9 +283,9 @@ class SoftPriorityController:
             hierarchy_columns(U, [self._task_jacobian(task, scene) for task in self.tasks])
         return U
 
-    def _task_jacobian(self, task: Task, scene: Scene) -> np.ndarray:
+    def _task_jacobian(self, task: Task, scene: Scene) -> np.ndarray | None:
         try:
-            return np.atleast_2d(task.terms(self.robot, scene).jacobian)
+            return task.hierarchy_jacobian(self.robot, scene)
         except NotImplementedError as exc:
             raise SoftprioError(f"columns 'hierarchy' needs each task's Jacobian: task {task.name!r} "
                                 f"({type(task).__name__}) defines no terms()") from exc  # fmt: skip

@@ -27,6 +27,7 @@ from softprio import params
 from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm, SceneSlots
 from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
 from softprio.fast import cache, daqp_native, extension, inputs, kernel, layout, torque
+from softprio.hierarchy_columns import HIERARCHY_DAMPING
 from softprio.inplace import read_placements
 from softprio.limits import joint_limit_rows
 from softprio.objectives.base import GlobalFunction
@@ -43,6 +44,7 @@ from softprio.tick_output import (
     warn_if_start_violates,
 )
 from softprio.tuners import QPTuner, TuningResult, WeightProblem
+from softprio.tuners.qp import PRIORITY_RIDGE
 
 
 def _task_form(task: Task, slots: SceneSlots) -> tuple[CompiledForm, int]:
@@ -96,15 +98,11 @@ class CompiledController:
                        if getattr(type(tuner), m) is not getattr(QPTuner, m)]  # fmt: skip
             if changed:  # the kernel builds QPTuner's own QP: a subclass's changes would be ignored
                 raise NotCompilableError(f"tuner {type(tuner).__name__} overrides {', '.join(changed)}")
-            if tuner.q_rule == "priority":
-                raise NotCompilableError("q_rule 'priority' has no compiled form yet")
             if not tuner.native_daqp:
                 why = f"QP solver {tuner.solver!r}" if tuner.solver != "daqp" else "a QP backend of its own"
                 raise NotCompilableError(f"{why}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
-        if ctrl.columns_rule != "tasks":
-            raise NotCompilableError(f"columns {ctrl.columns_rule!r} have no compiled form yet")
         ctrl.bind(scene)
         robot = ctrl.robot
         self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt
@@ -114,6 +112,7 @@ class CompiledController:
         nv, n_tasks = robot.nv, len(ctrl.tasks)
         #: Sliding columns (after the task columns) and the escape authority, as the reference's.
         self.slide_idx = np.asarray(ctrl.sliding, dtype=np.int64)
+        self._ranks = ctrl.column_ranks
         ns = self.slide_idx.size
         nt = n_tasks + ns
         self.escape = ctrl.escape
@@ -126,6 +125,17 @@ class CompiledController:
         #: Per task, (kind, frame, index, axis, address) and its floats (layout.task_floats).
         self.task_i = np.array([layout.form_ints(f, a) for f, a in task_forms], dtype=np.int64).reshape(-1, INTS)
         self._tpar = [layout.task_floats(t, f) for t, (f, _) in zip(ctrl.tasks, task_forms, strict=True)]
+        #: Per task, whether it is in the hierarchy (hierarchy columns; all 0 otherwise), and the
+        #: address of the hierarchy columns' adapter (0: the tasks' own columns).
+        self.in_hierarchy = np.zeros(n_tasks, dtype=np.int64)
+        self.hierarchy = 0
+        if ctrl.columns_rule == "hierarchy":
+            for i, (task, (form, _)) in enumerate(zip(ctrl.tasks, task_forms, strict=True)):
+                if task.in_hierarchy and form.kind == USER:
+                    raise NotCompilableError(f"hierarchy columns with task {task.name!r} of a user's own kind: its "
+                                             "Jacobian is not known to the compiled tick")  # fmt: skip
+                self.in_hierarchy[i] = int(task.in_hierarchy)
+            self.hierarchy = extension.hierarchy_address()
         #: Posture tasks' references within their floats, moved by whole turns on continuous joints.
         self._posture_refs = [i for i, t in enumerate(ctrl.tasks) if isinstance(t, PostureTask)]
         no, nc = len(ctrl.objectives), len(ctrl.constraints)
@@ -182,11 +192,13 @@ class CompiledController:
         self.sense = np.zeros(nt + m, dtype=np.int32)
         self.sense[nt : nt + nc][self.con_f[:, 2] != 0] = 5
         if isinstance(tuner, QPTuner):
-            self.q_rule = 0 if tuner.q_rule == "adaptive" else 1
+            self.q_rule = {"adaptive": 0, "fixed": 1, "priority": 2}[tuner.q_rule]
             self.q_fixed, self.smoothing = tuner.q_fixed, tuner.smoothing
             self.relative = float(tuner.smoothing_rule == "relative")
+            self.priority = (tuner.priority_weight, tuner.priority_decay)
         else:
             self.q_rule, self.q_fixed, self.smoothing, self.relative = 1, 1.0, 0.0, 0.0
+            self.priority = (1.0, 1.0)
         self.U = np.zeros((nv, nt))
         self.cost = np.zeros(nt)
         self.A = np.zeros((m, nt))
@@ -310,6 +322,7 @@ class CompiledController:
             np.zeros(nt), A, lower, upper, self.row_names, np.ones(nt), self.U.copy(), self.slack_weights,
             joint_rows=np.zeros((m, nv)) if self.escape else None,
             escape_metric=(lambda: np.eye(nv)) if self.escape else None,
+            ranks=self.reference.column_ranks,
         )  # fmt: skip
         self.tuner.solve_infeasible(problem, 0.0, 0, self._native_backend)
 
@@ -338,10 +351,11 @@ class CompiledController:
         tpar_o = layout.offsets([p.size for p in self._tpar])
         fpar_o = layout.offsets([p.size for p in self._fpar])
         scalars = [self.dt, self.q_fixed, self.smoothing, safety.slide_activation, safety.slide_circulation,
-                   self.relative]  # fmt: skip
+                   self.relative, *self.priority, PRIORITY_RIDGE, HIERARCHY_DAMPING]  # fmt: skip
         self._ci, self._cf, self._work, of, off = layout.pack(
-            [self.level, self.q_rule, nt, nv, no, nc, nf, m, ns],
-            [self.task_i, tpar_o, self.fun_i, fpar_o, self.lim_flags, self._placement_addresses(), self.slide_idx],
+            [self.level, self.q_rule, nt, nv, no, nc, nf, m, ns, self.hierarchy],
+            [self.task_i, tpar_o, self.fun_i, fpar_o, self.lim_flags, self._placement_addresses(), self.slide_idx,
+             self.in_hierarchy],
             [scalars, np.concatenate([[], *self._tpar]), np.concatenate([[], *self._fpar]), self.obj_f, self.con_f,
              self.support, np.concatenate([lim.q_min, lim.q_max, lim.v_max, lim.a_max]), self.reference.circulation],
             layout.work_sizes(nt, nv, no, nc, nf, m),
@@ -659,6 +673,7 @@ class CompiledController:
             joint_rows=self.G.copy() if self.escape else None,
             escape_metric=self._escape_metric if self.escape else None,
             loosening=loosening,
+            ranks=self._ranks,
         )  # fmt: skip
 
     def _escape_metric(self) -> np.ndarray:

@@ -119,3 +119,40 @@ def call_value(typingctx, address, q, v, pos, rot, jac, vel, tgt, obs, ints, par
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+#: C signature of the hierarchy columns' adapter: U (nv × nt), jac (n_tasks × rows × nv), m_rows
+#: (n_tasks), damping, dims = (nv, nt, n_tasks, rows).
+HIERARCHY_SIGNATURE = types.void(_F, _F, _I, types.float64, _I)
+_HIERARCHY: list[object] = []
+
+
+def hierarchy_address() -> int:
+    """The address of the C-callable adapter of
+    :func:`softprio.hierarchy_columns.hierarchy_columns_compiled`, made once per process: the
+    kernel calls it through this address only when a controller uses hierarchy columns, so its
+    SVD and solves add nothing to the kernel's own compile time."""
+    if not _HIERARCHY:
+        from softprio.hierarchy_columns import hierarchy_columns_compiled
+
+        def adapter(U, jac, m_rows, damping, dims):
+            nv, nt, n_tasks, rows = dims[0], dims[1], dims[2], dims[3]
+            hierarchy_columns_compiled(carray(U, (nv, nt)), carray(jac, (n_tasks, rows, nv)),
+                                       carray(m_rows, (n_tasks,)), damping)  # fmt: skip
+
+        _HIERARCHY.append(cfunc(HIERARCHY_SIGNATURE, cache=True)(adapter))
+    return _HIERARCHY[0].address
+
+
+@intrinsic
+def call_hierarchy(typingctx, address, U, jac, m_rows, damping, dims):
+    """The hierarchy columns' adapter at ``address`` called on these arrays (contiguous)."""
+    sig = types.void(address, U, jac, m_rows, damping, dims)
+
+    def codegen(context, builder, signature, args):
+        values = _pointers(context, builder, signature, args)
+        fnty = ir.FunctionType(ir.VoidType(), [x.type for x in values[1:]])
+        builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
+        return context.get_dummy_value()
+
+    return sig, codegen

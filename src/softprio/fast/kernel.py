@@ -25,7 +25,7 @@ from numba import njit
 from softprio.encoding import INTS, TASK_HEAD, USER
 from softprio.fast import layout as lo
 from softprio.fast.dense import dls_column
-from softprio.fast.extension import call_rows, call_value
+from softprio.fast.extension import call_hierarchy, call_rows, call_value
 from softprio.fast.inputs import all_finite, frame_kinematics
 from softprio.fast.sliding import sliding_columns
 from softprio.inplace import read_placements
@@ -117,6 +117,26 @@ def function_value(ms, fr, ints, par, grad):
 
 
 @njit(cache=True)
+def _hierarchy_jacobian(kind, m_rows, jm, par, nv, out):
+    """A task's Jacobian for the hierarchy columns into out; its rows, or −1 when it takes no part
+    this tick (Task.hierarchy_jacobian): the rows it filled, a posture task's selection of I."""
+    if m_rows > 0:
+        for a in range(m_rows):
+            for c in range(nv):
+                out[a, c] = jm[a, c]
+        return m_rows
+    if kind == posture.KIND:  # par = (head, q* (nv), mask (nv))
+        rows = 0
+        for c in range(nv):
+            if par[TASK_HEAD + nv + c] != 0.0:
+                for b in range(nv):
+                    out[rows, b] = 1.0 if b == c else 0.0
+                rows += 1
+        return rows
+    return -1
+
+
+@njit(cache=True)
 def _block(A, G, bl, bu, row, n, U, scale, lo, up):
     """A limit block scale·U (and its joint-space rows scale·I) with bounds lo, up."""
     nv, nt = U.shape
@@ -177,6 +197,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     recovery (softprio.recovery): w > 0 adds w ‖q − q_g‖ to the objectives.
     Returns OK, or BAD_STATE / BAD_SCENE (then nothing is written) for non-finite input."""
     level, q_rule, nt, nv, no, nc, nf, m, ns = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8]
+    hierarchy = ci[9]
     n_tasks = nt - ns
     oi, of, ow = ci[lo.HEAD : lo.HEAD_F], ci[lo.HEAD_F : lo.HEAD_W], ci[lo.HEAD_W : lo.HEADER]
     task_i = _view(ci, oi, lo.I_TASK).reshape((n_tasks, INTS))
@@ -186,7 +207,9 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     lim_flags = _view(ci, oi, lo.I_LIMITS)
     placements = _view(ci, oi, lo.I_PLACEMENTS).reshape((nf, 2))
     slide_idx = _view(ci, oi, lo.I_SLIDE)
+    in_hierarchy = _view(ci, oi, lo.I_HIER)
     dt, q_fixed, smoothing, activation, kappa, relative = cf[0], cf[1], cf[2], cf[3], cf[4], cf[5]
+    priority_weight, priority_decay, priority_ridge, hierarchy_damping = cf[6], cf[7], cf[8], cf[9]
     tpar = _view(cf, of, lo.F_TPAR)
     fpar = _view(cf, of, lo.F_FPAR)
     obj_f = _view(cf, of, lo.F_OBJ).reshape((no, 4))
@@ -218,6 +241,8 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     frame_kinematics(v, jw, djw, frame_h, support, fr.pos, fr.rot, fr.jac, fr.vel, fr.drift)
     ms = Measured(q, v, tgt, obs, ext)
     jm, rhs, col = np.zeros((6, nv)), np.zeros(6), np.zeros(nv)
+    h_rows = max(6, nv) if hierarchy != 0 else 0
+    h_jac, h_m = np.zeros((n_tasks, h_rows, nv)), np.full(n_tasks, -1, dtype=np.int64)
     for i in range(n_tasks):  # each task's rows, then −J⁺ rhs (or its own column)
         par = tpar[tpar_o[i] : tpar_o[i + 1]]
         m_rows = task_rows(level, ms, fr, task_i[i], par, jm, rhs, col)
@@ -225,6 +250,10 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
             dls_column(jm[:m_rows], m_rows, rhs, par[2], par[3], par[4], col)
         for c in range(nv):
             U[c, i] = col[c]
+        if hierarchy != 0 and in_hierarchy[i] != 0:
+            h_m[i] = _hierarchy_jacobian(task_i[i, 0], m_rows, jm, par, nv, h_jac[i])
+    if hierarchy != 0:
+        call_hierarchy(hierarchy, U, h_jac, h_m, hierarchy_damping, np.array([nv, nt, n_tasks, h_rows]))
     grad = np.zeros(nv)
     total = np.zeros(nv)
     goal = np.zeros(nv)
@@ -306,10 +335,14 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     for i in range(nt):
         for c in range(nt):
             H[i, c] = 0.0
-        qd = 0.5 * abs(cost[i]) + 1e-10 if q_rule == 0 else q_fixed
+        qd = 0.5 * abs(cost[i]) + 1e-10 if q_rule == 0 else (priority_ridge if q_rule == 2 else q_fixed)
         r = smoothing * (0.5 * abs(cost[i]) + RELATIVE_FLOOR) if relative != 0.0 else smoothing
         H[i, i] = 2.0 * (qd + r)
         f[i] = cost[i] - 2.0 * r * alpha_prev[i]
+        if q_rule == 2 and i < n_tasks:  # the priority rule's pull towards 1 (QPTuner.priority_pull)
+            rho = priority_weight * priority_decay ** float(i)
+            H[i, i] += 2.0 * rho
+            f[i] -= 2.0 * rho
     return OK
 
 

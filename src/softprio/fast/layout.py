@@ -1,10 +1,11 @@
 """The compiled tick's flat arrays: which block sits where in ci (ints), cf (floats) and work
 (outputs and scratch), and the encoding of a controller's tasks and functions into them.
 
-ci starts with a header: :data:`N_SCALARS_I` ints (level, q_rule, nt (all weights), nv, no, nc,
-nf, m, ns (sliding columns)), then the offsets of every ci, cf and work block (so that the tick
-computes none of them), then the blocks themselves. Blocks are named by the ``I_*``, ``F_*``,
-``W_*`` indices below.
+ci starts with a header: :data:`N_SCALARS_I` ints (level, q_rule (0 adaptive, 1 fixed, 2
+priority), nt (all weights), nv, no, nc, nf, m, ns (sliding columns), the address of the
+hierarchy columns' adapter (0: the tasks' own columns)), then the offsets of every ci, cf and
+work block (so that the tick computes none of them), then the blocks themselves. Blocks are
+named by the ``I_*``, ``F_*``, ``W_*`` indices below.
 """
 
 from __future__ import annotations
@@ -17,9 +18,10 @@ from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm
 
 #: ci blocks: task ints (n_tasks × INTS), task float offsets (n_tasks + 1), function ints
 #: (objectives then constraints, × INTS), function float offsets, limit flags (4), frame
-#: placement addresses (nf × 2), sliding tasks' indices.
-I_TASK, I_TPAR_O, I_FUN, I_FPAR_O, I_LIMITS, I_PLACEMENTS, I_SLIDE = range(7)
-N_INT_BLOCKS = 7
+#: placement addresses (nf × 2), sliding tasks' indices, per task whether it is in the hierarchy
+#: (hierarchy columns).
+I_TASK, I_TPAR_O, I_FUN, I_FPAR_O, I_LIMITS, I_PLACEMENTS, I_SLIDE, I_HIER = range(8)
+N_INT_BLOCKS = 8
 #: cf blocks: scalars (:data:`N_SCALARS`), task floats, function floats, objectives (no × 4:
 #: weight, lowest value, goal flag, Huber τ), constraints (nc × 4: gain, bound, equality flag,
 #: inflation), frame support (nf × nv), limits (4 × nv: q_min, q_max, v_max, a_max), circulation.
@@ -30,9 +32,11 @@ N_FLOAT_BLOCKS = 8
  W_CGRAD) = range(17)  # fmt: skip
 N_WORK_BLOCKS = 17
 #: Scalars at the start of cf: dt, q_fixed, smoothing, slide activation, circulation κ,
-#: relative smoothing (1.0) or absolute (0.0).
-N_SCALARS = 6
-N_SCALARS_I = 9
+#: relative smoothing (1.0) or absolute (0.0), the priority rule's weight, decay and ridge, the
+#: hierarchy columns' damping. (Constants go here rather than into the kernel as globals: Numba
+#: freezes a global into its cache, and a change in the module defining it would not reach it.)
+N_SCALARS = 10
+N_SCALARS_I = 10
 HEAD = N_SCALARS_I
 HEAD_F = HEAD + N_INT_BLOCKS + 1
 HEAD_W = HEAD_F + N_FLOAT_BLOCKS + 1

@@ -51,6 +51,10 @@ class Task(LiveParameters, ABC):
     #: Whether the task serves an objective, and so gets a sliding column by default
     #: (:func:`softprio.safety.sliding_task_indices`).
     slides: ClassVar[bool] = False
+    #: Whether hierarchy columns (:mod:`softprio.hierarchy_columns`) replace the task's column by
+    #: its increment over the tasks before it; False keeps its own column (the joint damping
+    #: task: a brake for every joint, which a hierarchy would leave no room for).
+    in_hierarchy: ClassVar[bool] = True
     _non_negative = ("kp", "kd", "damping", "damping_max")
     _positive = ("singular_threshold",)
 
@@ -95,6 +99,14 @@ class Task(LiveParameters, ABC):
         """Error, Jacobian, drift and ∂e/∂t at the robot's current kinematics (a task defined by
         its compiled ``rows`` alone needs none: its columns come from them)."""
         raise NotImplementedError(f"task class {type(self).__name__}: define terms() or a compiled rows function")
+
+    def hierarchy_jacobian(self, robot: Robot, scene: Scene) -> np.ndarray | None:
+        """The task's Jacobian as hierarchy columns use it (:mod:`softprio.hierarchy_columns`):
+        its ``terms()`` Jacobian, or None when it takes no part this tick (``in_hierarchy``
+        False, or a task with nothing to do)."""
+        if not self.in_hierarchy:
+            return None
+        return np.atleast_2d(self.terms(robot, scene).jacobian)
 
     def _column_from_rows(self, robot: Robot, scene: Scene, level: int) -> np.ndarray:
         """The column of a task defined by its compiled ``rows`` (signature: softprio.encoding)."""

@@ -17,7 +17,15 @@ class JointDampingTask(Task):
     With α ∈ [0, 1] the other columns can only be scaled down, not reversed, so without this
     column an acceleration-level mixture cannot decelerate a fast joint. At velocity level
     the column is zero (lowering the other weights already stops the robot).
+
+    It keeps its own column under hierarchy columns (``in_hierarchy = False``): last in a
+    hierarchy it would get only the null space the other tasks leave, none on a 6-joint arm
+    with a position, an axis and a posture task, and the weights would have no column left to
+    brake with (the weight QP then needed escape corrections on hundreds of ticks per episode
+    on the Talos and Panda campaigns).
     """
+
+    in_hierarchy = False
 
     def __init__(self, name: str, kd: float) -> None:
         super().__init__(name, 0.0, kd, 0.0)

@@ -61,6 +61,11 @@ class RepulsionTask(Task):
     def compiled_form(self, slots: Slots) -> CompiledForm:
         return CompiledForm(KIND, slots.frame(self.frame), slots.obstacle(self.obstacle), floats=(self.distance,))
 
+    def hierarchy_jacobian(self, robot: Robot, scene: Scene) -> np.ndarray | None:
+        """None while the frame is farther than ``distance`` (the task's column is zero then:
+        it takes no part in a hierarchy rather than holding the others still along the normal)."""
+        return super().hierarchy_jacobian(robot, scene) if self._active(robot, scene) else None
+
     def _active(self, robot: Robot, scene: Scene) -> bool:
         return self._geometry(robot, scene)[1] < self.distance
 
