@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from softprio.cli import main
-from softprio.doctables import TABLES, documents, refresh, stale
+from softprio.doctables import PRIORITISED, TABLES, documents, refresh, stale
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,13 +35,13 @@ def _copy(tmp_path: Path) -> Path:
             shutil.copytree(src, dst, ignore=shutil.ignore_patterns("_build", "*.npz", "*.png"))
         else:
             shutil.copy(src, dst)
-    for summary in (ROOT / "campaigns").glob("*/summary.json"):
+    for summary in [*(ROOT / "campaigns").glob("*/summary.json"), *(ROOT / PRIORITISED).glob("*/summary.json")]:
         for rel in (
             "summary.json",
             "campaign.json",
             *(str(p.relative_to(summary.parent)) for p in summary.parent.glob("learned/*/weights.json")),
         ):
-            dst = tmp_path / "campaigns" / summary.parent.name / rel
+            dst = tmp_path / summary.parent.relative_to(ROOT) / rel
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy(summary.parent / rel, dst)
     return tmp_path

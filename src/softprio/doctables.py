@@ -128,6 +128,35 @@ def campaign_matrix(methods: list[str]) -> Callable[[Path], list[str]]:
     return table
 
 
+#: Where the campaigns of the hierarchy columns (``qp-prioritised``) are kept, one folder each.
+PRIORITISED = "campaigns/qp-prioritised"
+
+
+def campaign_prioritised(root: Path) -> list[str]:
+    """Per campaign, ``qp-prioritised`` (from its own folders) beside ``hqp`` and ``qp-improved``
+    (from the campaigns): success, violations and worst margin; median time to converge, also as
+    a multiple of hqp's; median tick."""
+    rows = []
+    for name, s, _ in _campaigns(root):
+        path = root / PRIORITISED / name / "summary.json"
+        if not path.is_file():
+            continue
+        methods = {**s["methods"], "qp-prioritised": json.loads(path.read_text())["methods"]["qp-prioritised"]}
+        ref = methods.get("hqp", {}).get("time_to_converge_median_s")
+        for method in ("hqp", "qp-improved", "qp-prioritised"):
+            m = methods.get(method)
+            if m is None:
+                continue
+            ttc = m["time_to_converge_median_s"]
+            ratio = "—" if ttc is None or not ref else f"{ttc / ref:.2f}×"
+            rows.append([f"`{name}`", f"`{method}`", _cell(m), "—" if ttc is None else f"{ttc:.2f} s", ratio,
+                         f"{m['tick_median_us']:.0f} µs"])  # fmt: skip
+    cols = ["campaign", "method", "success, reachable [95 % CI] / violations > 1 mm / worst margin",
+            "time to converge, median", "× hqp's", "tick, median"]  # fmt: skip
+    head = f"*From `campaigns/*/summary.json` and `{PRIORITISED}/*/summary.json` (the machine is not recorded there).*"
+    return [head, "", *_grid(cols, rows)]
+
+
 def campaign_variants(root: Path) -> list[str]:
     """Every campaign method beyond the core ones: what it changes and how it does."""
     rows = []
@@ -302,6 +331,7 @@ TABLES: dict[str, Callable[[Path], list[str]]] = {
     "campaign-variants": campaign_variants,
     "campaign-details": campaign_details(["qp-improved", "hqp", "pink", "mink", "bo", "learned"]),
     "campaign-recovery": campaign_recovery,
+    "campaign-prioritised": campaign_prioritised,
     "learned-training": learned_training,
 }
 
