@@ -309,6 +309,7 @@ TABLES: dict[str, Callable[[Path], list[str]]] = {
     "bench-safety-cost": bench("tick", 3),
     "bench-collision": bench("tick", 4),
     "bench-extension": bench("tick", 5),
+    "bench-hierarchy": bench("hierarchy", 0),
     "bench-coldstart": bench("coldstart", 0),
     "bench-campaign-throughput": bench("campaign", 0),
     "bench-episode-cost": bench("campaign", 1),

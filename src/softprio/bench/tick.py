@@ -240,3 +240,4 @@ def _geometry_table(quick: bool) -> Table:
         "kernel; 'distance queries' includes the kinematics pass they need."
     )
     return table
+

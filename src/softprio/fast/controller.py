@@ -358,7 +358,7 @@ class CompiledController:
              self.in_hierarchy],
             [scalars, np.concatenate([[], *self._tpar]), np.concatenate([[], *self._fpar]), self.obj_f, self.con_f,
              self.support, np.concatenate([lim.q_min, lim.q_max, lim.v_max, lim.a_max]), self.reference.circulation],
-            layout.work_sizes(nt, nv, no, nc, nf, m),
+            layout.work_sizes(nt, nv, no, nc, nf, m, len(self.in_hierarchy) if self.hierarchy else 0),
         )  # fmt: skip
         #: Where each constraint's inflation sits in the packed constants, and its own value.
         self._inflation_slots = of[layout.F_CON] + 4 * np.arange(nc, dtype=np.int64) + 3

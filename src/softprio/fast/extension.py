@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
 from llvmlite import ir
 from numba import carray, cfunc, types
 from numba.extending import intrinsic
@@ -122,8 +123,9 @@ def call_value(typingctx, address, q, v, pos, rot, jac, vel, tgt, obs, ints, par
 
 
 #: C signature of the hierarchy columns' adapter: U (nv × nt), jac (n_tasks × rows × nv), m_rows
-#: (n_tasks), damping, dims = (nv, nt, n_tasks, rows).
-HIERARCHY_SIGNATURE = types.void(_F, _F, _I, types.float64, _I)
+#: (n_tasks, as floats: they sit in the kernel's float work array), damping, dims = (nv, nt,
+#: n_tasks, rows).
+HIERARCHY_SIGNATURE = types.void(_F, _F, _F, types.float64, _I)
 _HIERARCHY: list[object] = []
 
 
@@ -138,7 +140,7 @@ def hierarchy_address() -> int:
         def adapter(U, jac, m_rows, damping, dims):
             nv, nt, n_tasks, rows = dims[0], dims[1], dims[2], dims[3]
             hierarchy_columns_compiled(carray(U, (nv, nt)), carray(jac, (n_tasks, rows, nv)),
-                                       carray(m_rows, (n_tasks,)), damping)  # fmt: skip
+                                       carray(m_rows, (n_tasks,)).astype(np.int64), damping)  # fmt: skip
 
         _HIERARCHY.append(cfunc(HIERARCHY_SIGNATURE, cache=True)(adapter))
     return _HIERARCHY[0].address

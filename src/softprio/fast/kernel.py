@@ -233,6 +233,8 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     )  # fmt: skip
     G = _view(work, ow, lo.W_G).reshape((m, nv))
     cgrad = _view(work, ow, lo.W_CGRAD).reshape((nc, nv))
+    h_m = _view(work, ow, lo.W_HROWS)
+    h_jac = _view(work, ow, lo.W_HJAC).reshape((h_m.size, max(6, nv) if h_m.size else 0, nv))  # layout.hierarchy_rows
     if not all_finite(q, v, q, v):
         return BAD_STATE
     if not all_finite(tgt, obs, tgt, obs):
@@ -241,8 +243,6 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     frame_kinematics(v, jw, djw, frame_h, support, fr.pos, fr.rot, fr.jac, fr.vel, fr.drift)
     ms = Measured(q, v, tgt, obs, ext)
     jm, rhs, col = np.zeros((6, nv)), np.zeros(6), np.zeros(nv)
-    h_rows = max(6, nv) if hierarchy != 0 else 0
-    h_jac, h_m = np.zeros((n_tasks, h_rows, nv)), np.full(n_tasks, -1, dtype=np.int64)
     for i in range(n_tasks):  # each task's rows, then −J⁺ rhs (or its own column)
         par = tpar[tpar_o[i] : tpar_o[i + 1]]
         m_rows = task_rows(level, ms, fr, task_i[i], par, jm, rhs, col)
@@ -250,10 +250,10 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
             dls_column(jm[:m_rows], m_rows, rhs, par[2], par[3], par[4], col)
         for c in range(nv):
             U[c, i] = col[c]
-        if hierarchy != 0 and in_hierarchy[i] != 0:
-            h_m[i] = _hierarchy_jacobian(task_i[i, 0], m_rows, jm, par, nv, h_jac[i])
+        if hierarchy != 0:
+            h_m[i] = _hierarchy_jacobian(task_i[i, 0], m_rows, jm, par, nv, h_jac[i]) if in_hierarchy[i] != 0 else -1
     if hierarchy != 0:
-        call_hierarchy(hierarchy, U, h_jac, h_m, hierarchy_damping, np.array([nv, nt, n_tasks, h_rows]))
+        call_hierarchy(hierarchy, U, h_jac, h_m, hierarchy_damping, np.array([nv, nt, n_tasks, h_jac.shape[1]]))
     grad = np.zeros(nv)
     total = np.zeros(nv)
     goal = np.zeros(nv)

@@ -29,8 +29,8 @@ F_SCALARS, F_TPAR, F_FPAR, F_OBJ, F_CON, F_SUPPORT, F_LIMITS, F_CIRC = range(8)
 N_FLOAT_BLOCKS = 8
 #: work blocks.
 (W_U, W_COST, W_A, W_BL, W_BU, W_H, W_F, W_OBJ, W_CON, W_FRAME_H, W_POS, W_ROT, W_JAC, W_VEL, W_DRIFT, W_G,
- W_CGRAD) = range(17)  # fmt: skip
-N_WORK_BLOCKS = 17
+ W_CGRAD, W_HJAC, W_HROWS) = range(19)  # fmt: skip
+N_WORK_BLOCKS = 19
 #: Scalars at the start of cf: dt, q_fixed, smoothing, slide activation, circulation κ,
 #: relative smoothing (1.0) or absolute (0.0), the priority rule's weight, decay and ridge, the
 #: hierarchy columns' damping. (Constants go here rather than into the kernel as globals: Numba
@@ -50,10 +50,18 @@ def offsets(sizes: Sequence[int], start: int = 0) -> np.ndarray:
     return out
 
 
-def work_sizes(nt: int, nv: int, no: int, nc: int, nf: int, m: int) -> list[int]:
-    """Sizes of the work blocks (nt = all weights: tasks and sliding columns)."""
+def work_sizes(nt: int, nv: int, no: int, nc: int, nf: int, m: int, n_hier: int = 0) -> list[int]:
+    """Sizes of the work blocks (nt = all weights: tasks and sliding columns; n_hier = tasks
+    whose Jacobians the hierarchy columns keep, 0 without them: each gets hierarchy_rows(nv) × nv
+    floats, and a row count)."""
     return [nv * nt, nt, m * nt, nt + m, nt + m, nt * nt, nt, 2 * no, 2 * nc,
-            16 * nf, 3 * nf, 9 * nf, 6 * nv * nf, 6 * nf, 6 * nf, m * nv, nc * nv]  # fmt: skip
+            16 * nf, 3 * nf, 9 * nf, 6 * nv * nf, 6 * nf, 6 * nf, m * nv, nc * nv,
+            n_hier * hierarchy_rows(nv) * nv, n_hier]  # fmt: skip
+
+
+def hierarchy_rows(nv: int) -> int:
+    """Rows kept per task Jacobian for the hierarchy columns: six, or nv for a posture task."""
+    return max(6, nv)
 
 
 def form_ints(form: CompiledForm, address: int = 0) -> list[int]:
