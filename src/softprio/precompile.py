@@ -76,9 +76,9 @@ def _compile_scenes(done: list[str], report: Callable[[str], None]) -> None:
 def compile_leaves() -> None:
     """Compile the built-in tasks' ``rows`` and functions' ``value`` (signature:
     :mod:`softprio.encoding`) on arrays of the kernel's own types, last first, then the
-    infeasible ticks' QP builders (:mod:`softprio.tuners.relaxation`) and the hierarchy columns'
-    adapter (:mod:`softprio.hierarchy_columns`; no built-in scene uses it, so the scenes would
-    not compile it)."""
+    infeasible ticks' QP builders (:mod:`softprio.tuners.relaxation`). The hierarchy columns'
+    adapter is left to its first use (about 11 s once, then cached): on two cores it would put
+    this helper on the critical path of every installation's compile."""
     import numpy as np
 
     from softprio.objectives import axis_alignment as fa
@@ -109,9 +109,6 @@ def compile_leaves() -> None:
     H, f, A, rows = np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m)
     escape_problem(H, f, A, np.zeros((m, nv)), np.eye(nv), 1.0, 1.0, np.zeros(n), np.ones(n))
     relaxed_problem(H, f, A, rows, rows, np.ones(m), np.zeros(n), np.ones(n))
-    from softprio.fast import extension
-
-    extension.hierarchy_address()
 
 
 if __name__ == "__main__":

@@ -12,6 +12,8 @@ The adapter passes every array as a data pointer and rebuilds it with its shape 
 
 from __future__ import annotations
 
+import sys
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -133,7 +135,8 @@ def hierarchy_address() -> int:
     """The address of the C-callable adapter of
     :func:`softprio.hierarchy_columns.hierarchy_columns_compiled`, made once per process: the
     kernel calls it through this address only when a controller uses hierarchy columns, so its
-    SVD and solves add nothing to the kernel's own compile time."""
+    SVD and solves add nothing to the kernel's own compile time. Its first build on an
+    installation takes about 11 s (said on stderr), then it loads from Numba's cache."""
     if not _HIERARCHY:
         from softprio.hierarchy_columns import hierarchy_columns_compiled
 
@@ -142,7 +145,11 @@ def hierarchy_address() -> int:
             hierarchy_columns_compiled(carray(U, (nv, nt)), carray(jac, (n_tasks, rows, nv)),
                                        carray(m_rows, (n_tasks,)).astype(np.int64), damping)  # fmt: skip
 
+        start = time.perf_counter()
         _HIERARCHY.append(cfunc(HIERARCHY_SIGNATURE, cache=True)(adapter))
+        if time.perf_counter() - start > 1.0:  # compiled here, not loaded from the cache
+            print(f"softprio: compiled the hierarchy columns in {time.perf_counter() - start:.1f} s (cached for later "
+                  "runs)", file=sys.stderr, flush=True)  # fmt: skip
     return _HIERARCHY[0].address
 
 
