@@ -147,7 +147,7 @@ def hierarchy_address() -> int:
 
         start = time.perf_counter()
         _HIERARCHY.append(cfunc(HIERARCHY_SIGNATURE, cache=True)(adapter))
-        if time.perf_counter() - start > 1.0:  # compiled here, not loaded from the cache
+        if time.perf_counter() - start > 3.0:  # compiled here, not loaded from the cache (about 1 s)
             print(f"softprio: compiled the hierarchy columns in {time.perf_counter() - start:.1f} s (cached for later "
                   "runs)", file=sys.stderr, flush=True)  # fmt: skip
     return _HIERARCHY[0].address
