@@ -97,6 +97,14 @@ def _pointers(context, builder, signature, args):
     return out
 
 
+def _void_call(context, builder, signature, args):
+    """Code of a call to the C function at args[0] (no result) on the other arguments."""
+    values = _pointers(context, builder, signature, args)
+    fnty = ir.FunctionType(ir.VoidType(), [x.type for x in values[1:]])
+    builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
+    return context.get_dummy_value()
+
+
 @intrinsic
 def call_rows(typingctx, address, level, q, v, pos, rot, jac, vel, drift, tgt, obs, ints, par, jm, rhs, col, dims):
     """m = the task adapter at ``address`` called on these arrays (contiguous)."""
@@ -113,15 +121,7 @@ def call_rows(typingctx, address, level, q, v, pos, rot, jac, vel, drift, tgt, o
 @intrinsic
 def call_value(typingctx, address, q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out, dims):
     """The function adapter at ``address`` called on these arrays; out = (g, ∂g/∂t, error)."""
-    sig = types.void(address, q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out, dims)
-
-    def codegen(context, builder, signature, args):
-        values = _pointers(context, builder, signature, args)
-        fnty = ir.FunctionType(ir.VoidType(), [x.type for x in values[1:]])
-        builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
-        return context.get_dummy_value()
-
-    return sig, codegen
+    return types.void(address, q, v, pos, rot, jac, vel, tgt, obs, ints, par, grad, out, dims), _void_call
 
 
 #: C signature of the hierarchy columns' adapter: U (nv × nt), jac (n_tasks × rows × nv), m_rows
@@ -156,12 +156,4 @@ def hierarchy_address() -> int:
 @intrinsic
 def call_hierarchy(typingctx, address, U, jac, m_rows, damping, dims):
     """The hierarchy columns' adapter at ``address`` called on these arrays (contiguous)."""
-    sig = types.void(address, U, jac, m_rows, damping, dims)
-
-    def codegen(context, builder, signature, args):
-        values = _pointers(context, builder, signature, args)
-        fnty = ir.FunctionType(ir.VoidType(), [x.type for x in values[1:]])
-        builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
-        return context.get_dummy_value()
-
-    return sig, codegen
+    return types.void(address, U, jac, m_rows, damping, dims), _void_call
