@@ -117,13 +117,19 @@ def test_sigkill_of_the_controller_mid_motion_brings_the_arm_to_rest(franky_sim,
     os.kill(proc.pid, signal.SIGKILL)
     killed = time.monotonic()
     proc.wait(5)
-    time.sleep(1.0)
-    s = franky_sim.speeds()
+    # In franky-sim's own time (1 ms steps): on a loaded machine it steps at a third of the wall
+    # clock or less, so "0.2 s after the kill" is 200 of its steps, not 0.2 s of wall time.
+    end = time.monotonic() + 20.0
+    while time.monotonic() < end:
+        s = franky_sim.speeds()
+        if np.sum(s[:, 0] > killed) >= 800:
+            break
+        time.sleep(0.1)
     before = s[(s[:, 0] > killed - 0.05) & (s[:, 0] <= killed)]
-    after = s[s[:, 0] > killed + 0.2]
+    after = s[s[:, 0] > killed][200:]
     assert before[:, 1].max() > 0.1, "it was moving when the controller was killed"
-    assert len(after) > 200, "franky-sim kept stepping"  # 800 at real time; slower on a loaded machine
-    assert after[:, 1].max() < 0.01, f"still moving at {after[:, 1].max():.3f} rad/s 0.2 s after the kill"
+    assert len(after) >= 600, "franky-sim kept stepping"
+    assert after[:, 1].max() < 0.01, f"still moving at {after[:, 1].max():.3f} rad/s 200 steps after the kill"
     time.sleep(1.0)
     assert not hosts_alive(franky_sim.host), "the host process outlived its controller"
 
