@@ -15,7 +15,8 @@ import pytest
 
 from softprio.connection.plant import PlantConnection
 from softprio.errors import ConnectionLostError, ScenarioError, StartStateError
-from softprio.realtime.guard import Plausibility, brake_step
+from softprio.limits import brake_step
+from softprio.realtime.guard import Plausibility
 from softprio.realtime.loop import CONTROL, SAFE_COMMAND, STOPPING, LoopSettings, run_on_robot
 from softprio.runs import run_episode, write_run
 from softprio.runs.recorder import load_run

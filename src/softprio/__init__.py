@@ -6,6 +6,12 @@ is their weighted sum, and the weights are re-computed every tick by a small QP 
 objectives and constraints.
 """
 
+import os as _os
+
+# MuJoCo picks its OpenGL backend when first imported: offscreen EGL renders camera frames on a
+# machine without a display, and softprio opens no MuJoCo window. A user's own choice stands.
+_os.environ.setdefault("MUJOCO_GL", "egl")
+
 from softprio import objectives, sim, tasks, tuners
 from softprio.controller import SoftPriorityController, TickOutput
 from softprio.errors import (

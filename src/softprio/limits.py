@@ -106,3 +106,12 @@ def joint_limit_rows(
         np.concatenate([b[2] for b in blocks]),
         names,
     )
+
+
+def brake_step(v: np.ndarray, a_max: np.ndarray, period: float) -> np.ndarray:
+    """One period of the safe stop from joint velocities ``v`` [rad/s]: every joint slowed in
+    proportion, so the arm stays on its path, the most loaded joint at its ``a_max`` [rad/s²]."""
+    remaining = float(np.max(np.abs(v) / a_max))  # [s] to rest at full braking
+    if remaining <= period:
+        return np.zeros_like(v)
+    return v * (1.0 - period / remaining)

@@ -39,8 +39,9 @@ import numpy as np
 
 from softprio.connection.base import RobotConnection
 from softprio.errors import ConnectionLostError, RobotFaultError, ScenarioError, SoftprioWarning, StartStateError
+from softprio.limits import brake_step
 from softprio.realtime.clock import RateClock, apply_process_settings, gc_frozen
-from softprio.realtime.guard import Fault, Plausibility, brake_step, check_command, check_state, check_torque
+from softprio.realtime.guard import Fault, Plausibility, check_command, check_state, check_torque
 from softprio.runs.checks import (
     centre_safety_distances,
     closest_mesh_distances,

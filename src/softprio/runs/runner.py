@@ -13,6 +13,7 @@ from tqdm import tqdm
 from softprio.controller import Controller
 from softprio.errors import SoftprioWarning, StartStateError
 from softprio.peers import PEERS, make_peer
+from softprio.runs.camera import CameraRun
 from softprio.runs.checks import (
     centre_safety_distances,
     closest_mesh_distances,
@@ -31,6 +32,21 @@ from softprio.tuners import WeightTuner
 
 if TYPE_CHECKING:
     from softprio.live import LiveView
+
+
+class _ClosingSensor:
+    """Closes a sensor that holds a worker (a camera's) when the loop ends, however it ends."""
+
+    def __init__(self, sensor) -> None:
+        self.sensor = sensor
+
+    def __enter__(self):
+        return self.sensor
+
+    def __exit__(self, *exc) -> None:
+        close = getattr(self.sensor, "close", None)
+        if close is not None:
+            close()
 
 
 def stack_positions(positions: dict[str, np.ndarray], n: int) -> np.ndarray:
@@ -90,6 +106,7 @@ def run_episode(
         extra |= {"contacts": (), "applied_torque": (nv,), "physics_time": ()}
     exact_state = not physics or (plant.q_noise_std == 0 and plant.v_noise_std == 0)
     ideal_sensor = sensor.ideal
+    camera = CameraRun(ep, extra) if getattr(sensor, "needs_robot_state", False) else None
     rec = Recorder(
         ticks,
         nv,
@@ -103,14 +120,20 @@ def run_episode(
     )
     shared = world.shared_scene
     bar = tqdm(total=ticks, desc=scenario.name, unit="tick", delay=1.0, disable=not progress, leave=False)
-    with warnings.catch_warnings():  # the summary reports every relaxed or fallback tick
+    with warnings.catch_warnings(), _ClosingSensor(sensor):  # the summary reports every relaxed or fallback tick
         warnings.simplefilter("ignore", SoftprioWarning)
         for k in range(ticks):
             t = k * dt
             q_seen, v_seen = plant.measure()  # copies
             q, v = (q_seen, v_seen) if exact_state else (plant.q.copy(), plant.v.copy())
+            if camera is not None:
+                sensor.observe(t, q)  # a frame sees the arm where it truly is
             seen = shared(t) if ideal_sensor else sensor.measure(t)  # an ideal sensor's own answer
+            if camera is not None:
+                camera.before_tick(t, q_seen, seen)
             out = ctrl.tick(q_seen, v_seen, seen)
+            if camera is not None:
+                out = camera.after_tick(out, q_seen, v_seen)
             margins = errors = None  # the controller's own (the recorder copies them once, at the end)
             if not (ideal_sensor and exact_state):  # it saw a noisy/delayed scene or state: measure the truth
                 truth = seen if ideal_sensor else world.scene(t)  # an ideal sensor returns the true scene
@@ -122,6 +145,8 @@ def run_episode(
                 values = {}
                 if "acceleration" in extra:
                     values["acceleration"] = out.acceleration
+                if camera is not None:
+                    values |= camera.values()
             plant.step(out.command)
             if physics:
                 values |= {"contacts": plant.period_contacts, "applied_torque": plant.applied_torque,
@@ -158,4 +183,6 @@ def run_episode(
     summary["joint_limits"] = joint_limit_excursion(ep.robot, arrays["q"])
     if live is not None:
         summary["live"] = live.summary()
+    if camera is not None:
+        summary["camera"] = camera.summary()
     return RunResult(arrays, meta, summary)

@@ -65,7 +65,7 @@ class Episode:
     controller: SoftPriorityController
     plant: KinematicPlant | MujocoPlant
     world: World
-    sensor: SceneSensor
+    sensor: SceneSensor  # or a CameraSceneSensor (softprio.perception), same interface
 
 
 def _check_pose_targets(scenario: s.Scenario) -> None:
@@ -322,15 +322,20 @@ def build_episode(scenario: s.Scenario) -> Episode:
     except ValueError as exc:  # e.g. an axis objective that fights its task: name it as a scenario error
         raise ScenarioError(f"scenario {scenario.name!r}: {exc}") from exc
     world = build_world(scenario.world, scenario.seed)
-    sensor = SceneSensor(
-        world,
-        scenario.sensor.rate,
-        scenario.sensor.noise_std,
-        scenario.sensor.latency,
-        seed=scenario.seed + 1,
-        estimator=scenario.sensor.estimator,
-        window=scenario.sensor.window,
-    )
+    if scenario.sensor.camera is not None:
+        from softprio.perception.setup import camera_sensor
+
+        sensor = camera_sensor(scenario, world, robot)
+    else:
+        sensor = SceneSensor(
+            world,
+            scenario.sensor.rate,
+            scenario.sensor.noise_std,
+            scenario.sensor.latency,
+            seed=scenario.seed + 1,
+            estimator=scenario.sensor.estimator,
+            window=scenario.sensor.window,
+        )
     v0 = np.zeros(nv) if scenario.start.v is None else np.asarray(scenario.start.v)
     if scenario.plant.type == "mujoco":
         from softprio.sim.mujoco_plant import MujocoPlant

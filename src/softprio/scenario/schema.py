@@ -192,6 +192,92 @@ class WorldSpec(Strict):
     obstacles: dict[str, ObstacleSpec] = {}
 
 
+class CameraIntrinsicsSpec(Strict):
+    """The pinhole model: either ``fovy`` (square pixels, centred principal point, no
+    distortion: a rendered camera) or ``fx, fy, cx, cy`` [px] (and ``distortion``, OpenCV's
+    k1 k2 p1 p2 [k3]) as a calibration gives them."""
+
+    width: int = Field(640, gt=0, description="[px]")
+    height: int = Field(480, gt=0, description="[px]")
+    fovy: float | None = Field(None, gt=0, lt=180, description="[deg] vertical field of view")
+    fx: float | None = Field(None, gt=0, description="[px]")
+    fy: float | None = Field(None, gt=0, description="[px]")
+    cx: float | None = Field(None, description="[px] (integer = a pixel's centre)")
+    cy: float | None = Field(None, description="[px]")
+    distortion: list[float] = Field([], max_length=14, description="OpenCV's distortion coefficients")
+
+    @model_validator(mode="after")
+    def _one_model(self) -> CameraIntrinsicsSpec:
+        pinhole = [self.fx, self.fy, self.cx, self.cy]
+        if self.fovy is None and None in pinhole:
+            raise ValueError("camera intrinsics: give fovy, or all of fx, fy, cx, cy")
+        if self.fovy is not None and any(v is not None for v in pinhole):
+            raise ValueError("camera intrinsics: give fovy or fx, fy, cx, cy, not both")
+        return self
+
+
+class CameraMountSpec(Strict):
+    """Where the camera is: its optical centre at ``position`` [m] in ``parent`` (``world`` or a
+    robot frame, e.g. the flange), looking at ``look_at`` [m] (same frame) with the image's up
+    near ``up``, or oriented by ``rotation`` (3×3, parent ← optical frame: z forward, x right,
+    y down)."""
+
+    parent: str = "world"
+    position: Vec3
+    look_at: Vec3 | None = None
+    up: Vec3 = [0.0, 0.0, 1.0]
+    rotation: list[Vec3] | None = Field(None, min_length=3, max_length=3)
+
+    @model_validator(mode="after")
+    def _one_orientation(self) -> CameraMountSpec:
+        if (self.look_at is None) == (self.rotation is None):
+            raise ValueError("camera mount: give look_at or rotation (one of them)")
+        return self
+
+
+class MarkerSpec(Strict):
+    """A marker fixed to an obstacle or a target (give one of them)."""
+
+    id: int = Field(ge=0, description="the marker's id in the dictionary")
+    obstacle: str | None = None
+    target: str | None = None
+    size: float = Field(gt=0, description="[m] side of the marker's black square")
+    offset: Vec3 = Field([0.0, 0.0, 0.0], description="[m] the bound point in the marker's frame (z out of its face)")
+    facing: Vec3 | None = Field(None, description="rendered marker's face direction [world]; null = the camera")
+    max_speed: float = Field(0.25, ge=0, description="[m/s] fastest the bound body moves (unseen clearance growth)")
+
+    @model_validator(mode="after")
+    def _one_body(self) -> MarkerSpec:
+        if (self.obstacle is None) == (self.target is None):
+            raise ValueError(f"marker {self.id}: give obstacle or target (one of them)")
+        return self
+
+
+class BlindSpec(Strict):
+    """What happens to what the camera has not seen for a while (ages [s] since the last sighting)."""
+
+    hold_age: float = Field(0.1, gt=0, description="[s] an older obstacle's clearances grow by max_speed × age")
+    stop_age: float = Field(0.5, gt=0, description="[s] an older obstacle makes the arm brake to rest and hold")
+    target_stop_age: float = Field(0.5, gt=0, description="[s] an older target stops the approach")
+    step: float = Field(0.01, gt=0, description="[s] how finely the inflation follows the age")
+    hold: Literal["retreat", "brake"] = Field(
+        "retreat", description="holding: targets frozen with the inflated rows in force (retreat) or a dead stop"
+    )
+
+
+class CameraSpec(Strict):
+    """A camera that finds the obstacles and targets by their markers (``sensor.rate`` is its
+    frame rate, ``sensor.latency`` exposure to measurement). ``source: render``: MuJoCo draws the
+    frames from the simulated world and robot (simulation only)."""
+
+    source: Literal["render"] = "render"
+    dictionary: str = Field("4X4_50", description="ArUco dictionary, e.g. 4X4_50")
+    intrinsics: CameraIntrinsicsSpec = CameraIntrinsicsSpec(fovy=58.0)
+    mount: CameraMountSpec
+    markers: list[MarkerSpec] = Field(min_length=1)
+    blind: BlindSpec = BlindSpec()
+
+
 class SensorSpec(Strict):
     rate: float | None = Field(None, gt=0, description="[Hz]; null = every tick")
     noise_std: float = Field(0.0, ge=0, description="[m] per axis")
@@ -200,6 +286,16 @@ class SensorSpec(Strict):
         "last", description="last sample + finite differences (paper) or a latency-compensating line fit"
     )
     window: int = Field(6, ge=2, description="samples in the linear_fit estimator")
+    camera: CameraSpec | None = Field(None, description="measure through marker images instead of the numeric model")
+
+    @model_validator(mode="after")
+    def _camera(self) -> SensorSpec:
+        if self.camera is not None:
+            if self.noise_std > 0:
+                raise ValueError("sensor.noise_std must be 0 with a camera: the images make the noise")
+            if self.rate is None:
+                self.rate = 30.0
+        return self
 
 
 # ----------------------------------------------------------------------------- tasks

@@ -100,6 +100,22 @@ def urdf_for_mujoco(urdf_path: str | Path) -> str:
     return text
 
 
+def obstacle_geom(mujoco, shape):
+    """(MuJoCo geom type, size, quat) of an obstacle shape; type None for a point (radius 0)."""
+    import pinocchio as pin
+
+    q = pin.Quaternion(shape.matrix)
+    quat = [q.w, q.x, q.y, q.z]
+    if shape.type == "sphere":
+        return (mujoco.mjtGeom.mjGEOM_SPHERE if shape.radius > 0 else None), [shape.radius, 0, 0], quat
+    if shape.type == "box":
+        return mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in shape.size], quat
+    if shape.type in ("capsule", "cylinder"):
+        kind = mujoco.mjtGeom.mjGEOM_CAPSULE if shape.type == "capsule" else mujoco.mjtGeom.mjGEOM_CYLINDER
+        return kind, [shape.radius, shape.length / 2, 0], quat
+    return mujoco.mjtGeom.mjGEOM_PLANE, [5.0, 5.0, 0.01], quat
+
+
 def _safety_sphere(obstacle: str, radius: float) -> str:
     """Name of the hidden sphere of a safety distance [m] on an obstacle (shared by the
     collision rows measured from its centre at that distance)."""
@@ -200,7 +216,7 @@ class MujocoPlant:
         self._solid = {}
         for name, obstacle in world.obstacles.items():
             body = spec.worldbody.add_body(name=f"obstacle/{name}", mocap=True)
-            kind, size, quat = self._obstacle_geom(obstacle.geometry)
+            kind, size, quat = obstacle_geom(mujoco, obstacle.geometry)
             self._solid[name] = kind is not None
             if kind is not None:
                 body.add_geom(
@@ -265,22 +281,6 @@ class MujocoPlant:
         self._check_frames()
 
     # ------------------------------------------------------------------ construction helpers
-    def _obstacle_geom(self, shape):
-        """(MuJoCo geom type, size, quat) of an obstacle shape; type None for a point (radius 0)."""
-        import pinocchio as pin
-
-        mujoco = self._mj
-        q = pin.Quaternion(shape.matrix)
-        quat = [q.w, q.x, q.y, q.z]
-        if shape.type == "sphere":
-            return (mujoco.mjtGeom.mjGEOM_SPHERE if shape.radius > 0 else None), [shape.radius, 0, 0], quat
-        if shape.type == "box":
-            return mujoco.mjtGeom.mjGEOM_BOX, [s / 2 for s in shape.size], quat
-        if shape.type in ("capsule", "cylinder"):
-            kind = mujoco.mjtGeom.mjGEOM_CAPSULE if shape.type == "capsule" else mujoco.mjtGeom.mjGEOM_CYLINDER
-            return kind, [shape.radius, shape.length / 2, 0], quat
-        return mujoco.mjtGeom.mjGEOM_PLANE, [5.0, 5.0, 0.01], quat
-
     def _resolve_collision_probe(self, m, c: Constraint):
         """For a collision clearance: the link's MuJoCo geoms (MuJoCo collides a mesh by its
         convex hull, as softprio does) and the obstacle geom, or the constraint's safety sphere

@@ -10,6 +10,15 @@ from softprio.scene import Scene
 from softprio.sim.world import World
 
 
+def line_fit(times: np.ndarray, positions: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """(position at t, velocity) of the least-squares line through ``positions`` (N, 3) [m]
+    sampled at ``times`` (N,) [s], N ≥ 2 distinct times: the latency-compensating estimate."""
+    tc = times - times.mean()
+    mean = positions.mean(axis=0)
+    slope = tc @ (positions - mean) / float(tc @ tc)
+    return mean + slope * (t - times.mean()), slope
+
+
 class SceneSensor:
     """Measures the world's targets and obstacles like a camera.
 
@@ -92,16 +101,12 @@ class SceneSensor:
     def _fit(self, t: float) -> Scene:
         samples = self._visible[-self.window :]
         times = np.array([ts for ts, _ in samples])
-        tc = times - times.mean()
-        denom = float(tc @ tc)
         out = samples[-1][1].copy()
         for key in ("targets", "obstacles"):
             group = getattr(out, key)
             for name in group:
                 ps = np.array([getattr(s, key)[name][0] for _, s in samples])
-                mean = ps.mean(axis=0)
-                slope = tc @ (ps - mean) / denom
-                group[name] = (mean + slope * (t - times.mean()), slope)
+                group[name] = line_fit(times, ps, t)
         return out
 
     def _estimate(self) -> Scene:

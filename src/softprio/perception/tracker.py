@@ -1,0 +1,92 @@
+"""From detected markers to the world positions of the obstacles and targets they are fixed to.
+
+A binding ties one marker id to one obstacle or target: the marker's black square is ``size``
+[m] on a side, and the bound point (an obstacle's centre, a target) sits at ``offset`` [m] in
+the marker's frame (x right and y up as printed, z out of the face: a ball's centre behind a
+marker stuck on it has a negative z).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from softprio.errors import SoftprioError
+from softprio.perception.camera import CameraIntrinsics
+from softprio.perception.markers import Detection, marker_pose
+
+
+@dataclass(frozen=True)
+class MarkerBinding:
+    """Marker ``marker_id`` of ``size`` [m] fixed to obstacle or target ``name`` (``kind``),
+    whose point is ``offset`` [m] in the marker frame; ``max_speed`` [m/s] bounds how fast the
+    bound body can move (what an unseen obstacle's clearance grows with)."""
+
+    marker_id: int
+    name: str
+    kind: str
+    size: float
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    max_speed: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("obstacle", "target"):
+            raise SoftprioError(f"marker {self.marker_id}: kind must be 'obstacle' or 'target', got {self.kind!r}")
+        if not self.size > 0:
+            raise SoftprioError(f"marker {self.marker_id}: size must be > 0 m, got {self.size}")
+        offset = np.asarray(self.offset, dtype=float).reshape(3)
+        if not np.all(np.isfinite(offset)):
+            raise SoftprioError(f"marker {self.marker_id}: offset must be finite")
+        object.__setattr__(self, "offset", offset)
+
+
+@dataclass
+class MarkerSighting:
+    """One bound marker seen in one frame: the bound point's world position [m] and the
+    marker's pose in the world (rotation world ← marker, centre [m])."""
+
+    name: str
+    position: np.ndarray
+    marker_rotation: np.ndarray
+    marker_position: np.ndarray
+
+
+class MarkerTracker:
+    """Turns a frame's detections into sightings of the bound obstacles and targets.
+
+    Markers of ids nobody bound are ignored (counted in :attr:`unbound`); two bindings of one
+    id, or of one name, are refused.
+    """
+
+    def __init__(self, bindings: list[MarkerBinding], intrinsics: CameraIntrinsics) -> None:
+        ids = [b.marker_id for b in bindings]
+        names = [b.name for b in bindings]
+        for values, what in ((ids, "marker id"), (names, "bound name")):
+            twice = sorted({x for x in values if values.count(x) > 1})
+            if twice:
+                raise SoftprioError(f"camera markers: {what} bound twice: {twice}")
+        self.bindings = {b.marker_id: b for b in bindings}
+        self.intrinsics = intrinsics
+        self.unbound = 0
+
+    def sightings(self, detections: list[Detection], camera: tuple[np.ndarray, np.ndarray]) -> list[MarkerSighting]:
+        """The bound points seen in one frame taken from ``camera`` (rotation world ← optical,
+        position [m]). A marker detected twice in one frame (a reflection, a second print) is
+        dropped: which one is real cannot be told."""
+        r_wc, p_wc = camera
+        counts: dict[int, int] = {}
+        for d in detections:
+            counts[d.marker_id] = counts.get(d.marker_id, 0) + 1
+        out = []
+        for d in detections:
+            b = self.bindings.get(d.marker_id)
+            if b is None:
+                self.unbound += 1
+                continue
+            if counts[d.marker_id] > 1:
+                continue
+            r_cm, p_cm = marker_pose(d.corners, b.size, self.intrinsics)
+            r_wm, p_wm = r_wc @ r_cm, p_wc + r_wc @ p_cm
+            out.append(MarkerSighting(b.name, p_wm + r_wm @ b.offset, r_wm, p_wm))
+        return out
