@@ -99,3 +99,30 @@ def test_a_parameter_change_refreshes_only_the_controllers_that_read_it() -> Non
         fast_two.tick(two.plant.q.copy(), two.plant.v.copy(), two.world.scene(k * 0.01))
     assert (fast_one.refreshes, fast_two.refreshes) == (1, 0)
     assert fast_one.task_i.shape[0] == len(one.controller.tasks)
+
+
+def test_an_inflation_change_is_applied_in_place_and_the_paths_still_agree() -> None:
+    """A constraint's inflation (what the real-time loop's stale scene and the camera's blind
+    policy change while the arm moves) reaches the compiled tick without a re-encoding, and the
+    compiled and reference commands agree tick by tick as it grows, jumps back and changes with
+    another parameter."""
+    from softprio.fast import fast_controller
+
+    ep = build_episode(load_scenario("paper-static-improved"))
+    ref_ep = build_episode(load_scenario("paper-static-improved"))
+    fast = fast_controller(ep.controller, ep.world.scene(0.0))
+    ref = ref_ep.controller
+    ref.bind(ref_ep.world.scene(0.0))
+    for k in range(250):
+        inflation = 0.002 * (k % 60) if k < 200 else 0.0
+        for c in (ep.controller, ref):
+            c.constraints[0].inflation = inflation
+            if k == 120:
+                c.tasks[0].kp = 30.0  # a change that does need the re-encoding, among the in-place ones
+        q, v, scene = ref_ep.plant.q.copy(), ref_ep.plant.v.copy(), ref_ep.world.scene(k * 0.01)
+        a, b = ref.tick(q, v, scene), fast.tick(q, v, scene)
+        np.testing.assert_allclose(b.command, a.command, atol=1e-9 * (1 + np.abs(a.command).max()))
+        np.testing.assert_allclose(b.alpha, a.alpha, atol=1e-9)
+        ref_ep.plant.step(a.command)
+    assert fast.refreshes == 1
+    assert np.abs(np.asarray(ref_ep.plant.q) - np.asarray(ep.plant.q)).max() > 0.1  # the arm did move

@@ -242,3 +242,28 @@ def test_write_camera_block_round_trip(tmp_path):
     assert write_camera_block(d, k, mount) is d and d["marker_size"] == 0.15 and d["mount"]["parent"] == "fr3_link8"
     with pytest.raises(SoftprioError, match="no scenario file"):
         write_camera_block(tmp_path / "missing.yaml", k, mount)
+
+
+def test_the_calibrate_command_writes_the_intrinsics_into_a_scenario(renderer, tmp_path, capsys):
+    """`softprio camera calibrate` on a folder of rendered board views: fx within 1 % of the truth,
+    written into the scenario's camera block, which then loads."""
+    import yaml
+
+    from softprio.cli import main
+    from softprio.scenario import load_scenario
+
+    images, _ = _calibration_views(renderer)
+    folder = tmp_path / "views"
+    folder.mkdir()
+    for i, img in enumerate(images):
+        cv2.imwrite(str(folder / f"view_{i:02d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    scene = load_scenario("paper-dynamic-obstacle-camera").model_dump(mode="json", exclude_defaults=True)
+    target = tmp_path / "scene.yaml"
+    target.write_text(yaml.safe_dump(scene))
+    assert main(["camera", "calibrate", str(folder), "--board", "7,5,0.06,0.045", "--write", str(target)]) == 0
+    assert "12 of 12 views used" in capsys.readouterr().out
+    written = yaml.safe_load(target.read_text())["sensor"]["camera"]["intrinsics"]
+    assert abs(written["fx"] / TRUTH.fx - 1) < 0.01 and "fovy" not in written
+    loaded = load_scenario(str(target))
+    assert loaded.sensor.camera.intrinsics.fx == pytest.approx(written["fx"])
+    assert main(["camera", "calibrate", str(folder), "--board", "7x5"]) == 2

@@ -100,7 +100,8 @@ def test_blind_guard_grows_each_obstacles_clearance_with_its_own_age_then_holds(
     assert not guard.update({"a": 0.05, "b": 0.0, "goal": 0.0})
     assert [c.inflation for c in rows] == [0.01, 0.01]
     assert not guard.update({"a": 0.234, "b": 0.0, "goal": 0.0})
-    assert rows[0].inflation == pytest.approx(0.01 + 0.2 * 0.24) and rows[1].inflation == 0.01
+    # the age rounded up to 10 ms, times the speed, plus the growth's rate fed forward (speed / gain)
+    assert rows[0].inflation == pytest.approx(0.01 + 0.2 * 0.24 + 0.2 / 4.0) and rows[1].inflation == 0.01
     assert guard.update({"a": 0.6, "b": 0.0, "goal": 0.0})
     assert not guard.update({"a": 0.0, "b": 0.0, "goal": 0.0})
     assert [c.inflation for c in rows] == [0.01, 0.01]
@@ -112,6 +113,9 @@ def test_blind_guard_grows_each_obstacles_clearance_with_its_own_age_then_holds(
     scene = Scene({"goal": (np.array([0.5, 0.0, 0.2]), np.zeros(3))}, {})
     guard.stop_targets(scene, {"goal": 0.0}, lambda frame: np.zeros(3))
     np.testing.assert_array_equal(scene.targets["goal"][0], [0.5, 0.0, 0.2])
+    plain = BlindGuard(rows, bindings, {}, BlindPolicy(lead=False))
+    plain.update({"a": 0.234})
+    assert rows[0].inflation == pytest.approx(0.01 + 0.2 * 0.24)
     with pytest.raises(ValueError, match="hold_age"):
         BlindPolicy(hold_age=0.6, stop_age=0.5)
     with pytest.raises(ValueError, match="retreat"):
@@ -193,3 +197,60 @@ def test_the_arm_hiding_the_agv_grows_the_clearance_then_holds_and_stays_clear()
     held = brake.arrays["camera_hold"] > 0
     assert np.abs(brake.arrays["v"][held][-1]).max() < 1e-3  # at rest while held
     assert brake.arrays["margin_true"].min() < -0.01
+
+
+def test_the_figure_command_draws_a_camera_frame_beside_the_clearance(tmp_path):
+    from softprio.cli import main
+
+    out = tmp_path / "camera.png"
+    assert main(["camera", "figure", "paper-dynamic-obstacle-camera", "--at", "0.2", "--duration", "0.4",
+                 "--out", str(out), "--quiet"]) == 0  # fmt: skip
+    assert out.stat().st_size > 10_000
+    assert main(["camera", "figure", "paper-static", "--at", "0.2", "--out", str(out), "--quiet"]) == 2
+
+
+def _recorded_frames(sc, tmp_path):
+    """The frames a rendered run of ``sc`` saw (the same observe calls at the same states), as an
+    image folder and a video with their timestamps; and that run's arrays."""
+    from softprio.perception.sources import Frame, write_image_folder, write_video
+    from softprio.runs.runner import run_episode
+    from softprio.scenario import build_episode
+
+    arrays = run_episode(sc, checks=False).arrays
+    sensor = build_episode(sc).sensor
+    sensor.keep_images = True
+    for t, q in zip(arrays["t"], arrays["q"], strict=True):
+        sensor.observe(float(t), q)
+    sensor.measure(float(arrays["t"][-1]) + 1.0)
+    sensor.close()
+    frames = [Frame(img, t, k) for k, (t, img) in enumerate(sensor.images)]
+    write_image_folder(tmp_path / "frames", frames)
+    write_video(tmp_path / "frames.avi", frames, fps=30.0)
+    return arrays
+
+
+def test_a_recorded_folder_replays_the_rendered_run_exactly_and_a_video_in_real_time(tmp_path):
+    """One interface for every source: the rendered run's frames, recorded as PNGs and read back
+    through an image folder, give the same episode to the last bit; the same frames as an MJPG
+    video, played at their own pace beside the real-time loop (a stand-in for a live camera),
+    keep the AGV found and the loop's ticks on time."""
+    from softprio.realtime import run_connected
+    from softprio.runs.runner import run_episode
+
+    sc = _scenario(**{"control.duration": 1.0})
+    rendered = _recorded_frames(sc, tmp_path)
+    folder = _scenario(**{"control.duration": 1.0, "sensor.camera.source": "folder",
+                          "sensor.camera.path": str(tmp_path / "frames")})  # fmt: skip
+    replay = run_episode(folder)
+    for key in ("q", "command", "alpha", "camera_age"):
+        np.testing.assert_array_equal(replay.arrays[key], rendered[key])
+    cam = replay.summary["camera"]
+    assert (
+        cam["frames"] == 29 and cam["source"]["frames_read"] >= 29
+    )  # the 30th is due after the end and cam["detections"]["agv"] > 25
+    assert cam["detection_error_mm"]["median"] is None  # a recording brings no truth
+    video = _scenario(**{"control.duration": 1.0, "sensor.camera.source": "video",
+                         "sensor.camera.path": str(tmp_path / "frames.avi"), "connection.type": "plant"})  # fmt: skip
+    live = run_connected(video).summary
+    assert live["fault"] is None and live["camera"]["detections"]["agv"] > 15
+    assert live["camera"]["longest_blind_s"]["agv"] < 0.5

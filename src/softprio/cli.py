@@ -296,6 +296,67 @@ def _cmd_tables(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_camera_figure(args: argparse.Namespace) -> int:
+    from softprio.perception.figure import camera_figure
+    from softprio.runs.runner import run_episode
+    from softprio.scenario import build_episode, load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario.control.duration = args.duration
+    if scenario.sensor.camera is None:
+        print(f"softprio camera figure: scenario {scenario.name!r} has no sensor.camera", file=sys.stderr)
+        return 2
+    result = run_episode(scenario, progress=not args.quiet)
+    path = camera_figure(result, build_episode(scenario), args.at, args.out)
+    cam = result.summary["camera"]
+    print(f"wrote {path}; frames {cam['frames']}, detections {cam['detections']}, "
+          f"occluded {cam['occluded_frames']}, holds {cam['holds']}")  # fmt: skip
+    return 0
+
+
+def _cmd_camera_calibrate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from softprio.perception.calibration import CharucoBoardSpec, calibrate_intrinsics, write_camera_block
+    from softprio.perception.camera import CameraMount
+    from softprio.perception.markers import cv2_module
+
+    try:
+        sx, sy, square, marker = (float(x) for x in args.board.split(","))
+    except ValueError:
+        print(f"softprio camera calibrate: --board wants SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, got {args.board!r}",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    board = CharucoBoardSpec(int(sx), int(sy), square, marker, args.dictionary)
+    cv2 = cv2_module()
+    files = sorted(p for p in Path(args.images).iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"))
+    images = []
+    for f in files:
+        img = cv2.imread(str(f))
+        if img is None:
+            print(f"softprio camera calibrate: cannot read {f}", file=sys.stderr)
+            return 2
+        images.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+    intrinsics, rms, used = calibrate_intrinsics(images, board)
+    print(f"{len(used)} of {len(images)} views used, reprojection rms {rms:.3f} px")
+    print(f"fx {intrinsics.fx:.2f}  fy {intrinsics.fy:.2f}  cx {intrinsics.cx:.2f}  cy {intrinsics.cy:.2f} px; "
+          f"distortion {[round(d, 5) for d in intrinsics.distortion]}")  # fmt: skip
+    if args.write:
+        # The intrinsics only: the mount already in the file is kept when there is one.
+        import yaml
+
+        raw = yaml.safe_load(Path(args.write).read_text()) or {}
+        mount = ((raw.get("sensor") or {}).get("camera") or {}).get("mount")
+        block = write_camera_block({}, intrinsics, CameraMount(np.zeros(3), np.eye(3)))
+        raw.setdefault("sensor", {}).setdefault("camera", {})["intrinsics"] = block["intrinsics"]
+        if mount is None:
+            print("note: the file has no sensor.camera.mount yet; add one (position and look_at or rotation)")
+        Path(args.write).write_text(yaml.safe_dump(raw, sort_keys=False))
+        print(f"wrote sensor.camera.intrinsics into {args.write}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -457,6 +518,22 @@ def build_parser() -> argparse.ArgumentParser:
     tables.add_argument("--check", action="store_true", help="write nothing; exit 1 if a table is out of date")
     tables.add_argument("--root", default=".", help="the repository (default: the current folder)")
     tables.set_defaults(func=_cmd_tables)
+
+    cam = sub.add_parser("camera", help="the marker camera: a run's frame and clearance figure; calibration")
+    cam_sub = cam.add_subparsers(dest="camera_command", required=True)
+    fig = cam_sub.add_parser("figure", help="run a camera scenario; draw the frame at --at beside its clearance")
+    fig.add_argument("scenario", help="built-in name or YAML file with sensor.camera")
+    fig.add_argument("--at", type=float, required=True, help="[s] the frame to draw")
+    fig.add_argument("--duration", type=float, help="[s] run this long instead of the scenario's duration")
+    fig.add_argument("--out", default="runs/camera.png", help="the figure's file (default runs/camera.png)")
+    fig.add_argument("--quiet", action="store_true")
+    fig.set_defaults(func=_cmd_camera_figure)
+    cal = cam_sub.add_parser("calibrate", help="camera intrinsics from images of a ChArUco board")
+    cal.add_argument("images", help="a folder of images (png, jpg) of the board")
+    cal.add_argument("--board", required=True, help="SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, e.g. 7,5,0.06,0.045")
+    cal.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
+    cal.add_argument("--write", metavar="SCENARIO", help="write the intrinsics into this scenario file's camera")
+    cal.set_defaults(func=_cmd_camera_calibrate)
     return parser
 
 

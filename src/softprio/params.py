@@ -21,12 +21,21 @@ import numpy as np
 
 
 class Changed:
-    """A controller's flag: set when a public parameter of an object it watches is assigned."""
+    """A controller's flag: ``value`` is set when a public parameter of an object it watches is
+    assigned; an assignment the controller can apply in place (an attribute the owner lists in
+    ``_in_place``, a constraint's inflation) only adds the owner to ``in_place``."""
 
-    __slots__ = ("__weakref__", "value")
+    __slots__ = ("__weakref__", "in_place", "value")
 
     def __init__(self) -> None:
         self.value = False
+        self.in_place: list = []
+
+    def mark(self, owner: object, name: str) -> None:
+        if name in getattr(owner, "_in_place", ()):
+            self.in_place.append(owner)
+        else:
+            self.value = True
 
 
 def frozen_copy(value: np.ndarray) -> np.ndarray:
@@ -75,7 +84,7 @@ class LiveParameters:
     def __setattr__(self, name: str, value: Any) -> None:
         if not name.startswith("_"):
             for flag in self.__dict__.get("_watchers", ()):
-                flag.value = True
+                flag.mark(self, name)
             if name in self._rotations:
                 value = _rotation(type(self).__name__, name, value)
             if isinstance(value, np.ndarray):

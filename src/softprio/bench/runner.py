@@ -8,7 +8,8 @@ from pathlib import Path
 from softprio.bench.common import machine, save
 from softprio.errors import SoftprioError
 
-SUITES = ["tick", "scaling", "solvers", "peer", "table1", "realtime", "campaign", "coldstart", "robot", "hierarchy"]
+SUITES = ["tick", "scaling", "solvers", "peer", "table1", "realtime", "campaign", "coldstart", "robot", "hierarchy",
+          "camera"]
 
 
 def run_suites(names: list[str], quick: bool, out: Path) -> list[Path]:

@@ -326,6 +326,17 @@ class CompiledController:
         )  # fmt: skip
         self.tuner.solve_infeasible(problem, 0.0, 0, self._native_backend)
 
+    def _apply_inflations(self) -> None:
+        """Constraints' new inflations into the packed constants, in place (a refresh re-encodes
+        everything, about a millisecond)."""
+        index = self._constraint_index
+        for c in self._changed.in_place:
+            j = index[id(c)]
+            self.con_f[j, 3] = self._inflation[j] = c.inflation
+            # With a tightening row, the tick adds this tick's tightening to the slot itself.
+            self._cf[self._inflation_slots[j]] = c.inflation
+        self._changed.in_place.clear()
+
     def refresh(self, scene: Scene) -> None:
         """Re-read every parameter from the reference objects (tasks' gains and references,
         objectives' weights, constraints' bounds, gains and inflations, the tuner's settings),
@@ -363,6 +374,7 @@ class CompiledController:
         #: Where each constraint's inflation sits in the packed constants, and its own value.
         self._inflation_slots = of[layout.F_CON] + 4 * np.arange(nc, dtype=np.int64) + 3
         self._inflation = self.con_f[:, 3].copy()
+        self._constraint_index = {id(c): j for j, c in enumerate(self.reference.constraints)}
         assert np.array_equal(self._cf[self._inflation_slots], self._inflation)
         #: The posture references in cf (views), and the references as the tasks give them.
         base = of[layout.F_TPAR]
@@ -549,6 +561,8 @@ class CompiledController:
         self.robot.q[:], self.robot.v[:] = q, v  # the robot shows this tick's state, as after the reference tick
         if self._changed.value:
             self.refresh(scene)
+        elif self._changed.in_place:
+            self._apply_inflations()
         scene = self.reference.held_targets(scene)
         self._load_scene(scene)
         self._kinematics(q, v)

@@ -149,6 +149,9 @@ class Constraint(LiveParameters):
     activation: float | None = None
 
     _positive = ("gain",)
+    #: Applied by a compiled controller without re-encoding (one packed slot each): the inflation
+    #: a real-time loop or a camera's blind policy changes while the arm moves.
+    _in_place = ("inflation",)
     _finite = ("bound",)
     _non_negative = ("inflation",)
 

@@ -40,6 +40,7 @@ class BlindPolicy:
     target_stop_age: float = 0.5
     step: float = 0.01
     hold: str = "retreat"
+    lead: bool = True
 
     def __post_init__(self) -> None:
         if not (0 < self.hold_age <= self.stop_age) or not self.target_stop_age > 0 or not self.step > 0:
@@ -88,7 +89,10 @@ class BlindGuard:
                 self.counts["inflation_changes"] += 1
                 self.max_inflation = max(self.max_inflation, extra)
                 for c, base in self.rows[name]:
-                    c.inflation = base + extra
+                    # The growth's rate, fed forward through the row's gain: ġ ≤ −k (g − b + i) − di/dt
+                    # is the same row with i + (di/dt)/k, so the barrier keeps the grown clearance
+                    # instead of trailing it by max_speed / k.
+                    c.inflation = base + extra + (speed / c.gain if extra > 0 and self.policy.lead else 0.0)
         if hold:
             self.counts["hold_ticks"] += 1
             self.counts["holds"] += not self.holding

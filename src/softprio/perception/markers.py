@@ -82,14 +82,30 @@ class MarkerDetector:
         return [Detection(int(i), c.reshape(4, 2).astype(float)) for i, c in zip(ids.ravel(), corners, strict=True)]
 
 
+def marker_corners(size: float) -> np.ndarray:
+    """The four corners (4, 3) [m] of a marker of ``size`` in its own frame, in OpenCV's order."""
+    h = size / 2
+    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def reprojection_error(corners: np.ndarray, size: float, intrinsics: CameraIntrinsics,
+                       pose: tuple[np.ndarray, np.ndarray]) -> float:  # fmt: skip
+    """Largest distance [px] between the detected corners and the corners of a square marker at
+    ``pose`` (rotation optical ← marker, centre [m]) projected back: a marker partly hidden, or
+    a corner caught on an edge in front of it, detects as a quadrilateral no square projects to."""
+    cv2 = cv2_module()
+    rvec, _ = cv2.Rodrigues(pose[0])
+    px, _ = cv2.projectPoints(marker_corners(size), rvec, pose[1], intrinsics.matrix, intrinsics.distortion_array)
+    return float(np.linalg.norm(px.reshape(4, 2) - np.asarray(corners, float).reshape(4, 2), axis=1).max())
+
+
 def marker_pose(corners: np.ndarray, size: float, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
     """The marker's pose in the camera's optical frame from its four corners [px]: (rotation
     optical ← marker, position [m] of its centre). OpenCV's IPPE for squares: the planar
     solution exact for four coplanar points, not an iterative fit that can fall into the
     mirrored pose."""
     cv2 = cv2_module()
-    h = size / 2
-    obj = np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+    obj = marker_corners(size)
     ok, rvec, tvec = cv2.solvePnP(obj, np.asarray(corners, float).reshape(4, 1, 2), intrinsics.matrix,
                                   intrinsics.distortion_array, flags=cv2.SOLVEPNP_IPPE_SQUARE)  # fmt: skip
     if not ok:

@@ -54,9 +54,32 @@ def camera_sensor(scenario, world, robot):
         except Exception as exc:
             raise ScenarioError(f"field 'sensor.camera.mount.parent': {exc}") from exc
     facing = {(m.obstacle or m.target): np.asarray(m.facing, float) for m in cam.markers if m.facing is not None}
+    simulated = scenario.connection.type == "simulation"
+    if cam.source == "device" and simulated:
+        raise ScenarioError(
+            "field 'sensor.camera.source': a live device needs a real-time connection "
+            "(connection.type plant, franka or ur); a simulation runs faster than a camera"
+        )
     return CameraSceneSensor(world, robot, intrinsics_from_spec(cam.intrinsics), mount_from_spec(cam.mount),
                              bindings_from_spec(cam.markers), s.rate, s.latency, s.estimator, s.window,
-                             cam.dictionary, facing)  # fmt: skip
+                             cam.dictionary, facing, cam.max_reprojection_px, frame_source(cam),
+                             wait=simulated, q0=robot.configuration(scenario.start.q))  # fmt: skip
+
+
+def frame_source(cam):
+    """``"render"`` or the frame source a camera block names."""
+    from softprio.perception import sources
+
+    if cam.source == "render":
+        return "render"
+    try:
+        if cam.source == "folder":
+            return sources.ImageFolderSource(cam.path)
+        if cam.source == "video":
+            return sources.VideoFileSource(cam.path, cam.timestamps)
+        return sources.DeviceSource(cam.device)
+    except Exception as exc:
+        raise ScenarioError(f"field 'sensor.camera': {exc}") from exc
 
 
 def blind_guard(scenario, controller):

@@ -14,7 +14,7 @@ import numpy as np
 
 from softprio.errors import SoftprioError
 from softprio.perception.camera import CameraIntrinsics
-from softprio.perception.markers import Detection, marker_pose
+from softprio.perception.markers import Detection, marker_pose, reprojection_error
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,7 @@ class MarkerSighting:
     position: np.ndarray
     marker_rotation: np.ndarray
     marker_position: np.ndarray
+    reprojection_px: float = 0.0
 
 
 class MarkerTracker:
@@ -88,5 +89,6 @@ class MarkerTracker:
                 continue
             r_cm, p_cm = marker_pose(d.corners, b.size, self.intrinsics)
             r_wm, p_wm = r_wc @ r_cm, p_wc + r_wc @ p_cm
-            out.append(MarkerSighting(b.name, p_wm + r_wm @ b.offset, r_wm, p_wm))
+            error = reprojection_error(d.corners, b.size, self.intrinsics, (r_cm, p_cm))
+            out.append(MarkerSighting(b.name, p_wm + r_wm @ b.offset, r_wm, p_wm, error))
         return out

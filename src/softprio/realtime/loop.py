@@ -42,6 +42,7 @@ from softprio.errors import ConnectionLostError, RobotFaultError, ScenarioError,
 from softprio.limits import brake_step
 from softprio.realtime.clock import RateClock, apply_process_settings, gc_frozen
 from softprio.realtime.guard import Fault, Plausibility, check_command, check_state, check_torque
+from softprio.runs.camera import CameraRun
 from softprio.runs.checks import (
     centre_safety_distances,
     closest_mesh_distances,
@@ -201,7 +202,10 @@ class _Loop:
             warnings.simplefilter("ignore", SoftprioWarning)
             scratch = build_episode(scenario)
             scratch.controller.bind(scratch.world.scene(0.0))
-            select_implementation(scratch)[0].tick(q, state.v, scratch.sensor.measure(0.0))
+            # A camera's scene needs its first frame; the dispatch needs only a scene.
+            camera_sensor = getattr(scratch.sensor, "needs_robot_state", False)
+            scene0 = scratch.world.scene(0.0) if camera_sensor else scratch.sensor.measure(0.0)
+            select_implementation(scratch)[0].tick(q, state.v, scene0)
         lim = robot.limits
         self.v_max = np.minimum(connection.v_max, lim.v_max)
         self.a_max = np.minimum(connection.a_max, lim.a_max)
@@ -217,6 +221,16 @@ class _Loop:
         self.scene_age = 0.0
         if base.level == "torque":
             self.extra["acceleration"] = (nv,)
+        #: The camera's per-tick work (the blind policy), or None for a numeric scene sensor.
+        self.camera = None
+        if getattr(ep.sensor, "needs_robot_state", False):
+            self.camera = CameraRun(ep, self.extra)
+            # Lock step (unpaced) waits for each frame as a simulation does; paced, a tick takes
+            # only the frames whose detection is done and never waits for the camera.
+            ep.sensor.wait = not settings.paced
+            ep.sensor.start()
+            ep.sensor.observe(0.0, q)
+            ep.sensor.measure(0.0)  # the first frame: every bound marker must be seen in it
         self.rec = Recorder(self.ticks + round(STOP_TIME / period) + 2, nv, base.n_weights, len(base.objectives),
                             len(base.constraints), len(world.obstacles), len(world.targets), self.extra,
                             nq=robot.nq)  # fmt: skip
@@ -240,6 +254,8 @@ class _Loop:
                   "deadline_miss": miss, "robot_time": state.robot_time, "sent": sent,
                   "host_brakes": self.host_brakes, "scene_age": self.scene_age,
                   "stale_inflation": self.stale_inflation}  # fmt: skip
+        if self.camera is not None:
+            values |= self.camera.values()
         if "acceleration" in self.extra:
             values["acceleration"] = out.acceleration
         self.previous_start = start
@@ -305,6 +321,8 @@ class _Loop:
         end = self.ticks * period - 1e-9
         consecutive = 0
         clock.restart()
+        if self.camera is not None:
+            sensor.clock_origin = clock.start  # a live camera's frames on the loop's clock
         try:
             while True:
                 slot, release = clock.wait()
@@ -321,8 +339,13 @@ class _Loop:
                 check_state(state.q, state.v, lim.q_min, lim.q_max, self.v_max, s.plausibility)
                 self.q = self.q_good = self.config(state.q)
                 self.v_brake = self.v_target if self.integrate else state.v
+                if self.camera is not None:
+                    sensor.observe(t, self.q)
                 scene = shared(t) if ideal else sensor.measure(t)
-                if not ideal:
+                if self.camera is not None:  # the camera's blind policy, per body, in place of the scene's age
+                    self.camera.before_tick(t, self.q, scene)
+                    self.scene_age = self.camera.age
+                elif not ideal:
                     self.scene_age = age = sensor.age(t)
                     if age > s.max_scene_age:
                         raise Fault("stale_scene", f"the newest scene measurement is {age:.3f} s old "
@@ -333,6 +356,8 @@ class _Loop:
                 except Exception as exc:
                     raise Fault("controller_exception", f"{type(exc).__name__}: {exc}") from exc
                 command = self.checked_command(out)
+                if self.camera is not None and self.camera.braking:
+                    command = self.safe_command()  # an obstacle unseen too long, hold: brake
                 self.robot_time = state.robot_time
                 # Unpaced (lock step) there is no wall clock to be late against.
                 miss = s.paced and time.monotonic() > release + deadline
@@ -441,8 +466,12 @@ def run_on_robot(
         stop: dict = {}
         if fault is not None and fault.kind not in ("connection_lost", "robot_fault"):
             stop = loop.safe_stop()
+        if loop.camera is not None:
+            loop.ep.sensor.close()
     arrays, meta, summary = _finish(loop, notes)
     summary["loop"] = _loop_summary(loop, arrays, notes)
+    if loop.camera is not None:
+        summary["camera"] = loop.camera.summary()
     summary["fault"] = None if fault is None else {"kind": fault.kind, "at_s": loop.t, "message": str(fault), **stop}
     summary["scene_source"] = SCENE_SOURCE
     if live is not None:

@@ -33,10 +33,15 @@ class CameraRun:
         self.guard.stop_targets(scene, ages, lambda frame: np.asarray(robot.frame_placement(q, frame).translation),
                                 self.hold)  # fmt: skip
 
+    @property
+    def braking(self) -> bool:
+        """The arm holds in ``brake`` mode: the command must be a braking period."""
+        return self.hold and self.guard.policy.hold == "brake"
+
     def after_tick(self, out, q: np.ndarray, v: np.ndarray):
         """The tick's output; its command replaced by one braking period while the arm holds in
         ``brake`` mode."""
-        if not self.hold or self.guard.policy.hold != "brake":
+        if not self.braking:
             return out
         v_new = brake_step(v, self.a_max, self.dt)
         a = (v_new - v) / self.dt

@@ -266,16 +266,28 @@ class BlindSpec(Strict):
 
 
 class CameraSpec(Strict):
-    """A camera that finds the obstacles and targets by their markers (``sensor.rate`` is its
-    frame rate, ``sensor.latency`` exposure to measurement). ``source: render``: MuJoCo draws the
-    frames from the simulated world and robot (simulation only)."""
+    """A camera that finds the obstacles and targets by their markers (``sensor.latency``:
+    exposure to measurement). Sources: ``render`` (MuJoCo draws each frame from the world and the
+    robot, at ``sensor.rate``), ``folder`` (an image folder with ``timestamps.csv``), ``video``
+    (a video file, frame times from its FPS or ``timestamps``), ``device`` (a live
+    ``cv2.VideoCapture`` device or URL, robot and plant connections only)."""
 
-    source: Literal["render"] = "render"
+    source: Literal["render", "folder", "video", "device"] = "render"
+    path: str | None = Field(None, description="the image folder (folder) or video file (video)")
+    timestamps: str | None = Field(None, description="a video's frame,timestamp CSV (default: from its FPS)")
+    device: int | str = Field(0, description="device index or URL (device)")
+    max_reprojection_px: float = Field(1.0, gt=0, description="[px] detections further from a square are rejected")
     dictionary: str = Field("4X4_50", description="ArUco dictionary, e.g. 4X4_50")
     intrinsics: CameraIntrinsicsSpec = CameraIntrinsicsSpec(fovy=58.0)
     mount: CameraMountSpec
     markers: list[MarkerSpec] = Field(min_length=1)
     blind: BlindSpec = BlindSpec()
+
+    @model_validator(mode="after")
+    def _source_needs(self) -> CameraSpec:
+        if self.source in ("folder", "video") and not self.path:
+            raise ValueError(f"camera source {self.source} needs path")
+        return self
 
 
 class SensorSpec(Strict):

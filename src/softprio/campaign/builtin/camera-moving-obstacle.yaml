@@ -1,9 +1,8 @@
 name: camera-moving-obstacle
 description: Random AGV paths (seeded per episode) at random speeds, the AGV seen either by the numeric camera model (30 Hz, 2 mm noise, 30 ms) or through its marker in rendered 640×480 frames (occlusion by the arm included).
 base: paper-dynamic-obstacle-camera
-# Each rendered episode draws 300 frames (about 30 ms each on a CPU): 20 episodes keep the campaign
-# to minutes on two cores.
-episodes: 20
+# Each rendered episode draws 300 frames (tens of ms each on a CPU).
+episodes: 50
 seed: 0
 duration: 10.0
 vary:
