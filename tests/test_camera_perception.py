@@ -16,10 +16,14 @@ from softprio.objectives.base import Constraint  # noqa: E402
 from softprio.objectives.clearance import Clearance  # noqa: E402
 from softprio.perception.blind import BlindGuard, BlindPolicy  # noqa: E402
 from softprio.perception.camera import CameraIntrinsics, look_at  # noqa: E402
-from softprio.perception.camera_sensor import MARKER_BORDER, MARKER_PIXELS, plate_rotation  # noqa: E402
+from softprio.perception.camera_sensor import MARKER_BORDER, MARKER_PIXELS  # noqa: E402
 from softprio.perception.markers import Detection, MarkerDetector, marker_image, marker_pose  # noqa: E402
 from softprio.perception.render import CameraRenderer, Plate  # noqa: E402
-from softprio.perception.tracker import MarkerBinding, MarkerTracker  # noqa: E402
+from softprio.perception.tracker import (  # noqa: E402
+    MarkerBinding,
+    MarkerTracker,
+    upright_rotation,
+)
 from softprio.scene import Scene  # noqa: E402
 
 K = CameraIntrinsics.from_fovy(640, 480, 58.0)
@@ -60,7 +64,7 @@ def test_rendered_markers_are_found_within_5_mm_median_and_15_mm_p95():
         d = rng.uniform(0.5, 1.5)
         direction = np.array([1.0, rng.uniform(-0.25, 0.25), rng.uniform(-0.18, 0.18)])
         p = d * direction / np.linalg.norm(direction)
-        rot = plate_rotation(-p) @ Rotation.from_rotvec(rng.normal(0.0, 0.3, 3)).as_matrix()
+        rot = upright_rotation(-p) @ Rotation.from_rotvec(rng.normal(0.0, 0.3, 3)).as_matrix()
         found = detector.detect(renderer.render((cam_r, np.zeros(3)), {"m": (rot, p)}))
         assert [f.marker_id for f in found] == [11]
         truth_px = K.project((cam_r.T @ corners_world(rot, p, SIZE).T).T)
@@ -77,7 +81,7 @@ def test_tracker_places_the_bound_point_by_the_offset_and_refuses_ambiguity():
     """Exact corners (projected) give the bound point to 1e-6 m; an id seen twice in one frame
     is dropped, an unbound one counted; bindings of one id or one name twice are refused."""
     cam = (look_at(np.array([2.0, 0.0, 0.5]), np.array([0.0, 0.0, 0.3])), np.array([2.0, 0.0, 0.5]))
-    rot, centre = plate_rotation(np.array([1.0, 0.2, 0.1])), np.array([0.3, -0.1, 0.4])
+    rot, centre = upright_rotation(np.array([1.0, 0.2, 0.1])), np.array([0.3, -0.1, 0.4])
     offset = np.array([0.02, -0.03, -0.06])
     px = K.project((cam[0].T @ (corners_world(rot, centre, SIZE) - cam[1]).T).T)
     tracker = MarkerTracker([MarkerBinding(4, "agv", "obstacle", SIZE, offset)], K)
@@ -164,7 +168,7 @@ def test_a_marker_not_seen_in_the_first_frame_stops_the_start():
     from softprio.runs.runner import run_episode
 
     sc = _scenario()
-    sc.sensor.camera.mount.look_at = [0.65, 1.5, 0.0]  # looking away from the AGV
+    sc.sensor.camera.mount.look_at = [1.2, -3.0, 0.35]  # looking away from the robot and the AGV
     with pytest.raises(StartStateError, match=r"marker 3 .*not seen in the first frame"):
         run_episode(sc)
 
@@ -180,23 +184,37 @@ def test_camera_episodes_are_the_same_however_fast_the_worker_renders():
 
 @pytest.mark.slow
 def test_the_arm_hiding_the_agv_grows_the_clearance_then_holds_and_stays_clear():
-    """paper-dynamic-obstacle-camera hides the AGV behind the wrist from 5.0 s: the held estimate's
-    clearance grows, the arm holds after 0.5 s unseen, and the true clearance (against the AGV's
-    real path) never goes more than 1 mm inside; the dead stop, on the same episode, lets the AGV
-    drive into the resting arm."""
+    """With the camera in front of the robot (1.6 m), the wrist hides the AGV's marker for
+    seconds: the held estimate's clearance grows, the arm holds after 0.5 s unseen, and the true
+    clearance (against the AGV's real path) never goes more than 1 mm inside. The dead stop, on
+    the same episode, is at rest while it holds and lets the AGV drive into the resting arm."""
     from softprio.runs.runner import run_episode
 
-    res = run_episode(_scenario(**{"control.duration": 6.5}))
+    front = {"control.duration": 8.0, "sensor.camera.mount.position": [1.6, -0.4, 0.6],
+             "sensor.camera.markers.0.facing": [0.75, -0.1, 0.58]}  # fmt: skip
+    res = run_episode(_scenario(**front))
     cam, a = res.summary["camera"], res.arrays
-    assert cam["occluded_frames"]["agv"] > 5
+    assert cam["occluded_frames"]["agv"] > 30
     assert cam["holds"] >= 1 and cam["max_inflation_m"] > 0.1
     assert a["camera_inflation"].max() > 0 and a["camera_hold"].any()
     assert cam["detection_error_mm"]["median"] < 10.0
     assert a["margin_true"].min() > -0.001
-    brake = run_episode(_scenario(**{"control.duration": 8.0, "sensor.camera.blind.hold": "brake"}))
+    brake = run_episode(_scenario(**front, **{"sensor.camera.blind.hold": "brake"}))
     held = brake.arrays["camera_hold"] > 0
     assert np.abs(brake.arrays["v"][held][-1]).max() < 1e-3  # at rest while held
     assert brake.arrays["margin_true"].min() < -0.01
+
+
+@pytest.mark.slow
+def test_paper_dynamic_obstacle_camera_reaches_its_goal_with_every_margin_kept():
+    """The built-in scene, 20 s: the arm hides the marker at times, and the tool still ends
+    within 20 mm of the goal with the wrist's true clearance kept (no violation beyond 1 mm)."""
+    from softprio.runs.runner import run_episode
+
+    s = run_episode(_scenario()).summary
+    assert s["camera"]["occluded_frames"]["agv"] > 50
+    assert s["objectives"]["distance_tool0_goal"]["final_error"] < 0.02
+    assert s["min_margin_m"] > -0.001
 
 
 def test_the_figure_command_draws_a_camera_frame_beside_the_clearance(tmp_path):

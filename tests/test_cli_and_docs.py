@@ -123,7 +123,8 @@ def _keys(d: dict, prefix: str = "") -> set[str]:
     for k, v in d.items():
         name = "*" if prefix.rstrip(".") in {"constraints", "objectives", "physics.constraints"} else k
         if prefix.endswith(
-            ("error_at_s.", "mean.", "final.", "max_abs_Nm.", "min_mesh_clearance_m.", "min_distance_to_centre_m.")
+            ("error_at_s.", "mean.", "final.", "max_abs_Nm.", "min_mesh_clearance_m.", "min_distance_to_centre_m.",
+             "detections.", "occluded_frames.", "out_of_view_frames.", "missed_frames.", "longest_blind_s.")
         ):
             continue
         key = f"{prefix}{name}"
@@ -133,7 +134,7 @@ def _keys(d: dict, prefix: str = "") -> set[str]:
     return out
 
 
-@pytest.mark.parametrize("scenario", ["paper-static", "ur5-static-torque"])
+@pytest.mark.parametrize("scenario", ["paper-static", "ur5-static-torque", "paper-dynamic-obstacle-camera"])
 def test_every_summary_key_is_documented(tmp_path: Path, scenario: str) -> None:
     assert main(["run", scenario, "--duration", "0.1", "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())

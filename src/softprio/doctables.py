@@ -122,6 +122,7 @@ def campaign_matrix(methods: list[str]) -> Callable[[Path], list[str]]:
                 *(_cell(s["methods"].get(m)) for m in methods),
             ]
             for name, s, _ in _campaigns(root)
+            if any(m in s["methods"] for m in methods)  # a campaign of other methods (sensing) has its own table
         ]
         return [CAMPAIGN_HEAD, "", *_grid(["campaign (episodes; reachable goals)", *(f"`{m}`" for m in methods)], rows)]
 
@@ -154,6 +155,28 @@ def campaign_prioritised(root: Path) -> list[str]:
     cols = ["campaign", "method", "success, reachable [95 % CI] / violations > 1 mm / worst margin",
             "time to converge, median", "× hqp's", "tick, median"]  # fmt: skip
     head = f"*From `campaigns/*/summary.json` and `{PRIORITISED}/*/summary.json` (the machine is not recorded there).*"
+    return [head, "", *_grid(cols, rows)]
+
+
+#: The camera campaign: the same controller, the scene sensed by the numeric model or by images.
+CAMERA_CAMPAIGN = "camera-moving-obstacle"
+
+
+def campaign_camera(root: Path) -> list[str]:
+    """The camera campaign's methods side by side: success, violations, worst and median margin,
+    convergence, escape episodes and the median tick."""
+    path = root / "campaigns" / CAMERA_CAMPAIGN / "summary.json"
+    s = json.loads(path.read_text())
+    rows = []
+    for method, m in s["methods"].items():
+        ttc = m["time_to_converge_median_s"]
+        rows.append([f"`{method}`", _cell(m), _mm(m["median_margin_m"]), _pct(m["converged_fraction"]),
+                     "—" if ttc is None else f"{ttc:.2f} s", str(m["episodes_with_escape"]),
+                     f"{m['tick_median_us']:.0f} µs"])  # fmt: skip
+    cols = ["method", "success, reachable [95 % CI] / violations > 1 mm / worst margin", "median margin",
+            "converged", "time to converge, median", "episodes with escape", "tick, median"]  # fmt: skip
+    head = (f"*From `campaigns/{CAMERA_CAMPAIGN}/summary.json`, {s['episodes']} episodes per method (the machine "
+            "is not recorded there).*")  # fmt: skip
     return [head, "", *_grid(cols, rows)]
 
 
@@ -310,6 +333,9 @@ TABLES: dict[str, Callable[[Path], list[str]]] = {
     "bench-collision": bench("tick", 4),
     "bench-extension": bench("tick", 5),
     "bench-hierarchy": bench("hierarchy", 0),
+    "bench-camera-accuracy": bench("camera", 0),
+    "bench-camera-tick": bench("camera", 1),
+    "campaign-camera": campaign_camera,
     "bench-coldstart": bench("coldstart", 0),
     "bench-campaign-throughput": bench("campaign", 0),
     "bench-episode-cost": bench("campaign", 1),

@@ -24,9 +24,10 @@ def accuracy(quick: bool) -> Table:
     from scipy.spatial.transform import Rotation
 
     from softprio.perception.camera import CameraIntrinsics, look_at
-    from softprio.perception.camera_sensor import MARKER_BORDER, MARKER_PIXELS, plate_rotation
+    from softprio.perception.camera_sensor import MARKER_BORDER, MARKER_PIXELS
     from softprio.perception.markers import MarkerDetector, marker_image, marker_pose, reprojection_error
     from softprio.perception.render import CameraRenderer, Plate
+    from softprio.perception.tracker import upright_rotation
 
     k = CameraIntrinsics.from_fovy(WIDTH, HEIGHT, FOVY)
     img = marker_image(3, MARKER_PIXELS, MARKER_BORDER)
@@ -44,7 +45,7 @@ def accuracy(quick: bool) -> Table:
         for _ in range(n):
             direction = np.array([1.0, rng.uniform(-0.25, 0.25), rng.uniform(-0.18, 0.18)])
             p = rng.uniform(lo, hi) * direction / np.linalg.norm(direction)
-            rot = plate_rotation(-p) @ Rotation.from_rotvec(rng.normal(0.0, 0.3, 3)).as_matrix()
+            rot = upright_rotation(-p) @ Rotation.from_rotvec(rng.normal(0.0, 0.3, 3)).as_matrix()
             hits = detector.detect(renderer.render((cam_r, np.zeros(3)), {"m": (rot, p)}))
             if len(hits) != 1:
                 continue

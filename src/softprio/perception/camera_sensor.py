@@ -35,7 +35,7 @@ from softprio.perception.camera import CameraIntrinsics, CameraMount
 from softprio.perception.markers import MarkerDetector, marker_corners, marker_image
 from softprio.perception.render import CameraRenderer, Plate
 from softprio.perception.sources import FrameSource, FrameThread
-from softprio.perception.tracker import MarkerBinding, MarkerSighting, MarkerTracker
+from softprio.perception.tracker import MarkerBinding, MarkerSighting, MarkerTracker, upright_rotation
 from softprio.scene import Scene
 from softprio.sim.sensor import line_fit
 from softprio.sim.world import StaticMotion, World
@@ -110,16 +110,6 @@ class CameraStats:
         }
 
 
-def plate_rotation(facing: np.ndarray) -> np.ndarray:
-    """Rotation (world ← marker) of a marker whose face points along ``facing``, printed
-    upright: its y as close to the world's +z as the facing allows."""
-    z = np.asarray(facing, float) / np.linalg.norm(facing)
-    up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.95 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(up, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack((x, np.cross(z, x), z))
-
-
 class CameraSceneSensor:
     """Measures the bound obstacles and targets through marker detection (see the module's note).
 
@@ -131,12 +121,11 @@ class CameraSceneSensor:
         intrinsics, mount: the camera; a mount on a robot frame moves with the arm (placed at each
             frame's exposure from the joint positions :meth:`observe` was given).
         bindings: the markers and what they are fixed to; every moving obstacle and target needs
-            one.
+            one. A rendered marker is drawn at its binding's rotation, or facing the camera at
+            t = 0 when the binding has none.
         rate: a ``render`` source's frame rate [Hz]; latency: exposure to measurement [s].
         estimator, window: ``last`` (last sighting, velocity by finite differences) or
             ``linear_fit`` over the last ``window`` sightings of each name.
-        facing: per bound name, the direction [world] a rendered marker's face points; default:
-            towards the camera at t = 0.
         max_reprojection_px: a detection whose corners lie further [px] from the square its
             pose projects to is rejected (counted): a marker partly hidden by the arm detects as
             a quadrilateral no square makes, and its pose is off by centimetres.
@@ -161,7 +150,6 @@ class CameraSceneSensor:
         estimator: str = "last",
         window: int = 6,
         dictionary_name: str = "4X4_50",
-        facing: dict[str, np.ndarray] | None = None,
         max_reprojection_px: float = 1.0,
         frames: str | FrameSource = "render",
         wait: bool = True,
@@ -210,10 +198,9 @@ class CameraSceneSensor:
             self._history.append((0.0, np.array(q0, dtype=float)))
         cam0 = self.camera_pose(q0)
         self.plate_rotations = {}
-        for b in self.bindings:
-            p = self._truth(truth, b)
-            face = (facing or {}).get(b.name)
-            self.plate_rotations[b.name] = plate_rotation(cam0[1] - p if face is None else np.asarray(face, float))
+        for b in self.bindings:  # a rendered marker without a known mounting faces the camera at t = 0
+            known = b.rotation
+            self.plate_rotations[b.name] = upright_rotation(cam0[1] - self._truth(truth, b)) if known is None else known
         self._executor = None
         self._local = None  # the worker's renderer and detector, made in its thread
         self._pending: deque[tuple[float, concurrent.futures.Future]] = deque()
@@ -356,8 +343,12 @@ class CameraSceneSensor:
         if result.render_time is not None:
             st.render_times.append(result.render_time)
         r_wc, p_wc = self.camera_pose(self._q_at(result.t))
+
+        def world(s: MarkerSighting) -> np.ndarray:
+            return self._binding[s.name].place(r_wc @ s.marker_rotation, p_wc + r_wc @ s.marker_position)
+
         for name, s in result.seen.items():
-            p = p_wc + r_wc @ s.position
+            p = world(s)
             self._tracks[name].append((result.t, p))
             self._last_seen[name] = result.t
             st.detections[name] += 1
@@ -367,7 +358,7 @@ class CameraSceneSensor:
         for name, s in result.rejected.items():
             st.rejected[name] += 1
             if result.truth is not None:
-                st.rejected_errors.append(float(np.linalg.norm(p_wc + r_wc @ s.position - result.truth[name])))
+                st.rejected_errors.append(float(np.linalg.norm(world(s) - result.truth[name])))
         for b in self.bindings:
             if b.name in result.seen:
                 continue

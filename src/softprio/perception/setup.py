@@ -7,7 +7,7 @@ import numpy as np
 
 from softprio.errors import ScenarioError
 from softprio.perception.camera import CameraIntrinsics, CameraMount, look_at
-from softprio.perception.tracker import MarkerBinding
+from softprio.perception.tracker import MarkerBinding, upright_rotation
 
 
 def intrinsics_from_spec(spec) -> CameraIntrinsics:
@@ -31,7 +31,9 @@ def mount_from_spec(spec) -> CameraMount:
 
 def bindings_from_spec(specs) -> list[MarkerBinding]:
     return [MarkerBinding(m.id, m.obstacle or m.target, "obstacle" if m.obstacle else "target", m.size,
-                          np.asarray(m.offset, dtype=float), m.max_speed) for m in specs]  # fmt: skip
+                          np.asarray(m.offset, dtype=float), m.max_speed,
+                          None if m.facing is None else upright_rotation(np.asarray(m.facing, dtype=float)))
+            for m in specs]  # fmt: skip
 
 
 def chasers(scenario) -> dict[str, str | None]:
@@ -53,7 +55,6 @@ def camera_sensor(scenario, world, robot):
             robot.frame_id(cam.mount.parent)
         except Exception as exc:
             raise ScenarioError(f"field 'sensor.camera.mount.parent': {exc}") from exc
-    facing = {(m.obstacle or m.target): np.asarray(m.facing, float) for m in cam.markers if m.facing is not None}
     simulated = scenario.connection.type == "simulation"
     if cam.source == "device" and simulated:
         raise ScenarioError(
@@ -62,7 +63,7 @@ def camera_sensor(scenario, world, robot):
         )
     return CameraSceneSensor(world, robot, intrinsics_from_spec(cam.intrinsics), mount_from_spec(cam.mount),
                              bindings_from_spec(cam.markers), s.rate, s.latency, s.estimator, s.window,
-                             cam.dictionary, facing, cam.max_reprojection_px, frame_source(cam),
+                             cam.dictionary, cam.max_reprojection_px, frame_source(cam),
                              wait=simulated, q0=robot.configuration(scenario.start.q))  # fmt: skip
 
 

@@ -17,11 +17,24 @@ from softprio.perception.camera import CameraIntrinsics
 from softprio.perception.markers import Detection, marker_pose, reprojection_error
 
 
+def upright_rotation(facing: np.ndarray) -> np.ndarray:
+    """Rotation (world ← marker) of a marker whose face points along ``facing``, printed
+    upright: its y as close to the world's +z as the facing allows."""
+    z = np.asarray(facing, float) / np.linalg.norm(facing)
+    up = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.95 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(up, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack((x, np.cross(z, x), z))
+
+
 @dataclass(frozen=True)
 class MarkerBinding:
     """Marker ``marker_id`` of ``size`` [m] fixed to obstacle or target ``name`` (``kind``),
     whose point is ``offset`` [m] in the marker frame; ``max_speed`` [m/s] bounds how fast the
-    bound body can move (what an unseen obstacle's clearance grows with)."""
+    bound body can move (what an unseen obstacle's clearance grows with). ``rotation`` (world ←
+    marker), when the marker's mounting is known (a body that only translates), places the
+    offset instead of the measured rotation: a small or distant square's rotation is the least
+    certain part of its pose (its two planar solutions nearly tie), its centre the most."""
 
     marker_id: int
     name: str
@@ -29,6 +42,12 @@ class MarkerBinding:
     size: float
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     max_speed: float = 0.25
+    rotation: np.ndarray | None = None
+
+    def place(self, rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
+        """The bound point [m] of a marker seen at (rotation, centre) in some frame (the known
+        rotation, when given, is the world's: pass a world pose then)."""
+        return position + (rotation if self.rotation is None else self.rotation) @ self.offset
 
     def __post_init__(self) -> None:
         if self.kind not in ("obstacle", "target"):
@@ -39,6 +58,11 @@ class MarkerBinding:
         if not np.all(np.isfinite(offset)):
             raise SoftprioError(f"marker {self.marker_id}: offset must be finite")
         object.__setattr__(self, "offset", offset)
+        if self.rotation is not None:
+            r = np.asarray(self.rotation, dtype=float).reshape(3, 3)
+            if not np.allclose(r.T @ r, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
+                raise SoftprioError(f"marker {self.marker_id}: rotation is not a rotation matrix")
+            object.__setattr__(self, "rotation", r)
 
 
 @dataclass
@@ -90,5 +114,5 @@ class MarkerTracker:
             r_cm, p_cm = marker_pose(d.corners, b.size, self.intrinsics)
             r_wm, p_wm = r_wc @ r_cm, p_wc + r_wc @ p_cm
             error = reprojection_error(d.corners, b.size, self.intrinsics, (r_cm, p_cm))
-            out.append(MarkerSighting(b.name, p_wm + r_wm @ b.offset, r_wm, p_wm, error))
+            out.append(MarkerSighting(b.name, b.place(r_wm, p_wm), r_wm, p_wm, error))
         return out

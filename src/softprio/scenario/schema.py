@@ -243,7 +243,10 @@ class MarkerSpec(Strict):
     target: str | None = None
     size: float = Field(gt=0, description="[m] side of the marker's black square")
     offset: Vec3 = Field([0.0, 0.0, 0.0], description="[m] the bound point in the marker's frame (z out of its face)")
-    facing: Vec3 | None = Field(None, description="rendered marker's face direction [world]; null = the camera")
+    facing: Vec3 | None = Field(
+        None, description="the marker's face direction [world], printed upright: a known mounting, which places the "
+        "offset; null = measured (rendered facing the camera at t = 0)"
+    )
     max_speed: float = Field(0.25, ge=0, description="[m/s] fastest the bound body moves (unseen clearance growth)")
 
     @model_validator(mode="after")

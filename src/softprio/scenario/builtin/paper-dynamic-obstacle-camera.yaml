@@ -1,6 +1,7 @@
 # paper-dynamic-obstacle-improved, seen through a camera as in the paper's experiment: the AGV
-# carries a 0.16 m ArUco marker (id 3, dictionary 4X4_50), which a 640×480 camera in the cell,
-# 1.6 m in front of the robot, sees at 30 Hz; MuJoCo renders each frame (the arm drawn from its
+# carries a 0.16 m ArUco marker (id 3, dictionary 4X4_50) on an upright plate turned towards the
+# camera, which stands in the cell in front of the robot and to its side, 0.35 m above the floor
+# (640×480, 30 Hz); MuJoCo renders each frame (the arm drawn from its
 # collision meshes, so it hides the marker when it passes in front of it), OpenCV finds the marker
 # and its pose, and the measurement reaches the controller 30 ms after the exposure. The same
 # line-fit estimator runs on the sightings. While the marker is hidden the AGV's last estimate is
@@ -28,9 +29,9 @@ sensor:
   window: 6
   camera:
     intrinsics: {width: 640, height: 480, fovy: 58.0}
-    mount: {position: [1.6, -0.4, 0.6], look_at: [0.65, -0.4, 0.0]}
+    mount: {position: [1.2, -1.4, 0.35], look_at: [0.65, -0.4, 0.0]}
     markers:
-      - {id: 3, obstacle: agv, size: 0.16, offset: [0.0, 0.0, -0.06], max_speed: 0.25}
+      - {id: 3, obstacle: agv, size: 0.16, offset: [0.0, 0.0, -0.06], facing: [0.35, -1.1, 0.33], max_speed: 0.25}
     blind: {hold_age: 0.1, stop_age: 0.5, hold: retreat}
 tasks:
   - {type: frame_position, name: position, frame: tool0, target: goal, kp: 2.0}

@@ -27,7 +27,7 @@ sensor:
     intrinsics: {width: 640, height: 480, fovy: 58.0}
     mount: {position: [1.6, -0.4, 0.6], look_at: [0.6, -0.5, 0.1]}
     markers:
-      - {id: 5, target: goal, size: 0.16, offset: [0.2, 0.0, 0.0], max_speed: 0.1}
+      - {id: 5, target: goal, size: 0.16, offset: [0.2, 0.0, 0.0], facing: [1.0, 0.1, 0.49], max_speed: 0.1}
     blind: {hold_age: 0.1, stop_age: 0.5, target_stop_age: 0.5}
 tasks:
   - {type: frame_position, name: position, frame: tool0, target: goal, kp: 25.0, kd: 10.0}
