@@ -267,3 +267,43 @@ def test_the_calibrate_command_writes_the_intrinsics_into_a_scenario(renderer, t
     loaded = load_scenario(str(target))
     assert loaded.sensor.camera.intrinsics.fx == pytest.approx(written["fx"])
     assert main(["camera", "calibrate", str(folder), "--board", "7x5"]) == 2
+
+
+def test_the_locate_command_writes_a_fixed_cameras_pose_into_a_scenario(renderer, tmp_path, capsys):
+    """`softprio camera locate` on one rendered view of the board at a known pose: the camera's
+    position within 5 mm and its orientation within 0.5° of the truth, written as the scenario's
+    mount (which then loads and places the camera there)."""
+    import yaml
+    from scipy.spatial.transform import Rotation
+
+    from softprio.cli import main
+    from softprio.perception.setup import mount_from_spec
+    from softprio.scenario import load_scenario
+
+    r_wb, p_wb = BOARD_WORLD
+    centre = p_wb + r_wb @ np.array([SPEC.size[0] / 2, SPEC.size[1] / 2, 0.0])
+    eye = centre - 0.8 * r_wb[:, 2] + np.array([0.05, -0.1, 0.0])
+    r_wo = look_at(eye, centre, UP)
+    image = tmp_path / "board.png"
+    cv2.imwrite(str(image), cv2.cvtColor(renderer.render((r_wo, eye), {"board": SPEC.plate_pose(BOARD_WORLD)}),
+                                         cv2.COLOR_RGB2BGR))  # fmt: skip
+    target = tmp_path / "scene.yaml"
+    target.write_text(yaml.safe_dump(load_scenario("paper-dynamic-obstacle-camera").model_dump(mode="json")))
+    pose = ",".join(f"{x:.12g}" for x in (*p_wb, *Rotation.from_matrix(r_wb).as_euler("xyz")))
+    argv = [
+        "camera",
+        "locate",
+        str(image),
+        "--scenario",
+        str(target),
+        "--board",
+        "7,5,0.06,0.045",
+        "--board-pose",
+        pose,
+    ]
+    assert main([*argv, "--write"]) == 0
+    assert "reprojection rms" in capsys.readouterr().out
+    mount = mount_from_spec(load_scenario(str(target)).sensor.camera.mount)
+    assert np.linalg.norm(mount.position - eye) < 5e-3
+    assert _angle_deg(mount.rotation, r_wo) < 0.5
+    assert main([*argv[:-2], "--board-pose", "0,0,0"]) == 2

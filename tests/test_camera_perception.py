@@ -272,3 +272,16 @@ def test_a_recorded_folder_replays_the_rendered_run_exactly_and_a_video_in_real_
     live = run_connected(video).summary
     assert live["fault"] is None and live["camera"]["detections"]["agv"] > 15
     assert live["camera"]["longest_blind_s"]["agv"] < 0.5
+
+
+def test_the_rendered_camera_beside_the_real_time_loop_drops_frames_rather_than_queueing_them():
+    """On a plant connection (paced at the scene's 100 Hz) the rendered camera's worker runs
+    beside the loop: the loop never waits for it, a frame due while the worker is busy is dropped
+    and counted, and what arrives is no older than the latency and a few frames."""
+    from softprio.realtime import run_connected
+
+    s = run_connected(_scenario(**{"control.duration": 1.5, "connection.type": "plant"})).summary
+    cam = s["camera"]
+    assert s["fault"] is None and cam["frames"] >= 5 and cam["detections"]["agv"] >= 5
+    assert cam["frames"] + cam["dropped_frames"] >= 40  # 45 due in 1.5 s at 30 Hz, each taken or dropped
+    assert cam["detection_error_mm"]["median"] < 10.0

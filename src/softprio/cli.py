@@ -357,6 +357,45 @@ def _cmd_camera_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_camera_locate(args: argparse.Namespace) -> int:
+    from scipy.spatial.transform import Rotation
+
+    from softprio.perception.calibration import CharucoBoardSpec, camera_to_world, write_camera_block
+    from softprio.perception.camera import CameraMount
+    from softprio.perception.markers import cv2_module
+    from softprio.perception.setup import intrinsics_from_spec
+    from softprio.scenario import load_scenario
+
+    try:
+        sx, sy, square, marker = (float(x) for x in args.board.split(","))
+        pose = [float(x) for x in args.board_pose.split(",")]
+        if len(pose) != 6:
+            raise ValueError
+    except ValueError:
+        print("softprio camera locate: --board wants SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M and --board-pose "
+              "X,Y,Z,ROLL,PITCH,YAW [m, rad]", file=sys.stderr)  # fmt: skip
+        return 2
+    scenario = load_scenario(args.scenario)
+    if scenario.sensor.camera is None:
+        print(f"softprio camera locate: {args.scenario} has no sensor.camera (its intrinsics are needed)",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    intrinsics = intrinsics_from_spec(scenario.sensor.camera.intrinsics)
+    image = cv2_module().imread(str(args.image))
+    if image is None:
+        print(f"softprio camera locate: cannot read {args.image}", file=sys.stderr)
+        return 2
+    board = CharucoBoardSpec(int(sx), int(sy), square, marker, args.dictionary)
+    board_pose = (Rotation.from_euler("xyz", pose[3:]).as_matrix(), pose[:3])
+    cv2 = cv2_module()
+    rotation, position, rms = camera_to_world(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), intrinsics, board, board_pose)
+    print(f"camera at {[round(float(x), 4) for x in position]} m in the world, reprojection rms {rms:.3f} px")
+    if args.write:
+        write_camera_block(args.scenario, intrinsics, CameraMount(position, rotation))
+        print(f"wrote sensor.camera.intrinsics and mount into {args.scenario}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -534,6 +573,14 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
     cal.add_argument("--write", metavar="SCENARIO", help="write the intrinsics into this scenario file's camera")
     cal.set_defaults(func=_cmd_camera_calibrate)
+    loc = cam_sub.add_parser("locate", help="a fixed camera's pose in the world from one image of a ChArUco board")
+    loc.add_argument("image", help="an image of the board at a known pose")
+    loc.add_argument("--scenario", required=True, help="the scenario file whose camera took it (its intrinsics)")
+    loc.add_argument("--board", required=True, help="SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, e.g. 7,5,0.06,0.045")
+    loc.add_argument("--board-pose", required=True, help="X,Y,Z,ROLL,PITCH,YAW [m, rad]: the board frame in the world")
+    loc.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
+    loc.add_argument("--write", action="store_true", help="write the camera's mount into the scenario file")
+    loc.set_defaults(func=_cmd_camera_locate)
     return parser
 
 
