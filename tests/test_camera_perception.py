@@ -285,3 +285,28 @@ def test_the_rendered_camera_beside_the_real_time_loop_drops_frames_rather_than_
     assert s["fault"] is None and cam["frames"] >= 5 and cam["detections"]["agv"] >= 5
     assert cam["frames"] + cam["dropped_frames"] >= 40  # 45 due in 1.5 s at 30 Hz, each taken or dropped
     assert cam["detection_error_mm"]["median"] < 10.0
+
+
+def test_a_camera_on_the_flange_places_its_sightings_from_the_arm_at_each_exposure():
+    """A camera mounted on tool0, aimed at the AGV from the start posture: as the arm moves,
+    each frame is placed from the joint positions it was exposed at, so the AGV's measured position
+    stays within millimetres of the truth (placed from the tick before its exposure instead, the
+    worst sighting was 20 mm off, the arm turning at about 1.3 rad/s)."""
+    from softprio.robot import Robot
+    from softprio.runs.runner import run_episode
+
+    sc = _scenario(**{"control.duration": 0.8})
+    robot = Robot.from_name("ur5")
+    tool = robot.frame_placement(robot.configuration(sc.start.q), "tool0")
+    r_wt, p_wt = np.asarray(tool.rotation), np.asarray(tool.translation)
+    agv = np.array(sc.world.obstacles["agv"].motion.start)
+    sc.sensor.camera.mount.parent = "tool0"
+    sc.sensor.camera.mount.position = [0.0, 0.0, 0.0]
+    sc.sensor.camera.mount.look_at = None
+    sc.sensor.camera.mount.rotation = (r_wt.T @ look_at(p_wt, agv)).tolist()
+    sc.sensor.camera.markers[0].facing = (p_wt - agv).tolist()
+    res = run_episode(sc)
+    cam = res.summary["camera"]
+    moved = np.linalg.norm(res.arrays["q"][-1] - res.arrays["q"][0])
+    assert moved > 0.2 and cam["detections"]["agv"] >= 5
+    assert cam["detection_error_mm"]["max"] < 8.0

@@ -236,12 +236,14 @@ class CameraSceneSensor:
         return self.mount.in_world((np.asarray(placement.rotation), np.asarray(placement.translation)))
 
     def _q_at(self, t: float) -> np.ndarray | None:
-        """The joint positions :meth:`observe` was given last at or before t [s]."""
+        """The joint positions :meth:`observe` was given first at or after t [s] (the last ones if
+        none is that late): a rendered frame was drawn with exactly those, a live frame's
+        exposure lies within a tick of them."""
         h = self._history
         if not h:
             return None
-        k = bisect.bisect_right(h, t, key=lambda e: e[0]) - 1
-        return h[max(k, 0)][1]
+        k = bisect.bisect_left(h, t - 1e-12, key=lambda e: e[0])
+        return h[min(k, len(h) - 1)][1]
 
     def marker_poses(self, scene: Scene) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """The true pose of each marker (rotation world ← marker, centre [m]) in ``scene``."""
