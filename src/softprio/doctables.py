@@ -184,6 +184,8 @@ def campaign_variants(root: Path) -> list[str]:
     """Every campaign method beyond the core ones: what it changes and how it does."""
     rows = []
     for name, s, spec in _campaigns(root):
+        if name == CAMERA_CAMPAIGN:  # other sensing, not other settings: a table of its own
+            continue
         for method, m in s["methods"].items():
             if method in CORE:
                 continue

@@ -16,7 +16,7 @@ from softprio.perception.sources import Frame, FrameSource
 #: The built-in camera scenes' marker [m] and image.
 MARKER_SIZE, WIDTH, HEIGHT, FOVY = 0.16, 640, 480, 58.0
 #: A real camera's rate [Hz], and the loop the tick is timed in: one tick per period.
-CAMERA_RATE, LOOP_PERIOD = 30.0, 0.002
+CAMERA_RATE, LOOP_PERIOD = 30.0, 0.001
 
 
 def accuracy(quick: bool) -> Table:
@@ -40,6 +40,7 @@ def accuracy(quick: bool) -> Table:
         ["distance m", "frames", "found %", "median mm", "p95 mm", "max mm", "reprojection median px"],
     )
     n = 10 if quick else 60
+    every: list[float] = []
     for lo, hi in ((0.5, 0.75), (0.75, 1.0), (1.0, 1.25), (1.25, 1.5)):
         errors, reproj, found = [], [], 0
         for _ in range(n):
@@ -54,8 +55,12 @@ def accuracy(quick: bool) -> Table:
             errors.append(np.linalg.norm(cam_r @ pose[1] - p) * 1e3)
             reproj.append(reprojection_error(hits[0].corners, MARKER_SIZE, k, pose))
         e = np.asarray(errors)
+        every += errors
         table.add(f"{lo:.2f}-{hi:.2f}", n, 100.0 * found / n, float(np.median(e)), float(np.percentile(e, 95)),
                   float(e.max()), float(np.median(reproj)))  # fmt: skip
+    e = np.asarray(every)
+    table.add("0.50-1.50", 4 * n, 100.0 * e.size / (4 * n), float(np.median(e)), float(np.percentile(e, 95)),
+              float(e.max()), "")  # fmt: skip
     renderer.close()
     table.notes.append("Issue #32's bound: ≤ 5 mm median and ≤ 15 mm p95 at 0.5-1.5 m (also a test).")
     return table
@@ -147,8 +152,8 @@ def tick_beside_camera(quick: bool) -> Table:
     conditions = {"no camera": None, "camera: detection thread, 30 Hz": detecting,
                   "camera: rendering and detection thread": rendering}  # fmt: skip
     times: dict[str, list[np.ndarray]] = {name: [] for name in conditions}
-    n = 500 if quick else 2000
-    for _ in range(3):  # blocks interleaved, so that a drift of the machine reaches every condition
+    n = 300 if quick else 1500
+    for _ in range(5):  # blocks interleaved, so that a drift of the machine reaches every condition
         for name, start in conditions.items():
             stop = start() if start is not None else None
             time.sleep(0.3)

@@ -81,6 +81,8 @@ def matrix(folders: list[Path]) -> list[str]:
         "|---|" + "---|" * len(present),
     ]
     for folder, summary in summaries.items():
+        if not any(name in summary["methods"] for name in present):
+            continue  # a campaign of other methods (the camera's sensing) has only its own table below
         cells = []
         for name in present:
             m = summary["methods"].get(name)
