@@ -125,8 +125,8 @@ def test_builtin_campaigns_load(tmp_path: Path) -> None:
     from softprio.campaign.spec import training_overrides
 
     assert builtin_campaigns() == [
-        "cell-placements", "moving-obstacle", "moving-target", "panda-placements", "static-placements",
-        "static-placements-whole-arm", "talos-placements", "torque-placements", "whole-arm-moving",
+        "camera-moving-obstacle", "cell-placements", "moving-obstacle", "moving-target", "panda-placements",
+        "static-placements", "static-placements-whole-arm", "talos-placements", "torque-placements", "whole-arm-moving",
     ]  # fmt: skip
     for name in builtin_campaigns():
         spec = load_campaign(name)
@@ -135,6 +135,9 @@ def test_builtin_campaigns_load(tmp_path: Path) -> None:
             load_scenario(scenario, overrides)  # every draw gives a valid scenario
             if spec.methods[method].learn is not None:
                 load_scenario(*training_overrides(spec, method))  # and so does the training scene
+        if name == "camera-moving-obstacle":  # one controller, two ways of sensing the scene
+            assert {"numeric-camera", "image-camera"} <= set(spec.methods)
+            continue
         # Each compares fixed weights, the paper's QP, the improved QP before and with escape/sliding,
         # and the strict hierarchy (the one peer that maps every scene).
         assert list(spec.methods)[:4] == ["fixed", "qp-faithful", "qp-improved-before", "qp-improved"]

@@ -44,3 +44,4 @@ constraints:
   - {type: clearance, frame: wrist_1_joint, obstacle: agv, safety_distance: 0.1, gain: 4.0, inflation: 0.035}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
+safety: {escape: true, slide: true, recover: false}

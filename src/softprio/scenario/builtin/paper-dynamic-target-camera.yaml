@@ -41,3 +41,4 @@ constraints:
   - {type: clearance, frame: tool0, obstacle: ball, safety_distance: 0.1, gain: 4.0, inflation: 0.005}
 limits: {position: true, velocity: true, acceleration: true, viability: true}
 tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_rule: relative}
+safety: {escape: true, slide: true, recover: false}
