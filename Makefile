@@ -13,14 +13,14 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-# The tests (and benchmarks, reproduction, campaigns) need every extra; the demo only physics.
+# The tests (and benchmarks, reproduction, campaigns) need every extra; the demo physics and the camera.
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[dev]'
 	$(BIN)/softprio compile
 	touch $(STAMP)
 
 $(DEMO_STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install --quiet -e '.[physics]'
+	$(BIN)/pip install --quiet -e '.[physics,camera]'
 	$(BIN)/softprio compile
 	touch $(DEMO_STAMP)
 
@@ -32,11 +32,13 @@ demo: $(DEMO_STAMP)
 	$(BIN)/softprio run paper-static-improved --method qp --out runs/demo/paper-static-improved-qp
 	$(BIN)/softprio run ur5-static-torque --method qp --out runs/demo/ur5-static-torque-qp
 	$(BIN)/softprio run talos-static --method qp --out runs/demo/talos-static-qp
+	$(BIN)/softprio run paper-dynamic-obstacle-camera --out runs/demo/paper-dynamic-obstacle-camera-qp
 	@echo "figures and summaries in runs/demo/"
 	@echo "to run softprio from this shell: source $(VENV)/bin/activate"
 
 reproduce: $(STAMP)
 	$(BIN)/softprio reproduce --out reproduction
+	$(BIN)/softprio camera figure paper-dynamic-obstacle-camera --at 2.6 --duration 10 --out reproduction/camera/paper-dynamic-obstacle-camera.png --quiet
 	$(BIN)/softprio tables
 
 bench: $(STAMP)
@@ -45,7 +47,7 @@ bench: $(STAMP)
 
 # Regenerates every committed campaign from scratch (a few hours on 2 cores: the learned baselines and BO dominate).
 CAMPAIGNS := static-placements static-placements-whole-arm torque-placements panda-placements \
-	talos-placements whole-arm-moving moving-obstacle moving-target cell-placements
+	talos-placements whole-arm-moving moving-obstacle moving-target cell-placements camera-moving-obstacle
 campaigns: $(STAMP)
 	for c in $(CAMPAIGNS); do $(BIN)/softprio campaign $$c --out campaigns/$$c --workers 2 --fresh --quiet || exit 1; done
 	$(BIN)/softprio campaign campaigns --overview

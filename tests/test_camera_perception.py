@@ -310,3 +310,18 @@ def test_a_camera_on_the_flange_places_its_sightings_from_the_arm_at_each_exposu
     moved = np.linalg.norm(res.arrays["q"][-1] - res.arrays["q"][0])
     assert moved > 0.2 and cam["detections"]["agv"] >= 5
     assert cam["detection_error_mm"]["max"] < 8.0
+
+
+def test_no_opengl_context_is_one_line_naming_the_backend(tmp_path):
+    """MuJoCo without a usable OpenGL backend (here: MUJOCO_GL set empty, so MuJoCo tries a
+    display that is not there) ends the run with one line saying which backend to set."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "MUJOCO_GL": ""}
+    env.pop("DISPLAY", None)
+    run = subprocess.run([sys.executable, "-m", "softprio", "run", "paper-dynamic-obstacle-camera", "--duration", "0.1",
+                          "--out", str(tmp_path), "--quiet"], env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert run.returncode == 2
+    assert "could not make an OpenGL context with MUJOCO_GL=''" in run.stderr and "MUJOCO_GL=egl" in run.stderr

@@ -142,7 +142,14 @@ class CameraRenderer:
         obstacle's centre at its position [m]; a plate without a pose is hidden."""
         mj, d = self._mj, self.data
         if self._renderer is None:
-            self._renderer = mj.Renderer(self.model, self.intrinsics.height, self.intrinsics.width)
+            try:
+                self._renderer = mj.Renderer(self.model, self.intrinsics.height, self.intrinsics.width)
+            except Exception as exc:  # no OpenGL context: say which backend was tried and what works
+                raise SoftprioError(
+                    f"rendered camera: MuJoCo could not make an OpenGL context with MUJOCO_GL="
+                    f"{os.environ.get('MUJOCO_GL', '')!r} ({type(exc).__name__}: {exc}); set MUJOCO_GL=egl "
+                    "(offscreen on the CPU through Mesa, no display needed) or osmesa before softprio is imported"
+                ) from exc
             self._thread = threading.get_ident()
         elif self._thread != threading.get_ident():
             raise SoftprioError("rendered camera: render from the thread that rendered first")
