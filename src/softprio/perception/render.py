@@ -73,12 +73,10 @@ class CameraRenderer:
         if any(d != 0 for d in k.distortion):
             raise SoftprioError("rendered camera: MuJoCo draws without lens distortion; give zero distortion")
         self._mj, self.intrinsics = mujoco, intrinsics
-        from softprio.sim.mujoco_plant import obstacle_geom, urdf_for_mujoco
+        from softprio.sim.mujoco_model import obstacle_geom, robot_spec
 
         if robot is not None:
-            if robot.urdf_path is None:
-                raise SoftprioError(f"rendered camera: robot {robot.name!r} was not loaded from a URDF file")
-            spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot.urdf_path))
+            spec = robot_spec(robot, "rendered camera")
         else:
             spec = mujoco.MjSpec()
         # Visual-only geoms (no contacts) are what MuJoCo's discardvisual drops: keep the plates.
@@ -123,9 +121,6 @@ class CameraRenderer:
         self._robot = robot
         if robot is not None:
             self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in robot.joint_names])
-            for name, value in robot.locked_joints.items():
-                if value is not None and name in [m.joint(j).name for j in range(m.njnt)]:
-                    self.data.qpos[m.jnt_qposadr[m.joint(name).id]] = value
         self._renderer = None
         self._thread: int | None = None
         self.frames = 0
