@@ -307,3 +307,50 @@ def test_the_locate_command_writes_a_fixed_cameras_pose_into_a_scenario(renderer
     assert np.linalg.norm(mount.position - eye) < 5e-3
     assert _angle_deg(mount.rotation, r_wo) < 0.5
     assert main([*argv[:-2], "--board-pose", "0,0,0"]) == 2
+
+
+def test_the_hand_eye_command_finds_a_flange_camera_from_views_at_known_joint_positions(renderer, tmp_path, capsys):
+    """`softprio camera hand-eye` on rendered views of a fixed board from a camera on the UR5's
+    tool0 at 10 postures (joints.csv): the camera's place on the flange within 5 mm and 1° of
+    the truth, written as the scenario's mount on tool0."""
+    import yaml
+
+    from softprio.cli import main
+    from softprio.perception.setup import mount_from_spec
+    from softprio.robot import Robot
+    from softprio.scenario import load_scenario
+
+    robot = Robot.from_name("ur5")
+    q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])
+    truth_r, truth_p = _rot_x(np.radians(8.0)) @ _rot_z(np.radians(12.0)), np.array([0.03, -0.02, 0.05])
+    tool0 = robot.frame_placement(robot.configuration(q0), "tool0")
+    cam_r = np.asarray(tool0.rotation) @ truth_r
+    cam_p = np.asarray(tool0.translation) + np.asarray(tool0.rotation) @ truth_p
+    # The board 0.6 m along the start view, facing the camera.
+    centre = cam_p + 0.6 * cam_r[:, 2]
+    r_wb = look_at(cam_p, centre, UP)  # the board frame's z along the view: into the print, facing the camera
+    p_wb = centre - r_wb @ np.array([SPEC.size[0] / 2, SPEC.size[1] / 2, 0.0])
+    rng = np.random.default_rng(3)
+    folder = tmp_path / "views"
+    folder.mkdir()
+    rows = ["file," + ",".join(f"q{j}" for j in range(6))]
+    for k in range(10):
+        # Large wrist turns: the offset's error goes as 1 / the rotation between views.
+        q = q0 + rng.uniform(-1.0, 1.0, 6) * np.array([0.08, 0.08, 0.08, 0.3, 0.3, 0.4])
+        flange = robot.frame_placement(robot.configuration(q), "tool0")
+        r_c = np.asarray(flange.rotation) @ truth_r
+        p_c = np.asarray(flange.translation) + np.asarray(flange.rotation) @ truth_p
+        image = renderer.render((r_c, p_c), {"board": SPEC.plate_pose((r_wb, p_wb))})
+        cv2.imwrite(str(folder / f"view_{k}.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+        rows.append(f"view_{k}.png," + ",".join(repr(float(x)) for x in q))
+    (folder / "joints.csv").write_text("\n".join(rows) + "\n")
+    target = tmp_path / "scene.yaml"
+    target.write_text(yaml.safe_dump(load_scenario("paper-dynamic-obstacle-camera").model_dump(mode="json")))
+    argv = ["camera", "hand-eye", str(folder), "--scenario", str(target), "--frame", "tool0",
+            "--board", "7,5,0.06,0.045"]  # fmt: skip
+    assert main([*argv, "--write"]) == 0
+    assert "10 views" in capsys.readouterr().out
+    mount = mount_from_spec(load_scenario(str(target)).sensor.camera.mount)
+    assert mount.parent == "tool0"
+    assert np.linalg.norm(mount.position - truth_p) < 5e-3 and _angle_deg(mount.rotation, truth_r) < 1.0
+    assert main([*argv[:5], "--frame", "no_such_frame", "--board", "7,5,0.06,0.045"]) == 2

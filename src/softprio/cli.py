@@ -396,6 +396,64 @@ def _cmd_camera_locate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_camera_hand_eye(args: argparse.Namespace) -> int:
+    import csv
+
+    import numpy as np
+
+    from softprio.perception.calibration import CharucoBoardSpec, hand_eye, write_camera_block
+    from softprio.perception.camera import CameraMount
+    from softprio.perception.markers import cv2_module
+    from softprio.perception.setup import intrinsics_from_spec
+    from softprio.scenario import load_scenario
+    from softprio.scenario.build import build_robot
+
+    try:
+        sx, sy, square, marker = (float(x) for x in args.board.split(","))
+    except ValueError:
+        print("softprio camera hand-eye: --board wants SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M", file=sys.stderr)
+        return 2
+    scenario = load_scenario(args.scenario)
+    if scenario.sensor.camera is None:
+        print(f"softprio camera hand-eye: {args.scenario} has no sensor.camera (its intrinsics are needed)",
+              file=sys.stderr)  # fmt: skip
+        return 2
+    robot = build_robot(scenario.robot)
+    robot.frame_id(args.frame)  # an unknown frame is named here, before any image is read
+    folder = Path(args.images)
+    poses_csv = folder / "joints.csv"
+    if not poses_csv.is_file():
+        print(f"softprio camera hand-eye: {poses_csv} is missing (a row per image: file, then the joint "
+              "positions [rad] when it was taken)", file=sys.stderr)  # fmt: skip
+        return 2
+    cv2 = cv2_module()
+    flange, images = [], []
+    with poses_csv.open(newline="") as f:
+        for line, row in enumerate(csv.reader(f), start=1):
+            if line == 1 and row and row[0] == "file":
+                continue
+            try:
+                q = robot.configuration(np.array([float(x) for x in row[1:]]))
+            except ValueError as exc:
+                print(f"softprio camera hand-eye: {poses_csv} line {line}: {exc}", file=sys.stderr)
+                return 2
+            image = cv2.imread(str(folder / row[0]))
+            if image is None:
+                print(f"softprio camera hand-eye: {poses_csv} line {line}: cannot read {row[0]}", file=sys.stderr)
+                return 2
+            placement = robot.frame_placement(q, args.frame)
+            flange.append((np.asarray(placement.rotation), np.asarray(placement.translation)))
+            images.append(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
+    intrinsics = intrinsics_from_spec(scenario.sensor.camera.intrinsics)
+    board = CharucoBoardSpec(int(sx), int(sy), square, marker, args.dictionary)
+    rotation, position = hand_eye(flange, images, intrinsics, board)
+    print(f"camera on {args.frame} at {[round(float(x), 4) for x in position]} m in its frame ({len(images)} views)")
+    if args.write:
+        write_camera_block(args.scenario, intrinsics, CameraMount(position, rotation, args.frame))
+        print(f"wrote sensor.camera.intrinsics and mount into {args.scenario}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -581,6 +639,14 @@ def build_parser() -> argparse.ArgumentParser:
     loc.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
     loc.add_argument("--write", action="store_true", help="write the camera's mount into the scenario file")
     loc.set_defaults(func=_cmd_camera_locate)
+    he = cam_sub.add_parser("hand-eye", help="a camera on the robot: its pose in a robot frame from views of a board")
+    he.add_argument("images", help="a folder of board views and joints.csv (file, joint positions [rad] per view)")
+    he.add_argument("--scenario", required=True, help="the scenario file (its robot, and its camera's intrinsics)")
+    he.add_argument("--frame", required=True, help="the robot frame the camera is fixed to, e.g. tool0")
+    he.add_argument("--board", required=True, help="SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, e.g. 7,5,0.06,0.045")
+    he.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
+    he.add_argument("--write", action="store_true", help="write the camera's mount into the scenario file")
+    he.set_defaults(func=_cmd_camera_hand_eye)
     return parser
 
 
