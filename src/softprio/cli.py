@@ -9,6 +9,7 @@ import re
 import sys
 from pathlib import Path
 
+from softprio.camera_commands import add_camera_commands
 from softprio.errors import SoftprioError
 
 
@@ -296,164 +297,6 @@ def _cmd_tables(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_camera_figure(args: argparse.Namespace) -> int:
-    from softprio.perception.figure import camera_figure
-    from softprio.runs.runner import run_episode
-    from softprio.scenario import build_episode, load_scenario
-
-    scenario = load_scenario(args.scenario)
-    if args.duration is not None:
-        scenario.control.duration = args.duration
-    if scenario.sensor.camera is None:
-        print(f"softprio camera figure: scenario {scenario.name!r} has no sensor.camera", file=sys.stderr)
-        return 2
-    result = run_episode(scenario, progress=not args.quiet)
-    path = camera_figure(result, build_episode(scenario), args.at, args.out)
-    cam = result.summary["camera"]
-    print(f"wrote {path}; frames {cam['frames']}, detections {cam['detections']}, "
-          f"occluded {cam['occluded_frames']}, holds {cam['holds']}")  # fmt: skip
-    return 0
-
-
-def _cmd_camera_calibrate(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from softprio.perception.calibration import CharucoBoardSpec, calibrate_intrinsics, write_camera_block
-    from softprio.perception.camera import CameraMount
-    from softprio.perception.markers import cv2_module
-
-    try:
-        sx, sy, square, marker = (float(x) for x in args.board.split(","))
-    except ValueError:
-        print(f"softprio camera calibrate: --board wants SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, got {args.board!r}",
-              file=sys.stderr)  # fmt: skip
-        return 2
-    board = CharucoBoardSpec(int(sx), int(sy), square, marker, args.dictionary)
-    cv2 = cv2_module()
-    files = sorted(p for p in Path(args.images).iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg", ".bmp"))
-    images = []
-    for f in files:
-        img = cv2.imread(str(f))
-        if img is None:
-            print(f"softprio camera calibrate: cannot read {f}", file=sys.stderr)
-            return 2
-        images.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
-    intrinsics, rms, used = calibrate_intrinsics(images, board)
-    print(f"{len(used)} of {len(images)} views used, reprojection rms {rms:.3f} px")
-    print(f"fx {intrinsics.fx:.2f}  fy {intrinsics.fy:.2f}  cx {intrinsics.cx:.2f}  cy {intrinsics.cy:.2f} px; "
-          f"distortion {[round(d, 5) for d in intrinsics.distortion]}")  # fmt: skip
-    if args.write:
-        # The intrinsics only: the mount already in the file is kept when there is one.
-        import yaml
-
-        raw = yaml.safe_load(Path(args.write).read_text()) or {}
-        mount = ((raw.get("sensor") or {}).get("camera") or {}).get("mount")
-        block = write_camera_block({}, intrinsics, CameraMount(np.zeros(3), np.eye(3)))
-        raw.setdefault("sensor", {}).setdefault("camera", {})["intrinsics"] = block["intrinsics"]
-        if mount is None:
-            print("note: the file has no sensor.camera.mount yet; add one (position and look_at or rotation)")
-        Path(args.write).write_text(yaml.safe_dump(raw, sort_keys=False))
-        print(f"wrote sensor.camera.intrinsics into {args.write}")
-    return 0
-
-
-def _cmd_camera_locate(args: argparse.Namespace) -> int:
-    from scipy.spatial.transform import Rotation
-
-    from softprio.perception.calibration import CharucoBoardSpec, camera_to_world, write_camera_block
-    from softprio.perception.camera import CameraMount
-    from softprio.perception.markers import cv2_module
-    from softprio.perception.setup import intrinsics_from_spec
-    from softprio.scenario import load_scenario
-
-    try:
-        sx, sy, square, marker = (float(x) for x in args.board.split(","))
-        pose = [float(x) for x in args.board_pose.split(",")]
-        if len(pose) != 6:
-            raise ValueError
-    except ValueError:
-        print("softprio camera locate: --board wants SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M and --board-pose "
-              "X,Y,Z,ROLL,PITCH,YAW [m, rad]", file=sys.stderr)  # fmt: skip
-        return 2
-    scenario = load_scenario(args.scenario)
-    if scenario.sensor.camera is None:
-        print(f"softprio camera locate: {args.scenario} has no sensor.camera (its intrinsics are needed)",
-              file=sys.stderr)  # fmt: skip
-        return 2
-    intrinsics = intrinsics_from_spec(scenario.sensor.camera.intrinsics)
-    image = cv2_module().imread(str(args.image))
-    if image is None:
-        print(f"softprio camera locate: cannot read {args.image}", file=sys.stderr)
-        return 2
-    board = CharucoBoardSpec(int(sx), int(sy), square, marker, args.dictionary)
-    board_pose = (Rotation.from_euler("xyz", pose[3:]).as_matrix(), pose[:3])
-    cv2 = cv2_module()
-    rotation, position, rms = camera_to_world(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), intrinsics, board, board_pose)
-    print(f"camera at {[round(float(x), 4) for x in position]} m in the world, reprojection rms {rms:.3f} px")
-    if args.write:
-        write_camera_block(args.scenario, intrinsics, CameraMount(position, rotation))
-        print(f"wrote sensor.camera.intrinsics and mount into {args.scenario}")
-    return 0
-
-
-def _cmd_camera_hand_eye(args: argparse.Namespace) -> int:
-    import csv
-
-    import numpy as np
-
-    from softprio.perception.calibration import CharucoBoardSpec, hand_eye, write_camera_block
-    from softprio.perception.camera import CameraMount
-    from softprio.perception.markers import cv2_module
-    from softprio.perception.setup import intrinsics_from_spec
-    from softprio.scenario import load_scenario
-    from softprio.scenario.build import build_robot
-
-    try:
-        sx, sy, square, marker = (float(x) for x in args.board.split(","))
-    except ValueError:
-        print("softprio camera hand-eye: --board wants SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M", file=sys.stderr)
-        return 2
-    scenario = load_scenario(args.scenario)
-    if scenario.sensor.camera is None:
-        print(f"softprio camera hand-eye: {args.scenario} has no sensor.camera (its intrinsics are needed)",
-              file=sys.stderr)  # fmt: skip
-        return 2
-    robot = build_robot(scenario.robot)
-    robot.frame_id(args.frame)  # an unknown frame is named here, before any image is read
-    folder = Path(args.images)
-    poses_csv = folder / "joints.csv"
-    if not poses_csv.is_file():
-        print(f"softprio camera hand-eye: {poses_csv} is missing (a row per image: file, then the joint "
-              "positions [rad] when it was taken)", file=sys.stderr)  # fmt: skip
-        return 2
-    cv2 = cv2_module()
-    flange, images = [], []
-    with poses_csv.open(newline="") as f:
-        for line, row in enumerate(csv.reader(f), start=1):
-            if line == 1 and row and row[0] == "file":
-                continue
-            try:
-                q = robot.configuration(np.array([float(x) for x in row[1:]]))
-            except ValueError as exc:
-                print(f"softprio camera hand-eye: {poses_csv} line {line}: {exc}", file=sys.stderr)
-                return 2
-            image = cv2.imread(str(folder / row[0]))
-            if image is None:
-                print(f"softprio camera hand-eye: {poses_csv} line {line}: cannot read {row[0]}", file=sys.stderr)
-                return 2
-            placement = robot.frame_placement(q, args.frame)
-            flange.append((np.asarray(placement.rotation), np.asarray(placement.translation)))
-            images.append(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
-    intrinsics = intrinsics_from_spec(scenario.sensor.camera.intrinsics)
-    board = CharucoBoardSpec(int(sx), int(sy), square, marker, args.dictionary)
-    rotation, position = hand_eye(flange, images, intrinsics, board)
-    print(f"camera on {args.frame} at {[round(float(x), 4) for x in position]} m in its frame ({len(images)} views)")
-    if args.write:
-        write_camera_block(args.scenario, intrinsics, CameraMount(position, rotation, args.frame))
-        print(f"wrote sensor.camera.intrinsics and mount into {args.scenario}")
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="softprio", description="Real-time tuning of soft task priorities with QP.")
@@ -616,37 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     tables.add_argument("--root", default=".", help="the repository (default: the current folder)")
     tables.set_defaults(func=_cmd_tables)
 
-    cam = sub.add_parser("camera", help="the marker camera: a run's frame and clearance figure; calibration")
-    cam_sub = cam.add_subparsers(dest="camera_command", required=True)
-    fig = cam_sub.add_parser("figure", help="run a camera scenario; draw the frame at --at beside its clearance")
-    fig.add_argument("scenario", help="built-in name or YAML file with sensor.camera")
-    fig.add_argument("--at", type=float, required=True, help="[s] the frame to draw")
-    fig.add_argument("--duration", type=float, help="[s] run this long instead of the scenario's duration")
-    fig.add_argument("--out", default="runs/camera.png", help="the figure's file (default runs/camera.png)")
-    fig.add_argument("--quiet", action="store_true")
-    fig.set_defaults(func=_cmd_camera_figure)
-    cal = cam_sub.add_parser("calibrate", help="camera intrinsics from images of a ChArUco board")
-    cal.add_argument("images", help="a folder of images (png, jpg) of the board")
-    cal.add_argument("--board", required=True, help="SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, e.g. 7,5,0.06,0.045")
-    cal.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
-    cal.add_argument("--write", metavar="SCENARIO", help="write the intrinsics into this scenario file's camera")
-    cal.set_defaults(func=_cmd_camera_calibrate)
-    loc = cam_sub.add_parser("locate", help="a fixed camera's pose in the world from one image of a ChArUco board")
-    loc.add_argument("image", help="an image of the board at a known pose")
-    loc.add_argument("--scenario", required=True, help="the scenario file whose camera took it (its intrinsics)")
-    loc.add_argument("--board", required=True, help="SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, e.g. 7,5,0.06,0.045")
-    loc.add_argument("--board-pose", required=True, help="X,Y,Z,ROLL,PITCH,YAW [m, rad]: the board frame in the world")
-    loc.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
-    loc.add_argument("--write", action="store_true", help="write the camera's mount into the scenario file")
-    loc.set_defaults(func=_cmd_camera_locate)
-    he = cam_sub.add_parser("hand-eye", help="a camera on the robot: its pose in a robot frame from views of a board")
-    he.add_argument("images", help="a folder of board views and joints.csv (file, joint positions [rad] per view)")
-    he.add_argument("--scenario", required=True, help="the scenario file (its robot, and its camera's intrinsics)")
-    he.add_argument("--frame", required=True, help="the robot frame the camera is fixed to, e.g. tool0")
-    he.add_argument("--board", required=True, help="SQUARES_X,SQUARES_Y,SQUARE_M,MARKER_M, e.g. 7,5,0.06,0.045")
-    he.add_argument("--dictionary", default="5X5_100", help="the board's ArUco dictionary (default 5X5_100)")
-    he.add_argument("--write", action="store_true", help="write the camera's mount into the scenario file")
-    he.set_defaults(func=_cmd_camera_hand_eye)
+    add_camera_commands(sub)
     return parser
 
 
