@@ -140,7 +140,7 @@ def test_builtin_campaigns_load(tmp_path: Path) -> None:
             continue
         # Each compares fixed weights, the paper's QP, the improved QP before and with escape/sliding,
         # and the strict hierarchy (the one peer that maps every scene).
-        assert list(spec.methods)[:4] == ["fixed", "qp-faithful", "qp-improved-before", "qp-improved"]
+        assert list(spec.methods)[:4] == ["fixed", "qp-faithful", "qp-improved-unguarded", "qp-improved"]
         assert "hqp" in spec.methods
 
 

@@ -74,7 +74,7 @@ def test_the_checker_finds_planted_wording(planted: str, kind: str) -> None:
 def test_the_checker_lets_product_text_and_code_through() -> None:
     text = (
         "Every buffer is allocated before it; sleep until 0.2 ms before the release.\n"
-        "The campaigns run it as `qp-improved-before` (a method name in code is allowed).\n"
+        "The campaigns run it as `qp-improved-unguarded` (a method name in code is allowed).\n"
         "```text\nsoftprio run fr3-static --live   # http://127.0.0.1:8080\n```\n"
         "A target of the benchmark is listed with its suite.\n"
     )

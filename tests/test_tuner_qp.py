@@ -117,3 +117,59 @@ def test_fixed_weights() -> None:
         FixedWeights([1.5, 0.0, 0.0])
     with pytest.raises(ValueError, match="3 tasks"):
         FixedWeights([0.5]).solve(problem)
+
+
+def infeasible_problem(rng: np.random.Generator, n: int, m: int) -> WeightProblem:
+    """Many satisfiable rows (an equality among them) plus two that no α in [0, 1] meets, whose
+    slack is cheaper than the others' (as a scene's few conflicting rows: clearance against the
+    acceleration limits)."""
+    A = rng.normal(size=(m, n))
+    alpha0 = rng.uniform(0.2, 0.8, n)
+    upper = A @ alpha0 + rng.uniform(0.0, 0.3, m)
+    lower = np.where(rng.random(m) < 0.3, A @ alpha0 - rng.uniform(0.0, 0.3, m), -np.inf)
+    lower[0] = upper[0] = A[0] @ alpha0
+    A[-2:] = np.abs(A[-2:])
+    upper[-2:], lower[-2:] = np.inf, A[-2:].sum(axis=1) + rng.uniform(0.1, 0.5, 2)
+    return WeightProblem(rng.normal(size=n), A, lower, upper, [f"r{i}" for i in range(m)],
+                         np.clip(alpha0 + rng.normal(0, 0.1, n), 0, 1),
+                         slack_weights=np.r_[rng.uniform(50.0, 100.0, m - 2), 0.01, 0.02])  # fmt: skip
+
+
+@pytest.mark.parametrize("n,m", [(3, 12), (6, 40), (10, 60)])
+def test_relaxed_working_set_is_the_full_relaxed_optimum(rng: np.random.Generator, n: int, m: int) -> None:
+    """Slack first on the rows the previous weights miss, more where multipliers ask: the same
+    weights and slacks as the one-slack-per-row problem solved whole (DAQP without multipliers,
+    and quadprog), in fewer iterations."""
+    from softprio.tuners.solvers import solve_daqp
+
+    def whole(*args):  # no multipliers: the tuner solves the full relaxed problem
+        return solve_daqp(*args)
+
+    working, full, second = QPTuner(q_rule="fixed"), QPTuner(q_rule="fixed", backend=whole), QPTuner(
+        q_rule="fixed", solver="quadprog")  # fmt: skip
+    fewer = 0
+    for _ in range(20):
+        problem = infeasible_problem(rng, n, m)
+        a, b, c = working.solve(problem), full.solve(problem), second.solve(problem)
+        assert a.status == b.status == c.status == "relaxed"
+        np.testing.assert_allclose(a.alpha, b.alpha, atol=1e-9)
+        np.testing.assert_allclose(a.alpha, c.alpha, atol=1e-6)
+        assert a.slack == pytest.approx(b.slack, abs=1e-9)
+        assert a.violated_rows == b.violated_rows
+        fewer += a.iterations < b.iterations
+    assert fewer >= 15
+
+
+def test_relaxed_working_set_grows_where_the_previous_weights_mislead() -> None:
+    """α_prev meets row 'b', but the optimum needs slack there too: b's multiplier exceeds its
+    slack's slope at 0, so b joins the set and the answer is the full problem's."""
+    from softprio.tuners.solvers import solve_daqp
+
+    A = np.array([[1.0], [1.0]])
+    lower, upper = np.array([0.9, -np.inf]), np.array([np.inf, 0.5])  # a: α ≥ 0.9 with slack; b: α ≤ 0.5
+    problem = WeightProblem(np.zeros(1), A, lower + np.array([0.3, 0.0]), upper, ["a", "b"], np.array([0.2]),
+                            slack_weights=np.array([1.0, 1.0]))  # fmt: skip
+    a = QPTuner(q_rule="fixed").solve(problem)
+    b = QPTuner(q_rule="fixed", backend=lambda *args: solve_daqp(*args)).solve(problem)
+    assert a.violated_rows == b.violated_rows == ("a", "b")
+    np.testing.assert_allclose(a.alpha, b.alpha, atol=1e-9)

@@ -19,9 +19,9 @@ from softprio.campaign.overview import CORE  # the campaign matrix's methods, in
 MARKER = re.compile(r"(<!-- table:([a-z0-9-]+) -->\n)(.*?)(<!-- /table -->)", re.S)
 #: The reproduction's safety variants (folder suffix), labelled by what they run.
 SAFETY_VARIANTS = {
-    "before": "escape, sliding, recovery, variable damping off; absolute smoothing",
-    "now-no-recovery": "all on but the stall recovery",
-    "now": "all on (the scene as shipped)",
+    "safety-layer-off": "escape, sliding, recovery, variable damping off; absolute smoothing",
+    "no-stall-recovery": "all on but the stall recovery",
+    "all-on": "all on (the scene as shipped)",
 }
 
 

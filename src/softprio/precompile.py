@@ -103,12 +103,13 @@ def compile_leaves() -> None:
                             0.05, 0.0, q.copy(), np.zeros(1), q.copy(), 0.0, 0.0, np.zeros(3))  # fmt: skip
     kernel.limit_rows(0, 0.01, q, v, np.ones(4, dtype=np.int64), np.ones((4, nv)), U, np.zeros((3 * nv, 3)),
                        np.zeros((3 * nv, nv)), np.zeros(3 + 3 * nv), np.zeros(3 + 3 * nv), 0)  # fmt: skip
-    from softprio.tuners.relaxation import escape_problem, relaxed_problem
+    from softprio.tuners.relaxation import escape_problem, relaxed_problem, relaxed_problem_on_rows
 
     n, m = 3, 4
     H, f, A, rows = np.eye(n), np.zeros(n), np.zeros((m, n)), np.zeros(m)
     escape_problem(H, f, A, np.zeros((m, nv)), np.eye(nv), 1.0, 1.0, np.zeros(n), np.ones(n))
     relaxed_problem(H, f, A, rows, rows, np.ones(m), np.zeros(n), np.ones(n))
+    relaxed_problem_on_rows(H, f, A, rows, rows, np.ones(m), np.zeros(n), np.ones(n), np.zeros(1, dtype=np.int64))
 
 
 if __name__ == "__main__":

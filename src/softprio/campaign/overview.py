@@ -8,7 +8,7 @@ from pathlib import Path
 from softprio.fileio import atomic_write_text
 
 #: Column order of the methods every campaign may compare (others follow, in the spec's order).
-CORE = ["fixed", "qp-faithful", "qp-improved-before", "qp-improved", "bo", "learned", "pink", "mink", "hqp"]
+CORE = ["fixed", "qp-faithful", "qp-improved-unguarded", "qp-improved", "bo", "learned", "pink", "mink", "hqp"]
 
 
 def _pct(x: float | None) -> str:

@@ -148,6 +148,19 @@ class NativeBackend:
         self._qps: dict[tuple[int, int], NativeQP] = {}
 
     def __call__(self, H, f, A, lower, upper, lb, ub):
+        qp, flag, iterations, elapsed = self._solve(H, f, A, lower, upper, lb, ub)
+        if flag not in (1, 2):
+            return None, iterations, elapsed
+        return qp.x.copy(), iterations, elapsed
+
+    def with_duals(self, H, f, A, lower, upper, lb, ub):
+        """As a call, plus the rows' multipliers (m,) (:data:`softprio.tuners.solvers.DualBackend`)."""
+        qp, flag, iterations, elapsed = self._solve(H, f, A, lower, upper, lb, ub)
+        if flag not in (1, 2):
+            return None, None, iterations, elapsed
+        return qp.x.copy(), qp.lam[f.size:f.size + A.shape[0]].copy(), iterations, elapsed
+
+    def _solve(self, H, f, A, lower, upper, lb, ub) -> tuple[NativeQP, int, int, float]:
         n, m = f.size, A.shape[0]
         qp = self._qps.get((n, m))
         if qp is None:
@@ -163,10 +176,7 @@ class NativeBackend:
         sense[n:][lower == upper] = 5  # equality rows, as solve_daqp
         start = time.perf_counter()
         flag, iterations = qp.solve()
-        elapsed = time.perf_counter() - start
-        if flag not in (1, 2):
-            return None, iterations, elapsed
-        return qp.x.copy(), iterations, elapsed
+        return qp, flag, iterations, time.perf_counter() - start
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,7 +1,8 @@
-"""Beyond the paper: escape authority, sliding columns and stall recovery, before and after.
+"""Beyond the paper: escape authority, sliding columns and stall recovery, each on and off.
 
-Three episodes from the campaigns, run with the improved settings before (``safety.escape``,
-``safety.slide`` and ``safety.recover`` off), now without the stall recovery, and now: one where
+Three episodes from the campaigns, run with the improved settings' safety layer off
+(``safety.escape``, ``safety.slide`` and ``safety.recover`` off, absolute α smoothing: the
+campaigns' ``qp-improved-unguarded``), without the stall recovery, and with all of it on: one where
 a circling ball sweeps through the wrist (escape authority), one where the arm deadlocked on a
 boundary (sliding columns), one where it rested in a constrained local minimum (stall
 recovery). The figure shows ‖δ‖, the stall indicator and the recovery's ticks, the worst
@@ -45,9 +46,10 @@ EPISODES = [
 ]
 #: The campaign episode whose drawn obstacle each {position} episode uses.
 DRAWN = {"deadlock": 17, "recovery": 49}
-#: "before" = the improved settings as they were (the campaigns' qp-improved-before).
+#: The variants: the safety layer off (the campaigns' qp-improved-unguarded), then on without
+#: the stall recovery, then all on (the scenario's defaults).
 VARIANTS = {
-    "before": [
+    "safety layer off": [
         "safety.escape=false",
         "safety.slide=false",
         "safety.recover=false",
@@ -55,8 +57,8 @@ VARIANTS = {
         "tuner.smoothing_rule=absolute",
         "tuner.smoothing=0.1",
     ],
-    "now, no recovery": ["safety.recover=false"],
-    "now": [],
+    "no stall recovery": ["safety.recover=false"],
+    "all on": [],
 }
 
 
@@ -115,7 +117,7 @@ def _row(key: str, variant: str, r: RunResult) -> str:
 
 
 def run_safety(out: Path, quick: bool = False) -> list[str]:
-    """Run both episodes before and now into ``out/safety``; the report's lines."""
+    """Run the episodes in every variant into ``out/safety``; the report's lines."""
     rows, figures = [], []
     for key, title, scenario, overrides in EPISODES:
         runs: dict[str, RunResult] = {}
@@ -135,8 +137,8 @@ def run_safety(out: Path, quick: bool = False) -> list[str]:
         "## Beyond the paper: escape authority, sliding columns and stall recovery",
         "",
         "`paper-static-whole-arm` (tool point and every collision mesh of the arm 0.1 m from the ball) with the "
-        "improved settings before (`safety.escape=false`, `safety.slide=false`, `safety.recover=false`, absolute α "
-        "smoothing 0.1), now without the stall recovery (`safety.recover=false`) and now (all on, relative "
+        "improved settings' safety layer off (`safety.escape=false`, `safety.slide=false`, `safety.recover=false`, "
+        "absolute α smoothing 0.1), without the stall recovery (`safety.recover=false`) and all on (relative "
         "smoothing: the scenario's defaults). "
         "Escape authority commands U α + δ, δ the least-inertia-norm joint correction that satisfies every row, on "
         "ticks where no α ∈ [0, 1] mixture can; sliding columns offer each goal task's column, and the objectives' "
@@ -158,16 +160,16 @@ def run_safety(out: Path, quick: bool = False) -> list[str]:
 
 
 def _campaign_table() -> list[str]:
-    """Before/after per committed campaign (from ``campaigns/*/summary.json``, when present)."""
+    """The safety layer off and on per committed campaign (from ``campaigns/*/summary.json``, when present)."""
     root = Path(__file__).resolve().parents[3] / "campaigns"
     rows = []
     for path in sorted(root.glob("*/summary.json")):
         s = json.loads(path.read_text())
         methods = s.get("methods", {})
-        if "qp-improved-before" not in methods:
+        if "qp-improved-unguarded" not in methods:
             continue
         cells = []
-        for name in ("fixed", "qp-faithful", "qp-improved-before", "qp-improved"):
+        for name in ("fixed", "qp-faithful", "qp-improved-unguarded", "qp-improved"):
             m = methods.get(name)
             if m is None:
                 cells.append("—")
@@ -184,7 +186,7 @@ def _campaign_table() -> list[str]:
         "Campaigns (`softprio campaign NAME`; committed results in `campaigns/`): success among reachable scenes / "
         "episodes with a violation beyond 1 mm / worst margin.",
         "",
-        "| campaign (episodes) | fixed | QP, paper's settings | QP improved, before | QP improved, now |",
+        "| campaign (episodes) | fixed | QP, paper's settings | QP improved, safety layer off | QP improved |",
         "|---|---|---|---|---|",
         *rows,
         "",

@@ -58,8 +58,8 @@ from softprio.errors import SolverError
 from softprio.params import LiveParameters
 from softprio.safety import ESCAPE_OBJECTIVE_WEIGHT, ESCAPE_RIDGE
 from softprio.tuners.base import TuningResult, WeightProblem, WeightTuner
-from softprio.tuners.relaxation import escape_problem, relaxed_problem
-from softprio.tuners.solvers import Backend, get_backend
+from softprio.tuners.relaxation import escape_problem, relaxed_problem, relaxed_problem_on_rows
+from softprio.tuners.solvers import Backend, DualBackend, get_backend, with_duals
 
 QRule = Literal["adaptive", "fixed", "priority"]
 SmoothingRule = Literal["absolute", "relative"]
@@ -69,6 +69,11 @@ RELATIVE_FLOOR = 1e-6
 #: The priority rule's ridge on every weight: keeps H positive definite for the sliding
 #: columns and the lowest ranks.
 PRIORITY_RIDGE = 1e-4
+#: An infeasible tick's relaxed problem first gives slack to the rows within this of their bound
+#: (or beyond it) at the previous weights (units of the rows), then to rows whose multipliers ask.
+WORKING_SET_MARGIN = 1e-9
+#: Solves of the working-set relaxed problem before the full one is solved instead.
+WORKING_SET_ROUNDS = 4
 
 
 class QPTuner(LiveParameters, WeightTuner):
@@ -191,8 +196,9 @@ class QPTuner(LiveParameters, WeightTuner):
                 if z is not None:
                     return TuningResult(np.clip(z[:n], 0.0, 1.0), "escape", 0.0, elapsed, iters, z[n:].copy(),
                                         loosened_rows=loosened)  # fmt: skip
+        start = np.concatenate([np.clip(problem.alpha_prev, 0.0, 1.0), np.zeros(nd)])
         z, slack, iters2, elapsed2 = self._solve_relaxed(H, f, A, problem.lower, upper, problem.slack_weights, lb, ub,
-                                                         solve)  # fmt: skip
+                                                         solve, start)  # fmt: skip
         total = elapsed + elapsed2
         if z is None:
             return TuningResult(np.clip(problem.alpha_prev, 0.0, 1.0), "fallback", np.inf, total, iters)
@@ -206,19 +212,70 @@ class QPTuner(LiveParameters, WeightTuner):
     def _solve_relaxed(
         self, H: np.ndarray, f: np.ndarray, A: np.ndarray, lower: np.ndarray, upper: np.ndarray,
         slack_weights: np.ndarray | None, lb: np.ndarray, ub: np.ndarray, solve: Backend,
+        start: np.ndarray | None = None,
     ) -> tuple[np.ndarray | None, np.ndarray, int, float]:
         """The problem min ½xᵀHx + fᵀx, lower ≤ A x ≤ upper, lb ≤ x ≤ ub with one slack per row,
         penalised by slack_weight · w (s² + s) (w = ``slack_weights``, default 1); returns (x or
-        None, slack per row, iterations, time)."""
+        None, slack per row, iterations, time).
+
+        With a backend that returns multipliers and a ``start`` point, slack is first given only
+        to the rows that ``start`` does not satisfy (:meth:`_solve_relaxed_on_rows`), which
+        reaches the same optimum in a fraction of the iterations."""
         n, m = f.size, A.shape[0]
         w = np.ones(m) if slack_weights is None else slack_weights
         rho = self.slack_weight * w
+        iters, elapsed = 0, 0.0
+        dual = with_duals(solve)
+        if dual is not None and start is not None:
+            x, slack, iters, elapsed = self._solve_relaxed_on_rows(H, f, A, lower, upper, rho, lb, ub, dual, start)
+            if x is not None:
+                return x, slack, iters, elapsed
         H2, f2, A2, lo2, up2, lb2, ub2 = relaxed_problem(np.ascontiguousarray(H), f, np.ascontiguousarray(A), lower,
                                                          upper, rho, lb, ub)  # fmt: skip
-        x, iters, elapsed = solve(H2, f2, A2, lo2, up2, lb2, ub2)
+        x, iters2, elapsed2 = solve(H2, f2, A2, lo2, up2, lb2, ub2)
+        iters, elapsed = iters + iters2, elapsed + elapsed2
         if x is None:
             return None, np.full(m, np.inf), iters, elapsed
         return x[:n], np.maximum(x[n:], 0.0), iters, elapsed
+
+    @staticmethod
+    def _solve_relaxed_on_rows(
+        H: np.ndarray, f: np.ndarray, A: np.ndarray, lower: np.ndarray, upper: np.ndarray, rho: np.ndarray,
+        lb: np.ndarray, ub: np.ndarray, solve: DualBackend, start: np.ndarray,
+    ) -> tuple[np.ndarray | None, np.ndarray, int, float]:
+        """The relaxed problem with slack on a working set of rows, the others hard.
+
+        Why it is the same optimum: the relaxed problem is convex, and a row without slack is a
+        slack held at 0. The restricted optimum is therefore the full one exactly when holding
+        those slacks at 0 costs nothing, i.e. when every hard row's multiplier |λ_j| is at most
+        the penalty's slope at s_j = 0, ρ_j (KKT of the full problem in s_j). Rows that break
+        this join the set and the problem is solved again; after :data:`WORKING_SET_ROUNDS`
+        rounds, or when the restricted problem is infeasible, (None, ...) sends the caller to
+        the full problem. Why: DAQP starts from the unconstrained optimum, where every slack
+        is negative, and spends one iteration per row bringing it to 0 (about 80 iterations,
+        1 ms, on a cell scene's 61 rows) where usually one or two rows need slack."""
+        m = A.shape[0]
+        residual = A @ start
+        rows = np.flatnonzero((residual > upper - WORKING_SET_MARGIN) | (residual < lower + WORKING_SET_MARGIN))
+        iters, elapsed = 0, 0.0
+        for _ in range(WORKING_SET_ROUNDS):
+            problem = relaxed_problem_on_rows(np.ascontiguousarray(H), f, np.ascontiguousarray(A), lower, upper, rho,
+                                              lb, ub, rows.astype(np.int64))  # fmt: skip
+            x, lam, it, el = solve(*problem)
+            iters, elapsed = iters + it, elapsed + el
+            if x is None or lam is None:
+                break
+            hard = np.ones(m, dtype=bool)
+            hard[rows] = False
+            held = np.zeros(m)
+            held[hard] = np.abs(lam[2 * rows.size:])
+            join = np.flatnonzero(held > rho * (1.0 + 1e-9))
+            if join.size == 0:
+                slack = np.zeros(m)
+                slack[rows] = np.maximum(x[f.size:], 0.0)
+                return x[:f.size], slack, iters, elapsed
+            rows = np.union1d(rows, join)
+        return None, np.full(m, np.inf), iters, elapsed
 
 
 def make_tuner(method: str, **settings: object) -> WeightTuner:

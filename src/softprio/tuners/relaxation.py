@@ -76,3 +76,48 @@ def relaxed_problem(H, f, A, lower, upper, rho, lb, ub):
     for j in range(m):
         lb2[n + j], ub2[n + j] = 0.0, BIG
     return H2, f2, A2, lo2, up2, lb2, ub2
+
+
+@njit(cache=True)
+def relaxed_problem_on_rows(H, f, A, lower, upper, rho, lb, ub, rows):
+    """:func:`relaxed_problem` with slacks only on ``rows`` (sorted indices, k of them): over
+    (x, s) with s (k,), rows[i]'s two copies lower ≤ Ax + s_i and Ax − s_i ≤ upper first (2k
+    rows), then every other row once, hard: lower ≤ Ax ≤ upper (m − k rows, in their order)."""
+    n, m, k = f.size, A.shape[0], rows.size
+    relaxed = np.zeros(m, dtype=np.bool_)
+    for i in range(k):
+        relaxed[rows[i]] = True
+    H2 = np.zeros((n + k, n + k))
+    for i in range(n):
+        for j in range(n):
+            H2[i, j] = H[i, j]
+    f2 = np.empty(n + k)
+    for i in range(n):
+        f2[i] = f[i]
+    for i in range(k):
+        H2[n + i, n + i] = 2.0 * rho[rows[i]]
+        f2[n + i] = rho[rows[i]]
+    A2 = np.zeros((m + k, n + k))
+    lo2, up2 = np.empty(m + k), np.empty(m + k)
+    for i in range(k):
+        r = rows[i]
+        for c in range(n):
+            A2[2 * i, c] = A[r, c]
+            A2[2 * i + 1, c] = A[r, c]
+        A2[2 * i, n + i], A2[2 * i + 1, n + i] = 1.0, -1.0
+        lo2[2 * i], up2[2 * i] = lower[r], np.inf
+        lo2[2 * i + 1], up2[2 * i + 1] = -np.inf, upper[r]
+    out = 2 * k
+    for r in range(m):
+        if relaxed[r]:
+            continue
+        for c in range(n):
+            A2[out, c] = A[r, c]
+        lo2[out], up2[out] = lower[r], upper[r]
+        out += 1
+    lb2, ub2 = np.empty(n + k), np.empty(n + k)
+    for i in range(n):
+        lb2[i], ub2[i] = max(lb[i], -BIG), min(ub[i], BIG)
+    for i in range(k):
+        lb2[n + i], ub2[n + i] = 0.0, BIG
+    return H2, f2, A2, lo2, up2, lb2, ub2

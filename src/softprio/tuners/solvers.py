@@ -23,8 +23,22 @@ Backend = Callable[
 ]
 
 
+#: A backend that also returns the rows' multipliers λ (m,), DAQP's sign convention (> 0 on an
+#: active upper bound, < 0 on an active lower one): (x or None, λ or None, iterations, time [s]).
+DualBackend = Callable[
+    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    tuple[np.ndarray | None, np.ndarray | None, int, float],
+]
+
+
 def solve_daqp(H, f, A, lower, upper, lb, ub):
     """DAQP: the first n bounds are simple bounds on x, the rest rows of A."""
+    x, _, iterations, elapsed = solve_daqp_with_duals(H, f, A, lower, upper, lb, ub)
+    return x, iterations, elapsed
+
+
+def solve_daqp_with_duals(H, f, A, lower, upper, lb, ub):
+    """:func:`solve_daqp` with the rows' multipliers (:data:`DualBackend`)."""
     import daqp
 
     n = f.size
@@ -36,8 +50,16 @@ def solve_daqp(H, f, A, lower, upper, lb, ub):
     x, _, flag, info = daqp.solve(H, f, np.ascontiguousarray(A), bu, bl, sense)
     elapsed = time.perf_counter() - start
     if flag not in _DAQP_OK:
-        return None, int(info.get("iterations", 0)), elapsed
-    return np.array(x, dtype=float), int(info.get("iterations", 0)), elapsed
+        return None, None, int(info.get("iterations", 0)), elapsed
+    lam = np.array(info["lam"], dtype=float)[n:]
+    return np.array(x, dtype=float), lam, int(info.get("iterations", 0)), elapsed
+
+
+def with_duals(backend: Backend) -> DualBackend | None:
+    """The multiplier-returning form of ``backend``, if it has one (DAQP, Python or native)."""
+    if backend is solve_daqp:
+        return solve_daqp_with_duals
+    return getattr(backend, "with_duals", None)
 
 
 def make_qpsolvers_backend(name: str) -> Backend:

@@ -15,7 +15,7 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [objectives.0.form=norm, tuner.smoothing=0.0, tuner.smoothing_rule=absolute, tasks.3.kd=0.0, safety.escape=false, safety.slide=false, control.singular_damping=0.0]}
-  qp-improved-before: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-unguarded: {set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {set: [safety.escape=true, safety.slide=true, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}

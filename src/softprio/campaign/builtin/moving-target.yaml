@@ -10,7 +10,7 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [tuner.method=qp]}
-  qp-improved-before: {scenario: paper-dynamic-target-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-unguarded: {scenario: paper-dynamic-target-improved, set: [safety.escape=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {scenario: paper-dynamic-target-improved}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {scenario: paper-dynamic-target-improved, set: [tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}

@@ -8,7 +8,7 @@ vary:
 methods:
   fixed: {set: [tuner.method=fixed]}
   qp-faithful: {set: [tuner.method=qp]}
-  qp-improved-before: {scenario: paper-static-improved, set: [safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
+  qp-improved-unguarded: {scenario: paper-static-improved, set: [safety.escape=false, safety.recover=false, safety.slide=false, control.singular_damping=0.0, tuner.smoothing_rule=absolute, tuner.smoothing=0.1]}
   qp-improved: {scenario: paper-static-improved}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {scenario: paper-static-improved, set: [tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}

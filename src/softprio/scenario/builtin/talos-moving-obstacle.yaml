@@ -48,5 +48,5 @@ tuner: {method: qp, solver: daqp, q_rule: adaptive, smoothing: 10.0, smoothing_r
 # Relative alpha smoothing, escape authority and sliding columns (softprio.tuners.qp,
 # softprio.safety); tuner.smoothing_rule=absolute with the earlier tuner.smoothing and
 # safety.escape=false, safety.slide=false, control.singular_damping=0 give this scene's earlier
-# settings ("improved-before"); singular_damping is the tasks' variable damping near singularities.
+# settings without the safety layer (the campaigns' qp-improved-unguarded); singular_damping is the tasks' variable damping near singularities.
 safety: {escape: true, slide: true, recover: false}
