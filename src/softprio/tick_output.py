@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+# A tick's first warning would otherwise import linecache (and tokenize) to print its source
+# line: about 1.3 ms inside that tick.
+import linecache  # noqa: F401
 import warnings
 from dataclasses import dataclass
 from typing import Literal, Protocol
