@@ -313,3 +313,21 @@ def test_the_local_cluster_runs_its_workers_with_its_quiet_settings() -> None:
     finally:
         cluster.close()
     assert dask.config.get("distributed.worker.profile.enabled") is True  # this process is left as it was
+
+
+def test_overview_of_folders_without_core_methods_has_no_empty_grid(tmp_path) -> None:
+    """campaigns/qp-prioritised holds one method, outside the core columns: the overview is the
+    per-campaign tables, not a grid with no method column."""
+    import shutil
+    from pathlib import Path
+
+    from softprio.campaign.overview import write_overview
+
+    source = Path(__file__).resolve().parents[1] / "campaigns" / "qp-prioritised" / "static-placements"
+    folder = tmp_path / "static-placements"
+    folder.mkdir()
+    for name in ("summary.json", "campaign.json"):
+        shutil.copy(source / name, folder / name)
+    text = write_overview(tmp_path).read_text()
+    assert "| campaign |" not in text and "Each cell" not in text
+    assert "| qp-prioritised |" in text

@@ -76,6 +76,8 @@ def matrix(folders: list[Path]) -> list[str]:
     """Campaigns × core methods; each cell success on reachable goals [95 % CI] / violations / worst margin."""
     summaries = {f: json.loads((f / "summary.json").read_text()) for f in folders}
     present = [m for m in CORE if any(m in s["methods"] for s in summaries.values())]
+    if not present:  # folders of other methods only (campaigns/qp-prioritised): their own tables say it all
+        return []
     lines = [
         "| campaign | " + " | ".join(present) + " |",
         "|---|" + "---|" * len(present),
@@ -109,12 +111,16 @@ def write_overview(root: Path) -> Path:
         "violation beyond the campaign's bound and the goal reached at the end; 95 % Wilson intervals for "
         "rates, bootstrap intervals for medians; tick times from each campaign's own run).",
         "",
-        "Each cell: success among the episodes whose goal is reachable [95 % CI] / episodes with a clearance "
-        "violation beyond 1 mm / worst margin. "
-        "*not run*: the method cannot map that scene (see the campaign's YAML) or was not afforded there.",
-        "",
-        *matrix(folders),
     ]
+    grid = matrix(folders)
+    if grid:
+        lines += [
+            "Each cell: success among the episodes whose goal is reachable [95 % CI] / episodes with a clearance "
+            "violation beyond 1 mm / worst margin. "
+            "*not run*: the method cannot map that scene (see the campaign's YAML) or was not afforded there.",
+            "",
+            *grid,
+        ]
     for folder in folders:
         lines += campaign_table(folder)
     path = root / "overview.md"
