@@ -30,6 +30,7 @@ from typing import Literal
 
 import numpy as np
 
+from softprio.constrained_columns import constrained_hierarchy_columns
 from softprio.errors import MeasurementError, SoftprioError, SoftprioWarning
 from softprio.hierarchy_columns import hierarchy_columns
 from softprio.limits import LimitSettings, joint_limit_rows
@@ -60,7 +61,7 @@ from softprio.tick_output import (
 from softprio.tuners.base import WeightProblem, WeightTuner
 
 #: How the task columns are formed (see :class:`SoftPriorityController`).
-ColumnRule = Literal["tasks", "hierarchy"]
+ColumnRule = Literal["tasks", "hierarchy", "constrained"]
 
 #: Shared with the compiled tick (softprio.tick_output); importable from here as before.
 __all__ = [
@@ -136,8 +137,8 @@ class SoftPriorityController:
         implementation: Implementation = "auto",
         columns: ColumnRule = "tasks",
     ) -> None:
-        if columns not in ("tasks", "hierarchy"):
-            raise ValueError(f"columns must be 'tasks' or 'hierarchy', got {columns!r}")
+        if columns not in ("tasks", "hierarchy", "constrained"):
+            raise ValueError(f"columns must be 'tasks', 'hierarchy' or 'constrained', got {columns!r}")
         if implementation not in ("auto", "compiled", "reference"):
             raise ValueError(f"implementation must be 'auto', 'compiled' or 'reference', got {implementation!r}")
         if not tasks:
@@ -155,9 +156,14 @@ class SoftPriorityController:
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
         self.robot = robot
-        #: ``tasks`` (each task's own column, the paper) or ``hierarchy`` (the increments of a
-        #: strict hierarchy in the tasks' order, :mod:`softprio.hierarchy_columns`).
+        #: ``tasks`` (each task's own column, the paper), ``hierarchy`` (the increments of a
+        #: strict hierarchy in the tasks' order, :mod:`softprio.hierarchy_columns`) or
+        #: ``constrained`` (those increments with the rows kept at every level,
+        #: :mod:`softprio.constrained_columns`).
         self.columns_rule: ColumnRule = columns
+        #: Ticks per way the constrained columns' first level met the rows (``posed``,
+        #: ``loosened``, ``relaxed``; :func:`softprio.constrained_columns.constrained_hierarchy_columns`).
+        self.cascade_counts: dict[str, int] = {}
         _check_axis_conventions(tasks, objectives)
         _link_pose_targets(tasks, objectives)
         self.tasks = tasks
@@ -281,6 +287,11 @@ class SoftPriorityController:
             U[:, i] = task.velocity(robot, scene) if velocity else task.acceleration(robot, scene)
         if self.columns_rule == "hierarchy":
             hierarchy_columns(U, [self._task_jacobian(task, scene) for task in self.tasks])
+        elif self.columns_rule == "constrained":
+            G, lower, upper, _, loosening, slack_weights = self.joint_rows(scene)
+            status = constrained_hierarchy_columns(U, [self._task_jacobian(task, scene) for task in self.tasks], G,
+                                                   lower, upper, loosening, slack_weights=slack_weights)  # fmt: skip
+            self.cascade_counts[status] = self.cascade_counts.get(status, 0) + 1
         return U
 
     def _task_jacobian(self, task: Task, scene: Scene) -> np.ndarray | None:
@@ -324,26 +335,8 @@ class SoftPriorityController:
             goal_grad += weight * direction
             goal_error += weight * norm
 
-        n_c = len(self.constraints)
         scale = dt if self.motion_level == "acceleration" else 1.0
-        gradients = np.zeros((n_c, nv))
-        lower, upper = np.full(n_c, -np.inf), np.zeros(n_c)
-        con_values, margins, tightening = np.zeros(n_c), np.zeros(n_c), np.zeros(n_c)
-        for j, con in enumerate(self.constraints):
-            ev = con.evaluate(robot, scene)
-            con_values[j] = ev.value
-            margins[j] = con.margin(ev.value)
-            tightening[j] = ev.tightening
-            if not con.active(ev.value, ev.tightening):  # outside its activation margin: left out
-                upper[j] = np.inf
-                continue
-            gradients[j] = ev.gradient
-            rhs = -con.gain * (ev.value - (con.bound - (con.inflation + ev.tightening))) - ev.rate
-            if self.motion_level == "acceleration":
-                rhs -= ev.gradient @ v
-            upper[j] = rhs
-            if con.kind == "equality":
-                lower[j] = rhs
+        gradients, lower, upper, con_values, margins, tightening = self._constraint_rows(scene)
 
         nt, slide = len(self.tasks), self.sliding
         if slide:
@@ -391,9 +384,7 @@ class SoftPriorityController:
             alpha_prev=self.alpha.copy(),
             columns=U,
             ranks=self.column_ranks,
-            slack_weights=np.concatenate(
-                [np.ones(n_c), [ACC_SLACK_WEIGHT if name.startswith("acc") else 1.0 for name in lim_names]]
-            ),
+            slack_weights=self._slack_weights(lim_names),
             joint_rows=np.vstack([scale * gradients, G_lim]) if escape else None,
             escape_metric=self.escape_metric if escape else None,
             loosening=(
@@ -403,6 +394,68 @@ class SoftPriorityController:
             ),
         )
         return problem, obj_values, obj_errors, con_values, margins
+
+    def _constraint_rows(
+        self, scene: Scene
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Each constraint's row at the current kinematics: its gradient ∂g/∂q (n_c, nv) and
+        bounds (lower, upper) on ∂g/∂q · (dt q̈) at acceleration level (on ∂g/∂q · q̇ at velocity
+        level); then its value g, margin and speed-dependent tightening. A constraint outside
+        its activation margin is left out (gradient 0, upper = inf)."""
+        robot, v, nv = self.robot, self.robot.v, self.robot.nv
+        n_c = len(self.constraints)
+        gradients = np.zeros((n_c, nv))
+        lower, upper = np.full(n_c, -np.inf), np.zeros(n_c)
+        con_values, margins, tightening = np.zeros(n_c), np.zeros(n_c), np.zeros(n_c)
+        for j, con in enumerate(self.constraints):
+            ev = con.evaluate(robot, scene)
+            con_values[j] = ev.value
+            margins[j] = con.margin(ev.value)
+            tightening[j] = ev.tightening
+            if not con.active(ev.value, ev.tightening):  # outside its activation margin: left out
+                upper[j] = np.inf
+                continue
+            gradients[j] = ev.gradient
+            rhs = -con.gain * (ev.value - (con.bound - (con.inflation + ev.tightening))) - ev.rate
+            if self.motion_level == "acceleration":
+                rhs -= ev.gradient @ v
+            upper[j] = rhs
+            if con.kind == "equality":
+                lower[j] = rhs
+        return gradients, lower, upper, con_values, margins, tightening
+
+    def joint_rows(
+        self, scene: Scene
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray | None, np.ndarray]:
+        """Every row of the tick's weight QP in joint space, lower ≤ G x ≤ upper with x the joint
+        acceleration [rad/s²] (velocity [rad/s] at velocity level): the constraints, the joint
+        limits and, at torque level, the effort limits, at the kinematics of the last
+        :meth:`Robot.update`; then the rows' names, the room each gives up before slack (the
+        speed-dependent tightening times its gain, or None) and their slack weights. The weight
+        QP's rows are these for the columns U (A = G U)."""
+        robot, nv = self.robot, self.robot.nv
+        q, v = robot.joint_positions(robot.q), robot.v
+        scale = self.dt if self.motion_level == "acceleration" else 1.0
+        gradients, lower, upper, _, _, tightening = self._constraint_rows(scene)
+        G_lim, lo_lim, up_lim, lim_names = joint_limit_rows(np.eye(nv), q, v, robot.limits, self.dt,
+                                                            self.motion_level, self.limits)  # fmt: skip
+        blocks, lows, ups = [scale * gradients, G_lim], [lower, lo_lim], [upper, up_lim]
+        if self.level == "torque":
+            G_tau, lo_tau, up_tau, tau_names = self.torque_rows(np.eye(nv))
+            blocks.append(G_tau)
+            lows.append(lo_tau)
+            ups.append(up_tau)
+            lim_names = lim_names + tau_names
+        names = [c.function.name for c in self.constraints] + lim_names
+        gains = np.array([c.gain for c in self.constraints])
+        loosening = np.concatenate([gains * tightening, np.zeros(len(lim_names))]) if tightening.any() else None
+        G, lower, upper = np.vstack(blocks), np.concatenate(lows), np.concatenate(ups)
+        return G, lower, upper, names, loosening, self._slack_weights(lim_names)
+
+    def _slack_weights(self, limit_names: list[str]) -> np.ndarray:
+        """Each row's slack weight: 1, and ACC_SLACK_WEIGHT on acceleration-limit rows."""
+        limits = [ACC_SLACK_WEIGHT if name.startswith("acc") else 1.0 for name in limit_names]
+        return np.concatenate([np.ones(len(self.constraints)), limits])
 
     def joint_space_rows(self, scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
         """Every row of the tick's weight QP in joint space, lower ≤ G x ≤ upper with x the

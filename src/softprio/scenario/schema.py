@@ -628,10 +628,11 @@ class TunerSpec(Strict):
     priority_decay: float = Field(
         0.03, gt=0, le=1, description="priority rule: each later task's pull is this fraction of the one before"
     )
-    columns: Literal["tasks", "hierarchy"] = Field(
+    columns: Literal["tasks", "hierarchy", "constrained"] = Field(
         "tasks",
-        description="the weighted columns: each task's own command (the paper), or hierarchy: what each task adds "
-        "to the tasks before it, in their null space (softprio.hierarchy_columns)",
+        description="the weighted columns: each task's own command (the paper); hierarchy: what each task adds "
+        "to the tasks before it, in their null space (softprio.hierarchy_columns); constrained: the same with the "
+        "QP's rows kept at every level, a strict hierarchy's cascade (softprio.constrained_columns; reference tick)",
     )
     smoothing: float = Field(0.0, ge=0, description="R on α − α_prev: smoothing·I, or relative to |c| (smoothing_rule)")
     smoothing_rule: Literal["absolute", "relative"] = Field(
@@ -651,8 +652,8 @@ class TunerSpec(Strict):
     def _learned_needs_file(self) -> TunerSpec:
         if self.method == "learned" and not self.weights_file:
             raise ValueError("method learned needs weights_file (softprio run ... --weights FILE)")
-        if self.columns == "hierarchy" and self.method in ("pink", "mink", "hqp"):
-            raise ValueError(f"columns hierarchy weights the tasks' columns; peer {self.method} does not use them")
+        if self.columns != "tasks" and self.method in ("pink", "mink", "hqp"):
+            raise ValueError(f"columns {self.columns} weights the tasks' columns; peer {self.method} does not use them")
         return self
 
 
