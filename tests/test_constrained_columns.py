@@ -122,7 +122,7 @@ def test_at_full_weight_the_columns_add_up_to_the_hqp_cascade_with_its_rows() ->
     ctrl.robot.update(q, v)
     ctrl.columns_rule = "tasks"
     raw = ctrl.compute_columns(scene)[:, : len(ctrl.tasks)].copy()
-    G, lower, upper, names, loosening, _ = ctrl.joint_rows(scene)
+    G, lower, upper, _, loosening, _ = ctrl.joint_rows(scene)
     inside = [i for i, t in enumerate(ctrl.tasks) if t.in_hierarchy]
     jacobians = [np.atleast_2d(ctrl.tasks[i].terms(ctrl.robot, scene).jacobian) for i in inside]
     plain = raw[:, inside].copy()

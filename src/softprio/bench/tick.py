@@ -161,7 +161,7 @@ def _safety_table(quick: bool) -> Table:
     the same scene's earlier settings, alternating on the states of one episode (run with both on,
     so that constraints are active and sliding columns are non-zero)."""
     table = Table(
-        "Escape authority, sliding columns and stall recovery: compiled tick, on vs off (improved-unguarded), same states",
+        "Escape authority, sliding columns and stall recovery: compiled tick, on vs off (unguarded), same states",
         ["scene", "settings", "median µs", "p95 µs", "p99 µs", "ticks", "on / off"],
     )
     for name, dur in (("paper-static-improved", "8.0"), ("ur5-static-torque", "4.0")):

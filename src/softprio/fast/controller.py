@@ -104,8 +104,8 @@ class CompiledController:
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
         if ctrl.columns_rule == "constrained":
-            raise NotCompilableError("constrained hierarchy columns (tuner.columns: constrained) have no compiled form: "
-                                     "their cascade of QPs runs on the reference tick")  # fmt: skip
+            raise NotCompilableError("constrained hierarchy columns (tuner.columns: constrained) have no compiled "
+                                     "form: their cascade of QPs runs on the reference tick")  # fmt: skip
         ctrl.bind(scene)
         robot = ctrl.robot
         self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt
