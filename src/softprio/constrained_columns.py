@@ -48,6 +48,11 @@ from softprio.tuners.solvers import Backend, solve_daqp
 CascadeStatus = Literal["posed", "loosened", "relaxed"]
 #: Penalty of the widened rows' slack, per unit of the row, as the weight QP's slack_weight.
 CASCADE_SLACK_WEIGHT = 1e4
+#: How far inside its bounds each level keeps a row [row units]: DAQP meets a bound to its primal
+#: tolerance (1e-6), and the weight QP must find Σ Δ_k feasible when the cascade's rows are its own
+#: (on Talos, rows met to −1e-6 by the cascade made the weight QP infeasible on 12 ticks of an
+#: episode and sent them to the escape).
+ROW_MARGIN = 1e-5
 #: Ridge of the widening problem over x: picks the least-norm x among its optima.
 WIDENING_RIDGE = 1e-9
 
@@ -68,10 +73,12 @@ def level_problem(
 def level_bounds(
     G: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, first: bool
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A level's bounds on G Ñ z: lower − G x and upper − G x, and after the first level never
-    excluding z = 0, which x meets up to the solver's tolerance (a row it misses by 1e-10 would
-    make the level infeasible to a strict solver)."""
-    lo, up = lower - G @ x, upper - G @ x
+    """A level's bounds on G Ñ z: lower − G x and upper − G x narrowed by :data:`ROW_MARGIN`
+    where the row leaves room for it, and after the first level never excluding z = 0, which x
+    meets up to the solver's tolerance (a row it misses by 1e-10 would make the level infeasible
+    to a strict solver)."""
+    room = np.minimum(ROW_MARGIN, 0.5 * np.maximum(upper - lower, 0.0))
+    lo, up = lower + room - G @ x, upper - room - G @ x
     if first:
         return lo, up
     return np.minimum(lo, 0.0), np.maximum(up, 0.0)

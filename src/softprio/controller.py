@@ -304,8 +304,13 @@ class SoftPriorityController:
     @property
     def column_ranks(self) -> np.ndarray:
         """Each weight's priority rank (n_t,): its task's index in the task order, −1 for the
-        sliding columns (which have none)."""
-        return np.concatenate([np.arange(len(self.tasks), dtype=float), np.full(len(self.sliding), -1.0)])
+        sliding columns (which have none) and, with constrained columns, for a task outside the
+        hierarchy (the joint damping: a brake the weights may take, not a level to hold at 1,
+        whose full weight would damp every level of the cascade)."""
+        ranks = np.arange(len(self.tasks), dtype=float)
+        if self.columns_rule == "constrained":
+            ranks[[i for i, t in enumerate(self.tasks) if not t.in_hierarchy]] = -1.0
+        return np.concatenate([ranks, np.full(len(self.sliding), -1.0)])
 
     def build_problem(self, scene: Scene) -> tuple[WeightProblem, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The tick's :class:`WeightProblem` from the columns, with the objective values and
