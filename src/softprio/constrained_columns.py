@@ -119,11 +119,11 @@ def constrained_hierarchy_columns(
         if z is None and first:  # the first level: the rows cannot all hold
             if loosening is not None and loosening.any():
                 status, upper = "loosened", upper + loosening
-                z, _, _ = solve(H, f, GN, lower, upper, -free, free)
+                z, _, _ = solve(H, f, GN, *level_bounds(G, x, lower, upper, first), -free, free)
             if z is None:
                 status = "relaxed"
                 lower, upper = _widened(G, lower, upper, slack_weights, solve)
-                z, _, _ = solve(H, f, GN, lower, upper, -free, free)
+                z, _, _ = solve(H, f, GN, *level_bounds(G, x, lower, upper, first), -free, free)
         if z is None:  # numerically only (z = 0 keeps the rows): this level adds nothing
             z = np.zeros(nv)
         first = False

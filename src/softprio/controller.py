@@ -288,7 +288,7 @@ class SoftPriorityController:
         if self.columns_rule == "hierarchy":
             hierarchy_columns(U, [self._task_jacobian(task, scene) for task in self.tasks])
         elif self.columns_rule == "constrained":
-            G, lower, upper, _, loosening, slack_weights = self.joint_rows(scene)
+            G, lower, upper, _, loosening, slack_weights = self.joint_rows(scene, effort=False)
             status = constrained_hierarchy_columns(U, [self._task_jacobian(task, scene) for task in self.tasks], G,
                                                    lower, upper, loosening, slack_weights=slack_weights)  # fmt: skip
             self.cascade_counts[status] = self.cascade_counts.get(status, 0) + 1
@@ -430,14 +430,15 @@ class SoftPriorityController:
         return gradients, lower, upper, con_values, margins, tightening
 
     def joint_rows(
-        self, scene: Scene
+        self, scene: Scene, effort: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray | None, np.ndarray]:
         """Every row of the tick's weight QP in joint space, lower ≤ G x ≤ upper with x the joint
         acceleration [rad/s²] (velocity [rad/s] at velocity level): the constraints, the joint
         limits and, at torque level, the effort limits, at the kinematics of the last
         :meth:`Robot.update`; then the rows' names, the room each gives up before slack (the
         speed-dependent tightening times its gain, or None) and their slack weights. The weight
-        QP's rows are these for the columns U (A = G U)."""
+        QP's rows are these for the columns U (A = G U). ``effort`` False leaves the effort rows
+        out (the constrained columns' cascade: they stay the weight QP's)."""
         robot, nv = self.robot, self.robot.nv
         q, v = robot.joint_positions(robot.q), robot.v
         scale = self.dt if self.motion_level == "acceleration" else 1.0
@@ -445,7 +446,7 @@ class SoftPriorityController:
         G_lim, lo_lim, up_lim, lim_names = joint_limit_rows(np.eye(nv), q, v, robot.limits, self.dt,
                                                             self.motion_level, self.limits)  # fmt: skip
         blocks, lows, ups = [scale * gradients, G_lim], [lower, lo_lim], [upper, up_lim]
-        if self.level == "torque":
+        if self.level == "torque" and effort:
             G_tau, lo_tau, up_tau, tau_names = self.torque_rows(np.eye(nv))
             blocks.append(G_tau)
             lows.append(lo_tau)

@@ -102,7 +102,7 @@ def compile_leaves() -> None:
     sliding.sliding_columns(U, 2, np.zeros(1, dtype=np.int64), q.copy(), 0.01, none, columns[:, 0], np.zeros((0, 4)),
                             0.05, 0.0, q.copy(), np.zeros(1), q.copy(), 0.0, 0.0, np.zeros(3))  # fmt: skip
     kernel.limit_rows(0, 0.01, q, v, np.ones(4, dtype=np.int64), np.ones((4, nv)), U, np.zeros((3 * nv, 3)),
-                       np.zeros((3 * nv, nv)), np.zeros(3 + 3 * nv), np.zeros(3 + 3 * nv), 0)  # fmt: skip
+                       np.zeros((3 * nv, nv)), np.zeros(3 + 3 * nv), np.zeros(3 + 3 * nv), 0, 3)  # fmt: skip
     from softprio.tuners.relaxation import escape_problem, relaxed_problem, relaxed_problem_on_rows
 
     n, m = 3, 4

@@ -24,9 +24,10 @@ import numpy as np
 import pinocchio as pin
 
 from softprio import params
+from softprio.constrained_columns import CASCADE_SLACK_WEIGHT, ROW_MARGIN, WIDENING_RIDGE
 from softprio.encoding import INTS, TASK_HEAD, USER, CompiledForm, SceneSlots
 from softprio.errors import MeasurementError, NotCompilableError, SoftprioError
-from softprio.fast import cache, daqp_native, extension, inputs, kernel, layout, torque
+from softprio.fast import cache, constrained, daqp_native, extension, inputs, kernel, layout, torque
 from softprio.hierarchy_columns import HIERARCHY_DAMPING
 from softprio.inplace import read_placements
 from softprio.limits import joint_limit_rows
@@ -103,9 +104,6 @@ class CompiledController:
                 raise NotCompilableError(f"{why}: the compiled path calls DAQP natively")
         elif not getattr(tuner, "compiled_ok", False):
             raise NotCompilableError(f"tuner {type(tuner).__name__} has no compiled implementation")
-        if ctrl.columns_rule == "constrained":
-            raise NotCompilableError("constrained hierarchy columns (tuner.columns: constrained) have no compiled "
-                                     "form: their cascade of QPs runs on the reference tick")  # fmt: skip
         ctrl.bind(scene)
         robot = ctrl.robot
         self.robot, self.tuner, self.dt = robot, tuner, ctrl.dt
@@ -132,13 +130,17 @@ class CompiledController:
         #: address of the hierarchy columns' adapter (0: the tasks' own columns).
         self.in_hierarchy = np.zeros(n_tasks, dtype=np.int64)
         self.hierarchy = 0
-        if ctrl.columns_rule == "hierarchy":
+        #: Constrained hierarchy columns: the kernel stops after the rows (stage 1), the cascade
+        #: (softprio.fast.constrained) replaces the columns, the kernel finishes (stage 2).
+        self.constrained = ctrl.columns_rule == "constrained"
+        if ctrl.columns_rule in ("hierarchy", "constrained"):
             for i, (task, (form, _)) in enumerate(zip(ctrl.tasks, task_forms, strict=True)):
                 if task.in_hierarchy and form.kind == USER:
-                    raise NotCompilableError(f"hierarchy columns with task {task.name!r} of a user's own kind: its "
-                                             "Jacobian is not known to the compiled tick")  # fmt: skip
+                    raise NotCompilableError(f"{ctrl.columns_rule} columns with task {task.name!r} of a user's own "
+                                             "kind: its Jacobian is not known to the compiled tick")  # fmt: skip
                 self.in_hierarchy[i] = int(task.in_hierarchy)
-            self.hierarchy = extension.hierarchy_address()
+            # −1: the kernel keeps the Jacobians but calls no adapter (the cascade runs between its stages).
+            self.hierarchy = -1 if self.constrained else extension.hierarchy_address()
         #: Posture tasks' references within their floats, moved by whole turns on continuous joints.
         self._posture_refs = [i for i, t in enumerate(ctrl.tasks) if isinstance(t, PostureTask)]
         no, nc = len(ctrl.objectives), len(ctrl.constraints)
@@ -256,6 +258,8 @@ class CompiledController:
         self._native_backend = daqp_native.NativeBackend(lib) if lib is not None else None
         #: How the QP is solved: ``"daqp C API"`` or ``"daqp.solve"``.
         self.qp_path = "daqp C API" if self._native is not None else "daqp.solve"
+        if self.constrained:
+            self._cascade_buffers(lib, nv)
         #: Set when a parameter of an encoded object is assigned (softprio.params); a tick then re-encodes.
         self._changed = params.Changed()
         owners = [*ctrl.tasks, *ctrl.objectives, *ctrl.constraints, tuner]
@@ -277,7 +281,7 @@ class CompiledController:
         fresh, valid = self._fresh, self._valid
         saved = ([b.copy() for b in fresh], [b.copy() for b in valid], self.alpha.copy(), self.reference.alpha.copy())
         state = (self._have_scene, self.scene_fallbacks, dict(self.status_counts), self._external_scene)
-        counts = self.status_counts
+        counts, cascade = self.status_counts, dict(self.reference.cascade_counts)
         marker = cache.marker_path()
         # Under ``softprio compile`` the command reports the compile itself, once.
         first = marker is not None and not marker.exists() and not cache.compiling()
@@ -304,6 +308,8 @@ class CompiledController:
         self._have_scene, self.scene_fallbacks, _, self._external_scene = state
         counts.clear()
         counts.update(state[2])  # in place: the dict is shared with the reference controller
+        self.reference.cascade_counts.clear()
+        self.reference.cascade_counts.update(cascade)
         if first:
             print(f"softprio: compiled in {time.perf_counter() - start:.1f} s (cached for later runs)",
                   file=sys.stderr, flush=True)  # fmt: skip
@@ -390,6 +396,49 @@ class CompiledController:
         for k, name in enumerate(names):
             shape = getattr(self, name).shape
             setattr(self, name, self._work[off[k] : off[k + 1]].reshape(shape))
+        #: The tasks' Jacobians the kernel keeps for hierarchy columns, and their row counts (floats).
+        self._h_m = self._work[off[layout.W_HROWS] : off[layout.W_HROWS + 1]]
+        self._h_jac = self._work[off[layout.W_HJAC] : off[layout.W_HJAC + 1]].reshape(
+            (self._h_m.size, layout.hierarchy_rows(nv) if self._h_m.size else 0, nv))  # fmt: skip
+
+    def _cascade_buffers(self, lib: object, nv: int) -> None:
+        """The native QPs of the constrained columns' cascade: a level over z (nv) with the
+        kinematic rows (the effort rows of torque level are the weight QP's alone, as on the
+        reference path), and the widening problem over (x, slack)."""
+        if lib is None:
+            raise NotCompilableError("constrained hierarchy columns on the compiled tick need DAQP's C entry point")
+        m = self._tau_row
+
+        def native(n: int, rows: int) -> tuple:
+            H, f, A = np.zeros((n, n)), np.zeros(n), np.zeros((rows, n))
+            bu, bl, sense = np.zeros(n + rows), np.zeros(n + rows), np.zeros(n + rows, dtype=np.int32)
+            qp = daqp_native.NativeQP(lib, H, f, A, bu, bl, sense)
+            return qp, (qp.addresses, H, f, A, bu, bl, sense, qp.x, qp.flag_iter)
+
+        (self._level_qp, self._level), (self._wide_qp, self._wide) = native(nv, m), native(nv + m, 2 * m)
+        #: Per constraint row of the cascade, its slack weight; the loosening is set per tick.
+        self._cascade_slack = np.ascontiguousarray(self.slack_weights[:m])
+        self._cascade_loosening = np.zeros(m)
+
+    def _cascade(self) -> None:
+        """Replace the tasks' columns by the constrained hierarchy columns (stage 1 has written
+        the own columns, their Jacobians and the rows) and count how the first level met the rows."""
+        m = self._tau_row
+        loosening = self._cascade_loosening
+        if self._tightens:
+            loosening[:] = 0.0
+            tight = np.zeros(len(self.reference.constraints))
+            tight[self._tight_constraints] = self._ext_tight[self._tight_rows]
+            loosening[: tight.size] = self.con_f[:, 0] * tight
+        nt = self.U.shape[1]
+        code = constrained.constrained_columns(
+            self.U, self._h_jac, self._h_m.astype(np.int64), self.G[:m], self.bl[nt : nt + m], self.bu[nt : nt + m],
+            loosening, self._cascade_slack, HIERARCHY_DAMPING, ROW_MARGIN, CASCADE_SLACK_WEIGHT, WIDENING_RIDGE,
+            self._level, self._wide,
+        )  # fmt: skip
+        status = constrained.STATUSES[code]
+        counts = self.reference.cascade_counts
+        counts[status] = counts.get(status, 0) + 1
 
     def _placement_addresses(self) -> np.ndarray:
         """(nf, 2) addresses of the rotation and translation of each tracked frame's
@@ -442,10 +491,15 @@ class CompiledController:
             holds[key] = scene
 
     def _run_kernel(self, q: np.ndarray, v: np.ndarray, scene: tuple[np.ndarray, np.ndarray]) -> int:
-        return kernel.tick_packed(
-            q, v, self._jw, self._djw, scene[0], scene[1], self.ext, self._rec, self.alpha, self._ci, self._cf,
-            self._work,
-        )  # fmt: skip
+        args = (q, v, self._jw, self._djw, scene[0], scene[1], self.ext, self._rec, self.alpha, self._ci, self._cf,
+                self._work)  # fmt: skip
+        if not self.constrained:
+            return kernel.tick_packed(*args, 0)
+        code = kernel.tick_packed(*args, 1)
+        if code != kernel.OK:
+            return code
+        self._cascade()
+        return kernel.tick_packed(*args, 2)
 
     def _collision_batches(self) -> list[tuple]:
         """Collision-clearance constraints grouped per collision model, to be evaluated in one

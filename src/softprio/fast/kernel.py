@@ -137,23 +137,27 @@ def _hierarchy_jacobian(kind, m_rows, jm, par, nv, out):
 
 
 @njit(cache=True)
-def _block(A, G, bl, bu, row, n, U, scale, lo, up):
-    """A limit block scale·U (and its joint-space rows scale·I) with bounds lo, up."""
+def _block(A, G, bl, bu, row, n, U, scale, lo, up, part):
+    """A limit block scale·U (part 2 or 3) and its joint-space rows scale·I with bounds lo, up
+    (part 1 or 3)."""
     nv, nt = U.shape
     for j in range(nv):
-        for i in range(nt):
-            A[row + j, i] = U[j, i] * scale
-        for c in range(nv):
-            G[row + j, c] = scale if c == j else 0.0
-        bl[n + row + j] = max(lo[j], -BIG)
-        bu[n + row + j] = min(up[j], BIG)
+        if part != 1:
+            for i in range(nt):
+                A[row + j, i] = U[j, i] * scale
+        if part != 2:
+            for c in range(nv):
+                G[row + j, c] = scale if c == j else 0.0
+            bl[n + row + j] = max(lo[j], -BIG)
+            bu[n + row + j] = min(up[j], BIG)
     return row + nv
 
 
 @njit(cache=True)
-def limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, row):
+def limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, row, part=3):
     """Joint limits, in the order of :func:`softprio.limits.joint_limit_rows` (loops rather than
-    array expressions: the same arithmetic, a fraction of the compile time)."""
+    array expressions: the same arithmetic, a fraction of the compile time): their rows in joint
+    space G and bounds (part 1), their rows for the columns A = G U (part 2), or both (3)."""
     n, nv = U.shape[1], q.size
     q_min, q_max, v_max, a_max = lim[0], lim[1], lim[2], lim[3]
     v_lo, v_up, lo, up = np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv)
@@ -186,15 +190,19 @@ def limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, row):
             else:
                 base = q[j] + v[j] * dt if level == 0 else q[j]
                 lo[j], up[j] = q_min[j] - base, q_max[j] - base
-        row = _block(A, G, bl, bu, row, n, U, scale, lo, up)
+        row = _block(A, G, bl, bu, row, n, U, scale, lo, up, part)
 
 
 @njit(cache=True)
-def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
+def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work, stage):
     """Fill U (task columns, then sliding columns), the QP (H, f, A, bl, bu in DAQP's layout:
     n simple bounds first), the rows in joint space G (A = G U) and the per-function outputs
     obj_out[j] = (value, error), con_out[j] = (value, margin). ``rec`` = (w, q_g) of the stall
     recovery (softprio.recovery): w > 0 adds w ‖q − q_g‖ to the objectives.
+
+    ``stage`` 0 runs the whole tick; 1 stops once the tasks' own columns, their Jacobians, the
+    rows in joint space G and their bounds are written (constrained columns replace the columns
+    then, :mod:`softprio.constrained_columns`); 2 runs the rest on the columns in U.
     Returns OK, or BAD_STATE / BAD_SCENE (then nothing is written) for non-finite input."""
     level, q_rule, nt, nv, no, nc, nf, m, ns = ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8]
     hierarchy = ci[9]
@@ -239,22 +247,45 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
         return BAD_STATE
     if not all_finite(tgt, obs, tgt, obs):
         return BAD_SCENE
-    read_placements(placements, frame_h)
-    frame_kinematics(v, jw, djw, frame_h, support, fr.pos, fr.rot, fr.jac, fr.vel, fr.drift)
     ms = Measured(q, v, tgt, obs, ext)
-    jm, rhs, col = np.zeros((6, nv)), np.zeros(6), np.zeros(nv)
-    for i in range(n_tasks):  # each task's rows, then −J⁺ rhs (or its own column)
-        par = tpar[tpar_o[i] : tpar_o[i + 1]]
-        m_rows = task_rows(level, ms, fr, task_i[i], par, jm, rhs, col)
-        if m_rows > 0:
-            dls_column(jm[:m_rows], m_rows, rhs, par[2], par[3], par[4], col)
-        for c in range(nv):
-            U[c, i] = col[c]
-        if hierarchy != 0:
-            h_m[i] = _hierarchy_jacobian(task_i[i, 0], m_rows, jm, par, nv, h_jac[i]) if in_hierarchy[i] != 0 else -1
-    if hierarchy != 0:
-        call_hierarchy(hierarchy, U, h_jac, h_m, hierarchy_damping, np.array([nv, nt, n_tasks, h_jac.shape[1]]))
     grad = np.zeros(nv)
+    scale = dt if level == 0 else 1.0
+    if stage != 2:
+        read_placements(placements, frame_h)
+        frame_kinematics(v, jw, djw, frame_h, support, fr.pos, fr.rot, fr.jac, fr.vel, fr.drift)
+        jm, rhs, col = np.zeros((6, nv)), np.zeros(6), np.zeros(nv)
+        for i in range(n_tasks):  # each task's rows, then −J⁺ rhs (or its own column)
+            par = tpar[tpar_o[i] : tpar_o[i + 1]]
+            m_rows = task_rows(level, ms, fr, task_i[i], par, jm, rhs, col)
+            if m_rows > 0:
+                dls_column(jm[:m_rows], m_rows, rhs, par[2], par[3], par[4], col)
+            for c in range(nv):
+                U[c, i] = col[c]
+            if hierarchy != 0:
+                inside = in_hierarchy[i] != 0
+                h_m[i] = _hierarchy_jacobian(task_i[i, 0], m_rows, jm, par, nv, h_jac[i]) if inside else -1
+        for j in range(nc):  # the constraints' rows in joint space and their bounds
+            ints = fun_i[no + j]
+            value, rate, _ = function_value(ms, fr, ints, fpar[fpar_o[no + j] : fpar_o[no + j + 1]], grad)
+            gain, bound, equality, inflation = con_f[j, 0], con_f[j, 1], con_f[j, 2] != 0.0, con_f[j, 3]
+            rhs_j = -gain * (value - (bound - inflation)) - rate
+            if level == 0:
+                for c in range(nv):
+                    rhs_j -= grad[c] * v[c]
+            for c in range(nv):
+                cgrad[j, c] = grad[c]
+                G[j, c] = scale * grad[c]
+            bu[nt + j] = min(rhs_j, BIG)
+            if ints[0] == EXTERNAL and ext[ints[2], 2] == 0.0:
+                bu[nt + j] = BIG
+            bl[nt + j] = max(rhs_j, -BIG) if equality else -BIG
+            con_out[j, 0] = value
+            con_out[j, 1] = -abs(value - bound) if equality else bound - value
+        limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, nc, 1)
+        if stage == 1:
+            return OK
+        if hierarchy > 0:
+            call_hierarchy(hierarchy, U, h_jac, h_m, hierarchy_damping, np.array([nv, nt, n_tasks, h_jac.shape[1]]))
     total = np.zeros(nv)
     goal = np.zeros(nv)
     goal_error, goal_rate = 0.0, 0.0
@@ -294,24 +325,6 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
     for i in range(nt):
         bl[i] = 0.0
         bu[i] = 1.0
-    scale = dt if level == 0 else 1.0
-    for j in range(nc):
-        ints = fun_i[no + j]
-        value, rate, _ = function_value(ms, fr, ints, fpar[fpar_o[no + j] : fpar_o[no + j + 1]], grad)
-        gain, bound, equality, inflation = con_f[j, 0], con_f[j, 1], con_f[j, 2] != 0.0, con_f[j, 3]
-        rhs = -gain * (value - (bound - inflation)) - rate
-        if level == 0:
-            for c in range(nv):
-                rhs -= grad[c] * v[c]
-        for c in range(nv):
-            cgrad[j, c] = grad[c]
-            G[j, c] = scale * grad[c]
-        bu[nt + j] = min(rhs, BIG)
-        if ints[0] == EXTERNAL and ext[ints[2], 2] == 0.0:
-            bu[nt + j] = BIG
-        bl[nt + j] = max(rhs, -BIG) if equality else -BIG
-        con_out[j, 0] = value
-        con_out[j, 1] = -abs(value - bound) if equality else bound - value
     bonus = np.zeros(ns)
     if ns > 0:
         lead = slide_idx[0] if slide_idx[0] >= 0 else 0
@@ -331,7 +344,7 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
             for c in range(nv):
                 s += cgrad[j, c] * U[c, i]
             A[j, i] = scale * s
-    limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, nc)
+    limit_rows(level, dt, q, v, lim_flags, lim, U, A, G, bl, bu, nc, 2)
     for i in range(nt):
         for c in range(nt):
             H[i, c] = 0.0
@@ -339,7 +352,9 @@ def tick_packed(q, v, jw, djw, tgt, obs, ext, rec, alpha_prev, ci, cf, work):
         r = smoothing * (0.5 * abs(cost[i]) + RELATIVE_FLOOR) if relative != 0.0 else smoothing
         H[i, i] = 2.0 * (qd + r)
         f[i] = cost[i] - 2.0 * r * alpha_prev[i]
-        if q_rule == 2 and i < n_tasks:  # the priority rule's pull towards 1 (QPTuner.priority_pull)
+        # The priority rule's pull towards 1 (QPTuner.priority_pull); none on a task outside the
+        # hierarchy under constrained columns (SoftPriorityController.column_ranks).
+        if q_rule == 2 and i < n_tasks and (hierarchy >= 0 or in_hierarchy[i] != 0):
             rho = priority_weight * priority_decay ** float(i)
             H[i, i] += 2.0 * rho
             f[i] -= 2.0 * rho

@@ -19,6 +19,9 @@ methods:
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {set: [safety.escape=true, safety.slide=true, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {set: [safety.escape=true, safety.slide=false, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # The same without the cylinder's speed-dependent separation (a fixed 5 cm from its surface).
   qp-improved-fixed-distance: {set: [safety.escape=true, safety.slide=true, constraints.3.separation_time=0.0]}
   # Peers on the same tasks, rows and limits (softprio.peers): Pink barriers and mink collision

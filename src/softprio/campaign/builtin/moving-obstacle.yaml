@@ -13,6 +13,9 @@ methods:
   qp-improved: {scenario: paper-dynamic-obstacle-improved}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {scenario: paper-dynamic-obstacle-improved, set: [tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {scenario: paper-dynamic-obstacle-improved, set: [safety.slide=false, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # Peer: strict priorities (every row hard, then the tasks in order), a lexicographic DAQP cascade.
   # (Pink and mink cannot run this scene: they have no counterpart of the joint-4 repulsion task.)
   hqp: {scenario: paper-dynamic-obstacle-improved, set: [tuner.method=hqp]}

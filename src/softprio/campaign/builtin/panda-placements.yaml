@@ -17,6 +17,9 @@ methods:
   qp-improved: {set: [safety.escape=true, safety.slide=true]}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {set: [safety.escape=true, safety.slide=true, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {set: [safety.escape=true, safety.slide=false, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # Before the stall recovery (softprio.recovery): escape authority and sliding columns only.
   qp-improved-no-recover: {set: [safety.escape=true, safety.slide=true, safety.recover=false]}
   # Ablations: the earlier half-squared position objective; no descent column.

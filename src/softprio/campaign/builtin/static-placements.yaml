@@ -12,6 +12,9 @@ methods:
   qp-improved: {scenario: paper-static-improved}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {scenario: paper-static-improved, set: [tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {scenario: paper-static-improved, set: [safety.slide=false, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # Peers on the improved scene's tasks, rows and limits (softprio.peers).
   pink: {scenario: paper-static-improved, set: [tuner.method=pink]}
   mink: {scenario: paper-static-improved, set: [tuner.method=mink]}

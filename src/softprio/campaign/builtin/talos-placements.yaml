@@ -13,6 +13,9 @@ methods:
   qp-improved: {set: [tuner.method=qp]}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {set: [tuner.method=qp, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {set: [tuner.method=qp, safety.slide=false, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # Peer: strict priorities (every row hard, then the ten tasks in order), a lexicographic DAQP cascade.
   # (Pink has no counterpart of the gaze task; mink's MuJoCo model cannot weld Talos's floating base.)
   hqp: {set: [tuner.method=hqp]}

@@ -12,6 +12,9 @@ methods:
   qp-improved: {set: [tuner.method=qp]}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {set: [tuner.method=qp, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {set: [tuner.method=qp, safety.slide=false, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # Peer: strict priorities at torque level (every row hard, the effort limits among them, then the
   # tasks in order), a lexicographic DAQP cascade. (Pink and mink are velocity IKs: no torque level.)
   hqp: {set: [tuner.method=hqp]}

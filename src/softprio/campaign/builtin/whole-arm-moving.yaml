@@ -30,6 +30,9 @@ methods:
   qp-improved: {set: [safety.escape=true, safety.slide=true, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
   # qp-improved with hierarchy columns and the priority rule (softprio.hierarchy_columns, issue #31)
   qp-prioritised: {set: [safety.escape=true, safety.slide=true, constraints.0.inflation=0.01, constraints.1.inflation=0.01, tuner.columns=hierarchy, tuner.q_rule=priority, tuner.smoothing=0]}
+  # qp-improved with constrained hierarchy columns (softprio.constrained_columns, issue #31): a strict
+  # hierarchy's cascade with the rows at every level as columns, every task pulled to weight 1
+  qp-constrained: {set: [safety.escape=true, safety.slide=false, constraints.0.inflation=0.01, constraints.1.inflation=0.01, tuner.columns=constrained, tuner.q_rule=priority, tuner.smoothing=0, tuner.priority_decay=1.0]}
   # Peers with the improved QP's inflations (softprio.peers; Pink's barriers and mink's limits
   # have no obstacle-velocity term).
   pink: {set: [tuner.method=pink, constraints.0.inflation=0.01, constraints.1.inflation=0.01]}
