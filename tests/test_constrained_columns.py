@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from softprio.constrained_columns import constrained_hierarchy_columns, level_bounds, level_problem
-from softprio.errors import NotCompilableError, SoftprioWarning
-from softprio.fast import fast_controller
+from softprio.errors import ScenarioError
+from softprio.fast import compile_controller, fast_controller
 from softprio.hierarchy_columns import HIERARCHY_DAMPING, hierarchy_columns
 from softprio.linalg import null_space
 from softprio.peers.hqp import REGULARISATION, HierarchyController
@@ -137,18 +137,47 @@ def test_at_full_weight_the_columns_add_up_to_the_hqp_cascade_with_its_rows() ->
     np.testing.assert_allclose(got.sum(axis=1), x, atol=1e-4 * np.abs(x).max())
 
 
-def test_the_controller_with_constrained_columns_ticks_on_the_reference_path() -> None:
+@pytest.mark.parametrize(
+    "scene,extra,tol",
+    [
+        ("paper-static-improved", [], 1e-9),
+        ("paper-static-improved", ["control.level=velocity"], 1e-9),
+        ("ur5-static-torque", [], 1e-8),  # torques [N·m] of order 100
+        ("paper-static-whole-arm", [], 1e-8),
+    ],
+)
+def test_compiled_and_reference_ticks_agree(scene: str, extra: list[str], tol: float) -> None:
+    """Both paths on the same states (the compiled one's), every tick of 1.5 s: the cascade by
+    DAQP's C entry point and Numba's SVD against daqp.solve and NumPy's."""
+    sc = load_scenario(scene, [*CONSTRAINED, "tuner.priority_decay=1.0", "safety.slide=false", *extra])
+    ep, twin = build_episode(sc), build_episode(sc)
+    fast = compile_controller(ep.controller, ep.world.scene(0.0))
+    assert ep.controller.cascade_counts == {}  # the priming tick is not counted
+    worst = 0.0
+    for k in range(round(1.5 / sc.control.dt)):
+        q, v, scene_k = ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * sc.control.dt)
+        a, b = fast.tick(q, v, scene_k), twin.controller.reference_tick(q, v, scene_k)
+        np.testing.assert_allclose(fast.U, twin.controller.columns, atol=tol * max(1.0, np.abs(fast.U).max()))
+        worst = max(worst, float(np.abs(a.command - b.command).max()))
+        ep.plant.step(a.command)
+    assert worst < tol
+    assert ep.controller.cascade_counts == twin.controller.cascade_counts
+    assert sum(twin.controller.cascade_counts.values()) == k + 1
+
+
+def test_the_api_and_the_scenario_select_constrained_columns() -> None:
     sc = load_scenario("paper-static-improved", [*CONSTRAINED, "control.duration=0.3"])
     ep = build_episode(sc)
-    with pytest.warns(SoftprioWarning, match="constrained hierarchy columns"):
-        controller = fast_controller(ep.controller, ep.world.scene(0.0))
-    assert controller is ep.controller
-    controller.tick(ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(0.0))
-    assert controller.cascade_counts == {"posed": 1}
+    controller = fast_controller(ep.controller, ep.world.scene(0.0))
+    assert type(controller).__name__ == "CompiledController"
+    assert ep.controller.columns_rule == "constrained"
     run = run_episode(sc)
-    assert run.summary["implementation"].startswith("reference (constrained hierarchy columns")
-    with pytest.raises(NotCompilableError, match="constrained hierarchy columns"):
-        run_episode(load_scenario("paper-static-improved", [*CONSTRAINED, "control.implementation=compiled"]))
+    assert run.summary["implementation"] == "compiled"
+    with pytest.raises(ValueError, match="'tasks', 'hierarchy' or 'constrained'"):
+        type(ep.controller)(ep.controller.robot, ep.controller.tasks, [], [], ep.controller.tuner, 0.01,
+                            columns="cascade")  # fmt: skip
+    with pytest.raises(ScenarioError, match="constrained"):
+        load_scenario("paper-static-improved", ["tuner.columns=constrained", "tuner.method=hqp"])
 
 
 @pytest.mark.slow

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from softprio.cli import main
-from softprio.doctables import PRIORITISED, TABLES, documents, refresh, stale
+from softprio.doctables import HIERARCHY_METHODS, TABLES, documents, refresh, stale
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,7 +35,8 @@ def _copy(tmp_path: Path) -> Path:
             shutil.copytree(src, dst, ignore=shutil.ignore_patterns("_build", "*.npz", "*.png"))
         else:
             shutil.copy(src, dst)
-    for summary in [*(ROOT / "campaigns").glob("*/summary.json"), *(ROOT / PRIORITISED).glob("*/summary.json")]:
+    kept_apart = [s for folder in HIERARCHY_METHODS.values() for s in (ROOT / folder).glob("*/summary.json")]
+    for summary in [*(ROOT / "campaigns").glob("*/summary.json"), *kept_apart]:
         for rel in (
             "summary.json",
             "campaign.json",
@@ -87,3 +88,17 @@ def test_each_table_names_its_source_once() -> None:
         if source:  # a benchmark: the machine its results file records
             machine = json.loads((ROOT / source[1]).read_text())["machine"]
             assert f"{machine['cpu']}, {machine['cores']} cores" in lines[0], name
+
+
+def test_the_bar_against_hqp_names_what_a_method_misses() -> None:
+    from softprio.doctables import _against_hqp
+
+    def method(rate: float, ci: tuple[float, float], ttc: float | None, violations: float) -> dict:
+        return {"success_rate_reachable": rate, "success_reachable_ci95": list(ci), "time_to_converge_median_s": ttc,
+                "violation_rate": violations}  # fmt: skip
+
+    hqp = method(1.0, (0.93, 1.0), 2.0, 0.0)
+    assert _against_hqp(method(1.0, (0.93, 1.0), 2.2, 0.0), hqp) == "yes"
+    assert _against_hqp(method(0.98, (0.9, 1.0), 2.0, 0.0), hqp) == "yes"  # both ≥ 98 %, intervals overlap
+    assert _against_hqp(method(0.9, (0.79, 0.96), 2.62, 0.02), hqp) == "no: success 90 % < 100 %, time 1.31×, violations 2 %"
+    assert _against_hqp(method(1.0, (0.93, 1.0), 2.0, 0.0), None) == "—"

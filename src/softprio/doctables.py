@@ -129,32 +129,61 @@ def campaign_matrix(methods: list[str]) -> Callable[[Path], list[str]]:
     return table
 
 
-#: Where the campaigns of the hierarchy columns (``qp-prioritised``) are kept, one folder each.
-PRIORITISED = "campaigns/qp-prioritised"
+#: The methods of issue #31 whose campaigns are kept apart, one folder per campaign under each.
+HIERARCHY_METHODS = {"qp-prioritised": "campaigns/qp-prioritised", "qp-constrained": "campaigns/qp-constrained"}
+#: The bar of issue #31 against hqp: the time to converge at most this multiple of hqp's.
+TIME_BAR = 1.1
+
+
+def _against_hqp(m: dict, hqp: dict | None) -> str:
+    """Whether a method meets the bar against hqp on one campaign, and where it does not: success
+    on reachable goals at least hqp's (or both ≥ 98 % with overlapping intervals), the median time
+    to converge within TIME_BAR × hqp's, no episode with a violation beyond 1 mm."""
+    if hqp is None:
+        return "—"
+    misses = []
+    rate, ref = m["success_rate_reachable"], hqp["success_rate_reachable"]
+    (lo, hi), (ref_lo, ref_hi) = m["success_reachable_ci95"], hqp["success_reachable_ci95"]
+    overlap = lo <= ref_hi and ref_lo <= hi
+    if rate is not None and ref is not None and rate < ref and not (min(rate, ref) >= 0.98 and overlap):
+        misses.append(f"success {_pct(rate)} < {_pct(ref)}")
+    ttc, ref_ttc = m["time_to_converge_median_s"], hqp["time_to_converge_median_s"]
+    if ttc is not None and ref_ttc and ttc > TIME_BAR * ref_ttc:
+        misses.append(f"time {ttc / ref_ttc:.2f}×")
+    if m["violation_rate"]:
+        misses.append(f"violations {_pct(m['violation_rate'])}")
+    return "yes" if not misses else "no: " + ", ".join(misses)
 
 
 def campaign_prioritised(root: Path) -> list[str]:
-    """Per campaign, ``qp-prioritised`` (from its own folders) beside ``hqp`` and ``qp-improved``
-    (from the campaigns): success, violations and worst margin; median time to converge, also as
-    a multiple of hqp's; median tick."""
+    """Per campaign, the hierarchy methods (from their own folders) beside ``hqp`` and
+    ``qp-improved`` (from the campaigns): success, violations and worst margin; median time to
+    converge, also as a multiple of hqp's; median tick; and whether the method meets the bar
+    against hqp (:func:`_against_hqp`)."""
     rows = []
     for name, s, _ in _campaigns(root):
-        path = root / PRIORITISED / name / "summary.json"
-        if not path.is_file():
+        methods = dict(s["methods"])
+        for method, folder in HIERARCHY_METHODS.items():  # the campaign's own run of it first (make campaigns)
+            path = root / folder / name / "summary.json"
+            if method not in methods and path.is_file():
+                methods[method] = json.loads(path.read_text())["methods"][method]
+        if not any(method in methods for method in HIERARCHY_METHODS):
             continue
-        methods = {**s["methods"], "qp-prioritised": json.loads(path.read_text())["methods"]["qp-prioritised"]}
-        ref = methods.get("hqp", {}).get("time_to_converge_median_s")
-        for method in ("hqp", "qp-improved", "qp-prioritised"):
+        hqp = methods.get("hqp")
+        ref = (hqp or {}).get("time_to_converge_median_s")
+        for method in ("hqp", "qp-improved", *HIERARCHY_METHODS):
             m = methods.get(method)
             if m is None:
                 continue
             ttc = m["time_to_converge_median_s"]
             ratio = "—" if ttc is None or not ref else f"{ttc / ref:.2f}×"
+            bar = "" if method == "hqp" else _against_hqp(m, hqp)
             rows.append([f"`{name}`", f"`{method}`", _cell(m), "—" if ttc is None else f"{ttc:.2f} s", ratio,
-                         f"{m['tick_median_us']:.0f} µs"])  # fmt: skip
+                         f"{m['tick_median_us']:.0f} µs", bar])  # fmt: skip
     cols = ["campaign", "method", "success, reachable [95 % CI] / violations > 1 mm / worst margin",
-            "time to converge, median", "× hqp's", "tick, median"]  # fmt: skip
-    head = f"*From `campaigns/*/summary.json` and `{PRIORITISED}/*/summary.json` (the machine is not recorded there).*"
+            "time to converge, median", "× hqp's", "tick, median", f"meets hqp's bar (time ≤ {TIME_BAR}×)"]  # fmt: skip
+    folders = " and ".join(f"`{f}/*/summary.json`" for f in HIERARCHY_METHODS.values())
+    head = f"*From `campaigns/*/summary.json`, {folders} (the machine is not recorded there).*"
     return [head, "", *_grid(cols, rows)]
 
 
