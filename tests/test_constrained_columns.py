@@ -106,7 +106,7 @@ def test_rows_that_cannot_all_hold_are_loosened_then_widened(rng: np.random.Gene
     got = U.copy()
     assert constrained_hierarchy_columns(got, J, G, lower, upper) == "relaxed"
     x = got.sum(axis=1)
-    assert x[0] == pytest.approx(0.0, abs=1e-6)  # the least violation splits the conflict evenly
+    assert x[0] == pytest.approx(0.0, abs=2e-5)  # the least violation splits the conflict evenly (± the margin)
     assert np.isfinite(got).all()
 
 
@@ -192,3 +192,21 @@ def test_on_the_paper_scene_it_converges_as_fast_as_the_strict_hierarchy() -> No
     assert constrained["time_to_converge_s"] <= 1.05 * hqp["time_to_converge_s"]
     assert hierarchy.summary["time_to_converge_s"] > 1.2 * hqp["time_to_converge_s"]
     assert constrained["min_margin_m"] > 0.0
+
+
+def test_rows_that_hold_only_together_keep_the_first_level(rng: np.random.Generator) -> None:
+    """Two rows pinning x_0 = 0 between them (as a joint at its limit pins it with its velocity and
+    acceleration rows): no room inside them, so the first level keeps them as posed rather than
+    give the task nothing (on Talos such ticks had slowed the arm from 1.5 s to 2.2 s)."""
+    nv = 5
+    J = [rng.normal(size=(3, nv))]
+    U = rng.normal(size=(nv, 1))
+    G = np.vstack([np.eye(nv)[0], -np.eye(nv)[0]])
+    lower, upper = np.full(2, -np.inf), np.zeros(2)
+    got = U.copy()
+    assert constrained_hierarchy_columns(got, J, G, lower, upper) == "posed"
+    assert abs(got[0, 0]) < 1e-9 and np.abs(got[1:, 0]).max() > 1e-3
+    # the best the task can do with x_0 held at 0
+    A = J[0][:, 1:]
+    best = np.linalg.solve(A.T @ A + HIERARCHY_DAMPING**2 * np.eye(nv - 1), A.T @ (J[0] @ U[:, 0]))
+    np.testing.assert_allclose(got[1:, 0], best, atol=1e-6)

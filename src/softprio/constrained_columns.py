@@ -71,17 +71,34 @@ def level_problem(
 
 
 def level_bounds(
-    G: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, first: bool
+    G: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray, first: bool, margin: float = ROW_MARGIN
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A level's bounds on G Ñ z: lower − G x and upper − G x narrowed by :data:`ROW_MARGIN`
-    where the row leaves room for it, and after the first level never excluding z = 0, which x
+    """A level's bounds on G Ñ z: lower − G x and upper − G x narrowed by ``margin`` where the
+    row leaves room for it, and after the first level never excluding z = 0, which x
     meets up to the solver's tolerance (a row it misses by 1e-10 would make the level infeasible
     to a strict solver)."""
-    room = np.minimum(ROW_MARGIN, 0.5 * np.maximum(upper - lower, 0.0))
+    room = np.minimum(margin, 0.5 * np.maximum(upper - lower, 0.0))
     lo, up = lower + room - G @ x, upper - room - G @ x
     if first:
         return lo, up
     return np.minimum(lo, 0.0), np.maximum(up, 0.0)
+
+
+def level_solution(
+    H: np.ndarray, f: np.ndarray, GN: np.ndarray, lo: np.ndarray, up: np.ndarray, r: int, solve: Backend
+) -> np.ndarray | None:
+    """A level's z: the unconstrained optimum −H⁻¹f (its first r entries; the padding is 0) when
+    it keeps the rows, which makes it the QP's optimum (H is positive definite), else the QP's
+    solution by ``solve`` (None when it fails). Most levels of most ticks keep every row, and
+    a solve of the r × r block costs less than the QP."""
+    nv = f.size
+    z = np.zeros(nv)
+    z[:r] = np.linalg.solve(H[:r, :r], -f[:r])
+    g = GN[:, :r] @ z[:r]
+    if (g <= up).all() and (g >= lo).all():
+        return z
+    z, _, _ = solve(H, f, GN, lo, up, np.full(nv, -BIG), np.full(nv, BIG))
+    return z
 
 
 def constrained_hierarchy_columns(
@@ -101,7 +118,6 @@ def constrained_hierarchy_columns(
     ``loosening`` (m,) ≥ 0 the room the rows give up before slack, ``slack_weights`` (m,) their
     slack's relative penalty. Returns how the first level met the rows."""
     nv = U.shape[0]
-    free = np.full(nv, BIG)
     x, N = np.zeros(nv), np.eye(nv)
     status: CascadeStatus = "posed"
     first = True
@@ -114,16 +130,18 @@ def constrained_hierarchy_columns(
             U[:, k] = 0.0
             continue
         H, f, GN = level_problem(J, N, own[:, k], x, G, damping)
-        lo_k, up_k = level_bounds(G, x, lower, upper, first)
-        z, _, _ = solve(H, f, GN, lo_k, up_k, -free, free)
-        if z is None and first:  # the first level: the rows cannot all hold
+        r = N.shape[1]
+        z = level_solution(H, f, GN, *level_bounds(G, x, lower, upper, first), r, solve)
+        if z is None and first:  # the first level: rows that hold only together, without room
+            z = level_solution(H, f, GN, *level_bounds(G, x, lower, upper, first, 0.0), r, solve)
+        if z is None and first:  # the rows cannot all hold
             if loosening is not None and loosening.any():
                 status, upper = "loosened", upper + loosening
-                z, _, _ = solve(H, f, GN, *level_bounds(G, x, lower, upper, first), -free, free)
+                z = level_solution(H, f, GN, *level_bounds(G, x, lower, upper, first), r, solve)
             if z is None:
                 status = "relaxed"
                 lower, upper = _widened(G, lower, upper, slack_weights, solve)
-                z, _, _ = solve(H, f, GN, *level_bounds(G, x, lower, upper, first), -free, free)
+                z = level_solution(H, f, GN, *level_bounds(G, x, lower, upper, first), r, solve)
         if z is None:  # numerically only (z = 0 keeps the rows): this level adds nothing
             z = np.zeros(nv)
         first = False
@@ -137,7 +155,10 @@ def _widened(
     G: np.ndarray, lower: np.ndarray, upper: np.ndarray, slack_weights: np.ndarray | None, solve: Backend
 ) -> tuple[np.ndarray, np.ndarray]:
     """The rows widened by the least penalised slack that makes them hold together (the weight
-    QP's relaxed problem over x with no objective but a ridge)."""
+    QP's relaxed problem over x with no objective but a ridge), plus twice :data:`ROW_MARGIN` on
+    each widened row: a level keeps ROW_MARGIN inside every row, and a row widened only to the
+    least violation would leave the first level infeasible again (on Talos the first level then
+    added nothing on such ticks, and the arm took 2.2 s to converge instead of 1.5 s)."""
     nv, m = G.shape[1], G.shape[0]
     rho = CASCADE_SLACK_WEIGHT * (np.ones(m) if slack_weights is None else slack_weights)
     free = np.full(nv, BIG)
@@ -147,5 +168,7 @@ def _widened(
     if z is None:
         return lower, upper
     slack = np.maximum(z[nv:], 0.0)
-    return lower - slack, upper + slack
+    # A widened row leaves the least violating x ROW_MARGIN inside it, as the levels keep rows.
+    grow = np.where(slack > 0.0, slack + 2.0 * ROW_MARGIN, 0.0)
+    return lower - grow, upper + grow
 

@@ -42,8 +42,8 @@ def _solve(qp, H, f, A, lo, up):
 
 
 @njit(cache=True)
-def _widened(G, lower, upper, rho, ridge, wide):
-    """The rows widened by the least penalised slack (the reference's ``_widened``)."""
+def _widened(G, lower, upper, rho, ridge, margin, wide):
+    """The rows widened by the least penalised slack, plus 2 margin (the reference's ``_widened``)."""
     nv, m = G.shape[1], G.shape[0]
     free = np.full(nv, BIG)
     H2, f2, A2, lo2, up2, lb2, ub2 = relaxed_problem(ridge * np.eye(nv), np.zeros(nv), G, lower, upper, rho,
@@ -67,9 +67,36 @@ def _widened(G, lower, upper, rho, ridge, wide):
     if flag_iter[0] == 1 or flag_iter[0] == 2:
         for j in range(m):
             s = max(x[nv + j], 0.0)
-            lo_w[j] = lower[j] - s
-            up_w[j] = upper[j] + s
+            grow = s + 2.0 * margin if s > 0.0 else 0.0
+            lo_w[j] = lower[j] - grow
+            up_w[j] = upper[j] + grow
     return lo_w, up_w
+
+
+@njit(cache=True)
+def _unconstrained(H, f, r, z):
+    """z = −H⁻¹f on the leading r × r block (the padding: 0), by Cholesky: H = AᵀA + λ²I."""
+    nv = z.size
+    L = np.zeros((r, r))
+    for i in range(r):
+        for j in range(i + 1):
+            acc = H[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = np.sqrt(acc) if i == j else acc / L[j, j]
+    y = np.zeros(r)
+    for i in range(r):
+        acc = -f[i]
+        for k in range(i):
+            acc -= L[i, k] * y[k]
+        y[i] = acc / L[i, i]
+    for i in range(nv):
+        z[i] = 0.0
+    for i in range(r - 1, -1, -1):
+        acc = y[i]
+        for k in range(i + 1, r):
+            acc -= L[k, i] * z[k]
+        z[i] = acc / L[i, i]
 
 
 @njit(cache=True)
@@ -79,8 +106,9 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
     ``jac[k, :m_rows[k]]``, m_rows[k] < 0 keeps its own column; rows lower ≤ G x ≤ upper,
     ``loosening`` the room given up before slack, ``slack_w`` the slack weights; ``level`` and
     ``wide`` the native QPs of a level (nv, rows) and of the widening problem (nv + rows,
-    2 rows). Returns the index of the status in :data:`STATUSES`."""
-    nv = U.shape[0]
+    2 rows). Returns the index of the status in :data:`STATUSES`. Small products are loops:
+    BLAS calls cost more than the arithmetic at these sizes."""
+    nv, n_rows = U.shape[0], G.shape[0]
     x = np.zeros(nv)
     N = np.eye(nv)
     status = 0
@@ -88,7 +116,18 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
     loose = False
     for j in range(loosening.size):
         loose = loose or loosening[j] != 0.0
+    last = -1
+    for k in range(m_rows.size):
+        if m_rows[k] >= 0:
+            last = k
     own = U[:, : m_rows.size].copy()
+    A = np.zeros((max(6, nv), nv))
+    H = np.zeros((nv, nv))
+    f = np.zeros(nv)
+    b = np.zeros(max(6, nv))
+    GN = np.zeros((n_rows, nv))
+    Gx = np.zeros(n_rows)
+    z = np.zeros(nv)
     for k in range(m_rows.size):
         m = m_rows[k]
         if m < 0:
@@ -98,37 +137,54 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
             for c in range(nv):
                 U[c, k] = 0.0
             continue
-        J = np.ascontiguousarray(jac[k, :m])
-        padded = np.zeros((nv, nv))
-        padded[:, :r] = N
-        A = J @ padded
-        b = J @ np.ascontiguousarray(own[:, k]) - J @ x
-        H = A.T @ A
-        for i in range(nv):
-            H[i, i] += damping * damping
-        f = -(A.T @ b)
-        GN = G @ padded
-        Gx = G @ x
-        room = np.minimum(margin, 0.5 * np.maximum(upper - lower, 0.0))
-        lo = lower + room - Gx
-        up = upper - room - Gx
-        if not first:  # never excluding z = 0 (level_bounds)
-            lo = np.minimum(lo, 0.0)
-            up = np.maximum(up, 0.0)
-        ok = _solve(level, H, f, GN, lo, up)
+        J = jac[k, :m]
+        for i in range(m):  # A = J Ñ, b = J u − J x
+            bi = 0.0
+            for c in range(nv):
+                bi += J[i, c] * own[c, k]
+            for c in range(nv):
+                bi -= J[i, c] * x[c]
+            b[i] = bi
+            for a in range(nv):
+                acc = 0.0
+                if a < r:
+                    for c in range(nv):
+                        acc += J[i, c] * N[c, a]
+                A[i, a] = acc
+        for a in range(nv):  # H = AᵀA + λ²I, f = −Aᵀb
+            acc = 0.0
+            for i in range(m):
+                acc += A[i, a] * b[i]
+            f[a] = -acc
+            for e in range(nv):
+                acc = 0.0
+                for i in range(m):
+                    acc += A[i, a] * A[i, e]
+                H[a, e] = acc + (damping * damping if a == e else 0.0)
+        for j in range(n_rows):  # G Ñ, G x and the level's bounds (level_bounds)
+            acc = 0.0
+            for c in range(nv):
+                acc += G[j, c] * x[c]
+            Gx[j] = acc
+            for a in range(nv):
+                acc = 0.0
+                if a < r:
+                    for c in range(nv):
+                        acc += G[j, c] * N[c, a]
+                GN[j, a] = acc
+        ok = _level(H, f, GN, Gx, lower, upper, margin, first, r, z, level)
+        if not ok and first:  # rows that hold only together, without room
+            ok = _level(H, f, GN, Gx, lower, upper, 0.0, first, r, z, level)
         if not ok and first:
             if loose:
                 status = 1
                 upper = upper + loosening
-                room = np.minimum(margin, 0.5 * np.maximum(upper - lower, 0.0))
-                ok = _solve(level, H, f, GN, lower + room - Gx, upper - room - Gx)
+                ok = _level(H, f, GN, Gx, lower, upper, margin, first, r, z, level)
             if not ok:
                 status = 2
-                lower, upper = _widened(G, lower, upper, slack_weight * slack_w, ridge, wide)
-                room = np.minimum(margin, 0.5 * np.maximum(upper - lower, 0.0))
-                ok = _solve(level, H, f, GN, lower + room - Gx, upper - room - Gx)
+                lower, upper = _widened(G, lower, upper, slack_weight * slack_w, ridge, margin, wide)
+                ok = _level(H, f, GN, Gx, lower, upper, margin, first, r, z, level)
         first = False
-        z = level[7]
         for c in range(nv):
             acc = 0.0
             if ok:
@@ -136,7 +192,16 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
                     acc += N[c, a] * z[a]
             U[c, k] = acc
             x[c] += acc
-        _, s, vt = np.linalg.svd(J @ N)
+        if k == last:  # no level below needs the null space
+            break
+        JN = np.zeros((m, r))
+        for i in range(m):
+            for a in range(r):
+                acc = 0.0
+                for c in range(nv):
+                    acc += J[i, c] * N[c, a]
+                JN[i, a] = acc
+        _, s, vt = np.linalg.svd(JN)
         tol = max(RANK_TOLERANCE * (s[0] if s.size else 0.0), 1e-9)
         rank = 0
         for i in range(s.size):
@@ -144,3 +209,35 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
                 rank += 1
         N = N @ np.ascontiguousarray(vt[rank:].T)
     return status
+
+
+@njit(cache=True)
+def _level(H, f, GN, Gx, lower, upper, margin, first, r, z, level):
+    """One level: the unconstrained optimum when it keeps the rows (then it is the QP's), else
+    the QP by DAQP; z (nv) the solution, True when there is one."""
+    n_rows = GN.shape[0]
+    lo, up = np.empty(n_rows), np.empty(n_rows)
+    for j in range(n_rows):
+        room = min(margin, 0.5 * max(upper[j] - lower[j], 0.0))
+        lo[j] = lower[j] + room - Gx[j]
+        up[j] = upper[j] - room - Gx[j]
+        if not first:  # never excluding z = 0 (level_bounds)
+            lo[j] = min(lo[j], 0.0)
+            up[j] = max(up[j], 0.0)
+    _unconstrained(H, f, r, z)
+    feasible = True
+    for j in range(n_rows):
+        acc = 0.0
+        for a in range(r):
+            acc += GN[j, a] * z[a]
+        if acc > up[j] or acc < lo[j]:
+            feasible = False
+            break
+    if feasible:
+        return True
+    ok = _solve(level, H, f, GN, lo, up)
+    if ok:
+        x = level[7]
+        for a in range(z.size):
+            z[a] = x[a]
+    return ok
