@@ -19,15 +19,15 @@ STATUSES = ("posed", "loosened", "relaxed")
 
 
 @njit(cache=True)
-def _solve(qp, H, f, A, lo, up):
-    """min ½zᵀHz + fᵀz, lo ≤ Az ≤ up, z free, on the native QP ``qp`` = (addresses, H, f, A,
+def _solve(qp, H, f, A, lo, up, lb, ub):
+    """min ½zᵀHz + fᵀz, lo ≤ Az ≤ up, lb ≤ z ≤ ub on the native QP ``qp`` = (addresses, H, f, A,
     bupper, blower, sense, x, flag_iter) as :func:`softprio.tuners.solvers.solve_daqp` poses it;
     True when solved (the solution in qp[7])."""
     addresses, Hb, fb, Ab, bu, bl, sense, _, flag_iter = qp
     n, m = f.size, A.shape[0]
     for i in range(n):
         fb[i] = f[i]
-        bu[i], bl[i] = BIG, -BIG
+        bu[i], bl[i] = min(ub[i], BIG), max(lb[i], -BIG)
         sense[i] = 0
         for c in range(n):
             Hb[i, c] = H[i, c]
@@ -46,25 +46,10 @@ def _widened(G, lower, upper, rho, ridge, margin, wide):
     """The rows widened by the least penalised slack, plus 2 margin (the reference's ``_widened``)."""
     nv, m = G.shape[1], G.shape[0]
     free = np.full(nv, BIG)
-    H2, f2, A2, lo2, up2, lb2, ub2 = relaxed_problem(ridge * np.eye(nv), np.zeros(nv), G, lower, upper, rho,
-                                                     -free, free)  # fmt: skip
-    addresses, Hb, fb, Ab, bu, bl, sense, x, flag_iter = wide
-    n2, m2 = f2.size, A2.shape[0]
-    for i in range(n2):
-        fb[i] = f2[i]
-        bu[i], bl[i] = min(ub2[i], BIG), max(lb2[i], -BIG)
-        sense[i] = 0
-        for c in range(n2):
-            Hb[i, c] = H2[i, c]
-    for j in range(m2):
-        for c in range(n2):
-            Ab[j, c] = A2[j, c]
-        bu[n2 + j] = min(up2[j], BIG)
-        bl[n2 + j] = max(lo2[j], -BIG)
-        sense[n2 + j] = 5 if lo2[j] == up2[j] else 0
-    quadprog(addresses)
+    problem = relaxed_problem(ridge * np.eye(nv), np.zeros(nv), G, lower, upper, rho, -free, free)
     lo_w, up_w = lower.copy(), upper.copy()
-    if flag_iter[0] == 1 or flag_iter[0] == 2:
+    if _solve(wide, *problem):
+        x = wide[7]
         for j in range(m):
             s = max(x[nv + j], 0.0)
             grow = s + 2.0 * margin if s > 0.0 else 0.0
@@ -235,7 +220,8 @@ def _level(H, f, GN, Gx, lower, upper, margin, first, r, z, level):
             break
     if feasible:
         return True
-    ok = _solve(level, H, f, GN, lo, up)
+    free = np.full(z.size, BIG)
+    ok = _solve(level, H, f, GN, lo, up, -free, free)
     if ok:
         x = level[7]
         for a in range(z.size):
