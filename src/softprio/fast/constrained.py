@@ -59,6 +59,18 @@ def _widened(G, lower, upper, rho, ridge, margin, wide):
 
 
 @njit(cache=True)
+def _times_basis(M, N, r, out):
+    """out[:M rows] = M Ñ: M (rows × nv) times N's r columns, zero in out's columns beyond r."""
+    for i in range(M.shape[0]):
+        for a in range(out.shape[1]):
+            acc = 0.0
+            if a < r:
+                for c in range(M.shape[1]):
+                    acc += M[i, c] * N[c, a]
+            out[i, a] = acc
+
+
+@njit(cache=True)
 def _unconstrained(H, f, r, z):
     """z = −H⁻¹f on the leading r × r block (the padding: 0), by Cholesky: H = AᵀA + λ²I."""
     nv = z.size
@@ -123,19 +135,14 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
                 U[c, k] = 0.0
             continue
         J = jac[k, :m]
-        for i in range(m):  # A = J Ñ, b = J u − J x
+        _times_basis(J, N, r, A)  # A = J Ñ
+        for i in range(m):  # b = J u − J x
             bi = 0.0
             for c in range(nv):
                 bi += J[i, c] * own[c, k]
             for c in range(nv):
                 bi -= J[i, c] * x[c]
             b[i] = bi
-            for a in range(nv):
-                acc = 0.0
-                if a < r:
-                    for c in range(nv):
-                        acc += J[i, c] * N[c, a]
-                A[i, a] = acc
         for a in range(nv):  # H = AᵀA + λ²I, f = −Aᵀb
             acc = 0.0
             for i in range(m):
@@ -146,17 +153,12 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
                 for i in range(m):
                     acc += A[i, a] * A[i, e]
                 H[a, e] = acc + (damping * damping if a == e else 0.0)
-        for j in range(n_rows):  # G Ñ, G x and the level's bounds (level_bounds)
+        _times_basis(G, N, r, GN)
+        for j in range(n_rows):
             acc = 0.0
             for c in range(nv):
                 acc += G[j, c] * x[c]
             Gx[j] = acc
-            for a in range(nv):
-                acc = 0.0
-                if a < r:
-                    for c in range(nv):
-                        acc += G[j, c] * N[c, a]
-                GN[j, a] = acc
         ok = _level(H, f, GN, Gx, lower, upper, margin, first, r, z, level)
         if not ok and first:  # rows that hold only together, without room
             ok = _level(H, f, GN, Gx, lower, upper, 0.0, first, r, z, level)
@@ -180,12 +182,7 @@ def constrained_columns(U, jac, m_rows, G, lower, upper, loosening, slack_w, dam
         if k == last:  # no level below needs the null space
             break
         JN = np.zeros((m, r))
-        for i in range(m):
-            for a in range(r):
-                acc = 0.0
-                for c in range(nv):
-                    acc += J[i, c] * N[c, a]
-                JN[i, a] = acc
+        _times_basis(J, N, r, JN)
         _, s, vt = np.linalg.svd(JN)
         tol = max(RANK_TOLERANCE * (s[0] if s.size else 0.0), 1e-9)
         rank = 0
