@@ -191,6 +191,8 @@ class SoftPriorityController:
         self.alpha = np.ones(self.n_weights)
         self.columns = np.zeros((robot.nv, self.n_weights))
         self._last_scene: Scene | None = None
+        #: The last state's constraint rows under constrained columns (see _constraint_rows).
+        self._constraint_cache: tuple | None = None
         self._tasks_seen: list[Task] | None = None
         self._pose_tasks: list[Task] = []
         self._bound = False
@@ -408,6 +410,11 @@ class SoftPriorityController:
         level); then its value g, margin and speed-dependent tightening. A constraint outside
         its activation margin is left out (gradient 0, upper = inf)."""
         robot, v, nv = self.robot, self.robot.v, self.robot.nv
+        # Constrained columns ask for the rows before the weight QP does, in the same tick: the
+        # constraints (collision queries among them) are evaluated once per state and scene.
+        key = (id(scene), robot.q.tobytes(), v.tobytes())
+        if self._constraint_cache is not None and self._constraint_cache[0] == key:
+            return self._constraint_cache[1]
         n_c = len(self.constraints)
         gradients = np.zeros((n_c, nv))
         lower, upper = np.full(n_c, -np.inf), np.zeros(n_c)
@@ -427,7 +434,10 @@ class SoftPriorityController:
             upper[j] = rhs
             if con.kind == "equality":
                 lower[j] = rhs
-        return gradients, lower, upper, con_values, margins, tightening
+        rows = gradients, lower, upper, con_values, margins, tightening
+        if self.columns_rule == "constrained":
+            self._constraint_cache = (key, rows)
+        return rows
 
     def joint_rows(
         self, scene: Scene, effort: bool = True
@@ -533,6 +543,7 @@ class SoftPriorityController:
             self.bind(scene)
         scene, fallback = self.checked_scene(scene)
         self.robot.update(q, v)
+        self._constraint_cache = None  # a scene may change in place between ticks
         U = self.compute_columns(scene)
         problem, obj_values, obj_errors, con_values, margins = self.build_problem(scene)
         if getattr(self.tuner, "needs_forecast", False):
