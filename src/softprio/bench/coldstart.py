@@ -128,43 +128,51 @@ def run(quick: bool) -> list[Table]:
     return [table, ready_ticks(quick)]
 
 
+#: Every built-in scene's compiled controller once ready, ticked on its episode (a new process:
+#: twenty episodes' models and controllers are not left in the caller's).
+READY_PROBE = """
+import json, sys, time, warnings
+import numpy as np
+from softprio.fast import compile_controller
+from softprio.scenario import build_episode, load_scenario
+from softprio.scenario.load import builtin_names
+rows = []
+for name in builtin_names():
+    if "camera" in name:
+        continue
+    ep = build_episode(load_scenario(name))
+    fast = compile_controller(ep.controller, ep.world.scene(0.0))
+    n = min(int(sys.argv[1]), round(ep.scenario.control.duration / ep.controller.dt))
+    times = np.empty(n)
+    with warnings.catch_warnings():  # a relaxed tick's one warning: I/O, not the tick's work
+        warnings.simplefilter("ignore")
+        for k in range(n):
+            q, v, scene = ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * ep.controller.dt)
+            start = time.perf_counter()
+            out = fast.tick(q, v, scene)
+            times[k] = time.perf_counter() - start
+            ep.plant.step(out.command)
+    us = times * 1e6
+    over = int((us > float(sys.argv[2])).sum())
+    rows.append([name, n, float(np.median(us)), float(us.max()), int(us.argmax()), over])
+print(json.dumps(rows))
+"""
+
+
 def ready_ticks(quick: bool) -> Table:
-    """Every built-in scene in this process: its compiled controller once ready, ticked on its
-    episode's states (1000 ticks or the episode; 100 with ``quick``); the median and the worst
-    tick and where it falls. The camera scenes tick their improved scene's controller (the
-    camera's detection runs in a thread of its own) and are left out."""
-    import warnings
-
-    import numpy as np
-
-    from softprio.fast import compile_controller
-    from softprio.scenario import build_episode, load_scenario
-    from softprio.scenario.load import builtin_names
-
+    """Every built-in scene in a new process (:data:`READY_PROBE`): its compiled controller once
+    ready, ticked on its episode's states (1000 ticks or the episode; 100 with ``quick``); the
+    median and the worst tick and where it falls. The camera scenes tick their improved scene's
+    controller (the camera's detection runs in a thread of its own) and are left out."""
     table = Table(
         "Every built-in scene: compiled ticks after the controller is ready",
         ["scene", "ticks", "median µs", "max µs", "worst tick", "ticks over 1 ms"],
     )
-    worst = 0.0
-    for name in builtin_names():
-        if "camera" in name:
-            continue
-        ep = build_episode(load_scenario(name))
-        fast = compile_controller(ep.controller, ep.world.scene(0.0))
-        n = min(100 if quick else 1000, round(ep.scenario.control.duration / ep.controller.dt))
-        times = np.empty(n)
-        with warnings.catch_warnings():  # a relaxed tick's one warning: I/O, not the tick's work
-            warnings.simplefilter("ignore")
-            for k in range(n):
-                q, v, scene = ep.plant.q.copy(), ep.plant.v.copy(), ep.world.scene(k * ep.controller.dt)
-                start = time.perf_counter()
-                out = fast.tick(q, v, scene)
-                times[k] = time.perf_counter() - start
-                ep.plant.step(out.command)
-        us = times * 1e6
-        worst = max(worst, float(us.max()))
-        table.add(name, n, float(np.median(us)), float(us.max()), int(us.argmax()),
-                  int((us > READY_TICK_TARGET_US).sum()))  # fmt: skip
+    _, out = _run([sys.executable, "-c", READY_PROBE, "100" if quick else "1000", str(READY_TICK_TARGET_US)], None)
+    rows = json.loads(out.strip().splitlines()[-1])
+    for row in rows:
+        table.add(*row)
+    worst = max(row[3] for row in rows)
     table.notes.append(
         f"Worst tick over every scene {worst:.0f} µs against the target of {READY_TICK_TARGET_US:.0f} µs: "
         f"{'met' if worst <= READY_TICK_TARGET_US else 'NOT met'} (one run on a shared machine, whose preemptions "
