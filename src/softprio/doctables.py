@@ -368,7 +368,6 @@ TABLES: dict[str, Callable[[Path], list[str]]] = {
     "bench-camera-tick": bench("camera", 1),
     "campaign-camera": campaign_camera,
     "bench-coldstart": bench("coldstart", 0),
-    "bench-coldstart-ready": bench("coldstart", 1),
     "bench-campaign-throughput": bench("campaign", 0),
     "bench-episode-cost": bench("campaign", 1),
     "bench-mujoco-episode": bench("campaign", 2),
